@@ -1,0 +1,34 @@
+//! One module per subcommand: its arguments and its `run`.
+
+pub mod scenarios;
+pub mod show;
+
+use std::io::Write;
+
+/// Writes `value` as pretty JSON and a newline to stdout.
+pub fn print_json<T: serde::Serialize>(value: &T) -> anyhow::Result<()> {
+    let mut out = std::io::stdout().lock();
+    serde_json::to_writer_pretty(&mut out, value)?;
+    writeln!(out)?;
+    Ok(())
+}
+
+/// Writes text to stdout; unlike `print!`, a closed pipe is an error to return, not a panic.
+pub fn print_text(text: &str) -> anyhow::Result<()> {
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())?;
+    out.flush()?;
+    Ok(())
+}
+
+/// Drone or slot numbers (1-based) as `1, 2, 5`, or `none`.
+pub fn number_list(indices: &[usize]) -> String {
+    if indices.is_empty() {
+        return "none".to_owned();
+    }
+    indices
+        .iter()
+        .map(|&i| regroup_core::number(i).to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
+}

@@ -1,0 +1,84 @@
+//! The `regroup` command-line tool: a thin layer over the regroup libraries that parses
+//! arguments, calls them, and prints results (stdout) and messages (stderr).
+//!
+//! Exit codes: 0 success, 2 bad input (a scenario that cannot be read or is invalid, or bad
+//! arguments), 1 an internal error.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod cmd;
+mod table;
+
+const EXAMPLES: &str = "\
+Examples:
+  regroup scenarios                 list the paper's twelve built-in cases
+  regroup show paper-s5-c2          a built-in case: formation, failed and surviving drones
+  regroup show my-swarm.toml --json a scenario file of your own, as JSON";
+
+const EXIT_CODES: &str = "\
+Exit codes: 0 success, 2 bad input (unreadable or invalid scenario, bad arguments),
+1 internal error. Results go to stdout, messages to stderr.";
+
+/// Restore a drone swarm's formation after some of its drones fail.
+#[derive(Debug, Parser)]
+#[command(name = "regroup", version, after_help = EXAMPLES, after_long_help = format!("{EXAMPLES}\n\n{EXIT_CODES}"))]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// List the built-in scenarios (the paper's six swarms, two failure cases each).
+    #[command(after_help = "Example:\n  regroup scenarios --json")]
+    Scenarios(cmd::scenarios::Args),
+    /// Print a scenario: its formation, the failed and surviving drones, and the slots to fill.
+    #[command(
+        after_help = "Examples:\n  regroup show paper-s5-c2\n  regroup show swarm.toml --json\n\n\
+                      SCENARIO is a built-in name (see `regroup scenarios`) or a .toml or .json file."
+    )]
+    Show(cmd::show::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(code) => code,
+        // `regroup ... | head`: the reader left, which is no failure of ours.
+        Err(error) if is_broken_pipe(&error) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("regroup: error: {error:#}");
+            exit_code_for(&error)
+        }
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        Command::Scenarios(args) => cmd::scenarios::run(&args),
+        Command::Show(args) => cmd::show::run(&args),
+    }
+}
+
+/// 2 for errors in what the user gave us, 1 for everything else.
+fn exit_code_for(error: &anyhow::Error) -> ExitCode {
+    if error.chain().any(|e| e.is::<regroup_core::ScenarioError>()) {
+        ExitCode::from(2)
+    } else {
+        ExitCode::from(1)
+    }
+}
+
+fn is_broken_pipe(error: &anyhow::Error) -> bool {
+    error.chain().any(|e| {
+        let kind = match e.downcast_ref::<std::io::Error>() {
+            Some(io) => Some(io.kind()),
+            None => e
+                .downcast_ref::<serde_json::Error>()
+                .and_then(serde_json::Error::io_error_kind),
+        };
+        kind == Some(std::io::ErrorKind::BrokenPipe)
+    })
+}

@@ -1,0 +1,388 @@
+//! Runs the real `regroup` binary: the built-in scenarios, and every kind of bad input, which
+//! must exit with code 2 and a message naming the file, the key and the reason.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn regroup(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_regroup"))
+        .args(args)
+        .output()
+        .expect("the regroup binary runs")
+}
+
+fn stdout(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
+
+fn stderr(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+/// A scenario file with `contents` in a fresh temporary folder; the folder lives as long as the
+/// returned guard.
+fn write_scenario(file_name: &str, contents: &str) -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().expect("a temporary folder");
+    let path = dir.path().join(file_name);
+    std::fs::write(&path, contents).expect("the scenario file is written");
+    (dir, path)
+}
+
+/// Runs `regroup show FILE` on `contents` and checks it is rejected as bad input: exit code 2,
+/// nothing on stdout, and a message on stderr naming the file and each of `needles`.
+fn assert_rejected(file_name: &str, contents: &str, needles: &[&str]) {
+    let (_dir, path) = write_scenario(file_name, contents);
+    let output = regroup(&["show", path.to_str().unwrap()]);
+    let message = stderr(&output);
+    assert_eq!(output.status.code(), Some(2), "{file_name}: {message}");
+    assert!(stdout(&output).is_empty(), "no result on stdout");
+    assert!(
+        message.contains(path.to_str().unwrap()),
+        "the message names the file: {message}"
+    );
+    for needle in needles {
+        assert!(
+            message.contains(needle),
+            "{needle:?} missing from: {message}"
+        );
+    }
+    assert!(!message.contains("panicked"), "{message}");
+}
+
+const FIVE_SLOTS: &str = "[formation]\nslots = [[0, 0], [2, -2], [2, 2], [4, -4], [4, 4]]\n";
+
+fn with_five(rest: &str) -> String {
+    format!("{FIVE_SLOTS}{rest}")
+}
+
+#[test]
+fn scenarios_lists_the_twelve_paper_cases() {
+    let output = regroup(&["scenarios"]);
+    assert!(output.status.success());
+    let text = stdout(&output);
+    let names: Vec<&str> = text
+        .lines()
+        .skip(1)
+        .filter_map(|l| l.split_whitespace().next())
+        .collect();
+    let expected: Vec<String> = (1..=6)
+        .flat_map(|s| (1..=2).map(move |c| format!("paper-s{s}-c{c}")))
+        .collect();
+    assert_eq!(names, expected);
+
+    let output = regroup(&["scenarios", "--json"]);
+    let json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(json.as_array().unwrap().len(), 12);
+    assert_eq!(json[11]["drones"], 12);
+}
+
+#[test]
+fn show_paper_s5_c2_json_has_the_corrected_failure_set() {
+    let output = regroup(&["show", "paper-s5-c2", "--json"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(json["failed"], serde_json::json!([1, 2, 3, 7, 8]));
+    assert_eq!(json["survivors"], serde_json::json!([4, 5, 6, 9]));
+    assert_eq!(json["slots_to_fill"], serde_json::json!([1, 2, 3, 4]));
+    assert_eq!(json["slots"].as_array().unwrap().len(), 9);
+    assert_eq!(
+        json["slots"][8]["position"],
+        serde_json::json!([8.0, 0.0, 10.0])
+    );
+}
+
+#[test]
+fn show_text_names_failed_and_surviving_drones() {
+    let output = regroup(&["show", "paper-s1-c1"]);
+    assert!(output.status.success());
+    let text = stdout(&output);
+    assert!(text.contains("failed drones:    1, 5"), "{text}");
+    assert!(text.contains("surviving drones: 2, 3, 4"), "{text}");
+    assert!(text.contains("slots to fill:    1-3"), "{text}");
+}
+
+#[test]
+fn a_file_of_ones_own_in_toml_and_json() {
+    let (_d, toml) = write_scenario(
+        "mine.toml",
+        "[formation]\nslots = [[0, 0], [3, 0, 12]]\n[failure]\nfailed = [2]\n",
+    );
+    let output = regroup(&["show", toml.to_str().unwrap(), "--json"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(json["name"], "mine", "the name defaults to the file stem");
+    assert_eq!(
+        json["slots"][1]["position"],
+        serde_json::json!([3.0, 0.0, 12.0])
+    );
+
+    let (_d, json_path) = write_scenario(
+        "mine.json",
+        r#"{"formation": {"slots": [[0, 0], [3, 0]]}, "failure": {"failed": []}}"#,
+    );
+    let output = regroup(&["show", json_path.to_str().unwrap(), "--json"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(json["survivors"], serde_json::json!([1, 2]));
+}
+
+#[test]
+fn one_survivor_is_valid() {
+    let (_d, path) = write_scenario("one.toml", &with_five("[failure]\nfailed = [1, 2, 3, 5]\n"));
+    let output = regroup(&["show", path.to_str().unwrap(), "--json"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(json["survivors"], serde_json::json!([4]));
+    assert_eq!(json["slots_to_fill"], serde_json::json!([1]));
+}
+
+#[test]
+fn zero_failures_is_valid() {
+    let (_d, path) = write_scenario("none.toml", FIVE_SLOTS);
+    let output = regroup(&["show", path.to_str().unwrap(), "--json"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(json["failed"], serde_json::json!([]));
+    assert_eq!(json["slots_to_fill"].as_array().unwrap().len(), 5);
+}
+
+#[test]
+fn missing_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("absent.toml");
+    let output = regroup(&["show", path.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(2));
+    let message = stderr(&output);
+    assert!(message.contains(path.to_str().unwrap()), "{message}");
+    assert!(message.contains("cannot read"), "{message}");
+}
+
+#[test]
+fn unknown_name() {
+    let output = regroup(&["show", "paper-s9-c9"]);
+    assert_eq!(output.status.code(), Some(2));
+    let message = stderr(&output);
+    assert!(
+        message.contains("paper-s9-c9") && message.contains("paper-s1-c1"),
+        "{message}"
+    );
+}
+
+#[test]
+fn unknown_extension() {
+    assert_rejected(
+        "swarm.yaml",
+        FIVE_SLOTS,
+        &["unknown file extension", ".toml or .json"],
+    );
+}
+
+#[test]
+fn toml_syntax_error_gives_the_line() {
+    assert_rejected(
+        "broken.toml",
+        "name = \"x\"\n[formation]\nslots = [[0, 0], [1, 1]\n",
+        &[":3:"],
+    );
+}
+
+#[test]
+fn json_syntax_error_gives_the_line() {
+    assert_rejected(
+        "broken.json",
+        "{\n  \"formation\": {\n    \"slots\": [[0, 0]\n",
+        &[":4:"],
+    );
+}
+
+#[test]
+fn unknown_key() {
+    assert_rejected(
+        "extra.toml",
+        &with_five("[safety]\ndrone_radius = 0.5\nmargin = 2\n"),
+        &["safety.margin", "unknown field", ":5:1:"],
+    );
+}
+
+#[test]
+fn wrong_type() {
+    assert_rejected(
+        "typed.toml",
+        "[formation]\nslots = [[0, \"north\"]]\n",
+        &["formation.slots[0][1]", "invalid type"],
+    );
+}
+
+#[test]
+fn slots_empty() {
+    assert_rejected(
+        "empty.toml",
+        "[formation]\nslots = []\n",
+        &["formation.slots", "empty"],
+    );
+}
+
+#[test]
+fn slot_with_one_coordinate() {
+    assert_rejected(
+        "one.toml",
+        "[formation]\nslots = [[0, 0], [2, 2], [4, 4], [7]]\n",
+        &["formation.slots[3]", "1 coordinate"],
+    );
+}
+
+#[test]
+fn slot_with_four_coordinates() {
+    assert_rejected(
+        "four.toml",
+        "[formation]\nslots = [[0, 0], [2, 2, 10, 1]]\n",
+        &["formation.slots[1]", "4 coordinates"],
+    );
+}
+
+#[test]
+fn nan_coordinate() {
+    assert_rejected(
+        "nan.toml",
+        "[formation]\nslots = [[0, 0], [nan, 2]]\n",
+        &["formation.slots[1][0]", "finite"],
+    );
+}
+
+#[test]
+fn infinite_coordinate() {
+    assert_rejected(
+        "inf.toml",
+        "[formation]\nslots = [[0, 0], [2, -inf]]\n",
+        &["formation.slots[1][1]", "finite"],
+    );
+}
+
+#[test]
+fn out_of_range_json_number() {
+    assert_rejected(
+        "huge.json",
+        r#"{"formation": {"slots": [[0, 0], [1e999, 0]]}}"#,
+        &["formation.slots[1][0]", "out of range"],
+    );
+}
+
+#[test]
+fn infinite_position() {
+    assert_rejected(
+        "pos.toml",
+        "[formation]\nslots = [[0, 0], [4, 0]]\n[failure]\npositions = [[0, 0], [inf, 0]]\n",
+        &["failure.positions[1][0]", "finite"],
+    );
+}
+
+#[test]
+fn slots_closer_than_twice_the_radius() {
+    assert_rejected(
+        "close.toml",
+        "[formation]\nslots = [[0, 0], [4, 0], [0.6, 0.6]]\n[safety]\ndrone_radius = 0.5\n",
+        &[
+            "formation.slots[2]",
+            "slot 3 is 0.8485 m from slot 1",
+            "2 r_d = 1 m",
+        ],
+    );
+}
+
+#[test]
+fn failed_number_zero() {
+    assert_rejected(
+        "zero.toml",
+        &with_five("[failure]\nfailed = [0]\n"),
+        &["failure.failed[0]", "no drone 0", "1 to 5"],
+    );
+}
+
+#[test]
+fn failed_number_beyond_the_slots() {
+    assert_rejected(
+        "six.toml",
+        &with_five("[failure]\nfailed = [1, 6]\n"),
+        &["failure.failed[1]", "no drone 6", "1 to 5"],
+    );
+}
+
+#[test]
+fn failed_number_repeated() {
+    assert_rejected(
+        "twice.toml",
+        &with_five("[failure]\nfailed = [2, 4, 2]\n"),
+        &["failure.failed[2]", "drone 2 is listed twice"],
+    );
+}
+
+#[test]
+fn every_drone_failed() {
+    assert_rejected(
+        "all.toml",
+        &with_five("[failure]\nfailed = [5, 4, 3, 2, 1]\n"),
+        &["failure.failed", "all 5 drones have failed"],
+    );
+}
+
+#[test]
+fn positions_of_the_wrong_length() {
+    assert_rejected(
+        "short.toml",
+        &with_five("[failure]\nfailed = [1]\npositions = [[2, -2], [2, 2], [4, -4], [4, 4]]\n"),
+        &["failure.positions", "has 4 entries", "all 5"],
+    );
+}
+
+#[test]
+fn negative_drone_radius() {
+    assert_rejected(
+        "negative.toml",
+        &with_five("[safety]\ndrone_radius = -0.5\n"),
+        &["safety.drone_radius", "positive", "-0.5"],
+    );
+}
+
+#[test]
+fn zero_drone_radius() {
+    assert_rejected(
+        "zero-radius.json",
+        r#"{"formation": {"slots": [[0, 0]]}, "safety": {"drone_radius": 0}}"#,
+        &["safety.drone_radius", "positive"],
+    );
+}
+
+#[test]
+fn bad_arguments_exit_2() {
+    let output = regroup(&["show"]);
+    assert_eq!(output.status.code(), Some(2));
+    let output = regroup(&["no-such-command"]);
+    assert_eq!(output.status.code(), Some(2));
+}
+
+#[test]
+fn help_and_version() {
+    let output = regroup(&["--version"]);
+    assert!(output.status.success());
+    assert!(stdout(&output).starts_with("regroup "));
+    for command in ["scenarios", "show"] {
+        let output = regroup(&[command, "--help"]);
+        assert!(output.status.success());
+        assert!(
+            stdout(&output).contains("Example"),
+            "{command} --help has an example"
+        );
+    }
+}
+
+#[test]
+fn builtins_work_from_any_directory() {
+    let dir = tempfile::tempdir().unwrap();
+    let output = Command::new(env!("CARGO_BIN_EXE_regroup"))
+        .args(["show", "paper-s6-c2", "--json"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(Path::new(env!("CARGO_BIN_EXE_regroup")).is_absolute());
+}

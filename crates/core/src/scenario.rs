@@ -1,0 +1,427 @@
+//! Formations and scenarios, validated.
+//!
+//! Indices are 0-based in the API (drone `d` hovered at slot `d`); everything a user sees numbers
+//! drones and slots from 1, as the paper does. [`number`] converts.
+
+use std::collections::BTreeSet;
+
+use crate::error::ScenarioError;
+use crate::geometry::{Point, find_close_pair};
+use crate::spec::ScenarioSpec;
+
+/// The 1-based number a user sees for the 0-based index `index` of a drone or slot.
+pub fn number(index: usize) -> usize {
+    index + 1
+}
+
+/// An ordered set of slots: slot k is where drone k hovers before any failure.
+///
+/// Invariants, checked when it is built: at least one slot, every coordinate finite.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Formation {
+    slots: Vec<Point>,
+}
+
+impl Formation {
+    /// The slot positions in metres, in slot order.
+    pub fn slots(&self) -> &[Point] {
+        &self.slots
+    }
+
+    /// The number of slots, which is the number of drones before any failure.
+    pub fn len(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// Always false: a formation has at least one slot.
+    pub fn is_empty(&self) -> bool {
+        self.slots.is_empty()
+    }
+
+    /// Whether every slot has the same z (a planar formation, as all of the paper's are).
+    pub fn is_planar(&self) -> bool {
+        let z0 = self.slots[0].z;
+        self.slots.iter().all(|s| (s.z - z0).abs() <= 1e-12)
+    }
+}
+
+/// A formation, the drones that failed in it, where the survivors are now, and the safety radius.
+///
+/// The survivors are to take slots of the formation again; the paper's policy fills slots 1..N
+/// with the N survivors, so [`Scenario::slots_to_fill`] is N. Built only by
+/// [`Scenario::from_spec`], which checks everything a planner relies on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    name: String,
+    description: Option<String>,
+    formation: Formation,
+    /// 0-based, ascending.
+    failed: Vec<usize>,
+    /// Current position of every drone, failed ones included, by drone index.
+    positions: Vec<Point>,
+    drone_radius: f64,
+}
+
+impl Scenario {
+    /// Validates a parsed scenario file.
+    ///
+    /// `origin` names the source in errors (a path, or `built-in scenario NAME`); `default_name`
+    /// is used when the file gives no `name` (the file stem).
+    pub fn from_spec(
+        spec: ScenarioSpec,
+        origin: &str,
+        default_name: &str,
+    ) -> Result<Scenario, ScenarioError> {
+        let invalid = |key: String, reason: String| ScenarioError::Invalid {
+            origin: origin.to_owned(),
+            key,
+            reason,
+        };
+        let altitude = spec.formation.altitude;
+        if !altitude.is_finite() {
+            return Err(invalid(
+                "formation.altitude".into(),
+                format!("must be a finite number, not {altitude}"),
+            ));
+        }
+        let drone_radius = spec.safety.drone_radius;
+        if !(drone_radius.is_finite() && drone_radius > 0.0) {
+            return Err(invalid(
+                "safety.drone_radius".into(),
+                format!("must be a positive number of metres, not {drone_radius}"),
+            ));
+        }
+        let separation = 2.0 * drone_radius;
+
+        if spec.formation.slots.is_empty() {
+            return Err(invalid(
+                "formation.slots".into(),
+                "is empty: a formation needs at least one slot".into(),
+            ));
+        }
+        let slots = spec
+            .formation
+            .slots
+            .iter()
+            .enumerate()
+            .map(|(i, xyz)| to_point(xyz, altitude, &format!("formation.slots[{i}]")))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|(key, reason)| invalid(key, reason))?;
+        if let Some(pair) = find_close_pair(&slots, separation) {
+            return Err(invalid(
+                format!("formation.slots[{}]", pair.second),
+                format!(
+                    "slot {} is {:.4} m from slot {}; slots must be more than 2 r_d = {} m apart \
+                     (safety.drone_radius = {})",
+                    number(pair.second),
+                    pair.distance,
+                    number(pair.first),
+                    separation,
+                    drone_radius
+                ),
+            ));
+        }
+        let drones = slots.len();
+
+        let mut failed = BTreeSet::new();
+        for (i, &drone) in spec.failure.failed.iter().enumerate() {
+            let key = format!("failure.failed[{i}]");
+            let Some(index) = usize::try_from(drone)
+                .ok()
+                .filter(|&d| (1..=drones).contains(&d))
+                .map(|d| d - 1)
+            else {
+                return Err(invalid(
+                    key,
+                    format!("there is no drone {drone}: drones are numbered 1 to {drones}"),
+                ));
+            };
+            if !failed.insert(index) {
+                return Err(invalid(key, format!("drone {drone} is listed twice")));
+            }
+        }
+        if failed.len() == drones {
+            return Err(invalid(
+                "failure.failed".into(),
+                format!("all {drones} drones have failed: at least one must survive"),
+            ));
+        }
+
+        let positions = match &spec.failure.positions {
+            None => slots.clone(),
+            Some(given) => {
+                if given.len() != drones {
+                    return Err(invalid(
+                        "failure.positions".into(),
+                        format!(
+                            "has {} entries, but it must give the current position of all {drones} \
+                             drones (failed ones included), in slot order",
+                            given.len()
+                        ),
+                    ));
+                }
+                let positions = given
+                    .iter()
+                    .enumerate()
+                    .map(|(i, xyz)| to_point(xyz, altitude, &format!("failure.positions[{i}]")))
+                    .collect::<Result<Vec<_>, _>>()
+                    .map_err(|(key, reason)| invalid(key, reason))?;
+                let survivors: Vec<usize> = (0..drones).filter(|d| !failed.contains(d)).collect();
+                let at: Vec<Point> = survivors.iter().map(|&d| positions[d]).collect();
+                if let Some(pair) = find_close_pair(&at, separation) {
+                    let (first, second) = (survivors[pair.first], survivors[pair.second]);
+                    return Err(invalid(
+                        format!("failure.positions[{second}]"),
+                        format!(
+                            "surviving drone {} is {:.4} m from surviving drone {}; they must be \
+                             more than 2 r_d = {} m apart",
+                            number(second),
+                            pair.distance,
+                            number(first),
+                            separation
+                        ),
+                    ));
+                }
+                positions
+            }
+        };
+
+        Ok(Scenario {
+            name: spec.name.unwrap_or_else(|| default_name.to_owned()),
+            description: spec.description,
+            formation: Formation { slots },
+            failed: failed.into_iter().collect(),
+            positions,
+            drone_radius,
+        })
+    }
+
+    /// The scenario's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The scenario's description, if it has one.
+    pub fn description(&self) -> Option<&str> {
+        self.description.as_deref()
+    }
+
+    /// The formation to restore.
+    pub fn formation(&self) -> &Formation {
+        &self.formation
+    }
+
+    /// The number of drones before the failure (the number of slots).
+    pub fn drone_count(&self) -> usize {
+        self.formation.len()
+    }
+
+    /// The failed drones, 0-based, ascending.
+    pub fn failed(&self) -> &[usize] {
+        &self.failed
+    }
+
+    /// Whether drone `drone` (0-based) has failed.
+    pub fn is_failed(&self, drone: usize) -> bool {
+        self.failed.binary_search(&drone).is_ok()
+    }
+
+    /// The surviving drones, 0-based, ascending.
+    pub fn survivors(&self) -> Vec<usize> {
+        (0..self.drone_count())
+            .filter(|&d| !self.is_failed(d))
+            .collect()
+    }
+
+    /// The number of surviving drones.
+    pub fn survivor_count(&self) -> usize {
+        self.drone_count() - self.failed.len()
+    }
+
+    /// How many slots the survivors fill: one each, N in all.
+    pub fn slots_to_fill(&self) -> usize {
+        self.survivor_count()
+    }
+
+    /// The current position of every drone in metres, by drone index (failed drones where they
+    /// were when they failed).
+    pub fn positions(&self) -> &[Point] {
+        &self.positions
+    }
+
+    /// r_d in metres.
+    pub fn drone_radius(&self) -> f64 {
+        self.drone_radius
+    }
+
+    /// 2 r_d in metres: the distance two drones must stay above (the paper's Tables 3-5).
+    pub fn min_separation(&self) -> f64 {
+        2.0 * self.drone_radius
+    }
+}
+
+/// `[x, y]` or `[x, y, z]` to a point, or the key and reason it is not acceptable.
+fn to_point(xyz: &[f64], altitude: f64, key: &str) -> Result<Point, (String, String)> {
+    if !(2..=3).contains(&xyz.len()) {
+        return Err((
+            key.to_owned(),
+            format!(
+                "has {} coordinate{}, but a point is [x, y] or [x, y, z] in metres",
+                xyz.len(),
+                if xyz.len() == 1 { "" } else { "s" }
+            ),
+        ));
+    }
+    if let Some((j, value)) = xyz.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err((
+            format!("{key}[{j}]"),
+            format!("must be a finite number, not {value}"),
+        ));
+    }
+    Ok(Point::new(
+        xyz[0],
+        xyz[1],
+        xyz.get(2).copied().unwrap_or(altitude),
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spec::Format;
+
+    fn scenario(toml: &str) -> Result<Scenario, ScenarioError> {
+        let spec = ScenarioSpec::parse(toml, Format::Toml, "t.toml")?;
+        Scenario::from_spec(spec, "t.toml", "t")
+    }
+
+    fn key_of(toml: &str) -> String {
+        scenario(toml).unwrap_err().key().unwrap_or("").to_owned()
+    }
+
+    const FIVE: &str = "[formation]\nslots = [[0, 0], [2, -2], [2, 2], [4, -4], [4, 4]]\n";
+
+    #[test]
+    fn defaults_put_drones_on_their_slots() {
+        let s = scenario(&format!("{FIVE}[failure]\nfailed = [5, 1]\n")).unwrap();
+        assert_eq!(s.name(), "t");
+        assert_eq!(s.failed(), &[0, 4]);
+        assert_eq!(s.survivors(), vec![1, 2, 3]);
+        assert_eq!(s.slots_to_fill(), 3);
+        assert_eq!(s.positions(), s.formation().slots());
+        assert_eq!(s.formation().slots()[1], Point::new(2.0, -2.0, 10.0));
+        assert!(s.formation().is_planar());
+        assert!((s.min_separation() - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn one_survivor_and_no_failures_are_valid() {
+        let s = scenario("[formation]\nslots = [[0, 0]]\n").unwrap();
+        assert_eq!((s.drone_count(), s.survivor_count()), (1, 1));
+        let s = scenario(&format!("{FIVE}[failure]\nfailed = [1, 2, 3, 4]\n")).unwrap();
+        assert_eq!(s.survivors(), vec![4]);
+    }
+
+    #[test]
+    fn positions_and_3d_slots() {
+        let s = scenario(
+            "[formation]\nslots = [[0, 0, 5], [3, 0]]\naltitude = 7\n\
+             [failure]\npositions = [[0.5, 0], [3, 0, 8]]\n",
+        )
+        .unwrap();
+        assert_eq!(s.formation().slots()[1], Point::new(3.0, 0.0, 7.0));
+        assert_eq!(s.positions()[0], Point::new(0.5, 0.0, 7.0));
+        assert!(!s.formation().is_planar());
+    }
+
+    #[test]
+    fn each_invalid_value_names_its_key() {
+        assert_eq!(key_of("[formation]\nslots = []\n"), "formation.slots");
+        assert_eq!(
+            key_of("[formation]\nslots = [[0, 0], [1]]\n"),
+            "formation.slots[1]"
+        );
+        assert_eq!(
+            key_of("[formation]\nslots = [[0, 0], [5, 5, 5, 5]]\n"),
+            "formation.slots[1]"
+        );
+        assert_eq!(
+            key_of("[formation]\nslots = [[0, nan]]\n"),
+            "formation.slots[0][1]"
+        );
+        assert_eq!(
+            key_of("[formation]\nslots = [[0, 0], [-inf, 0]]\n"),
+            "formation.slots[1][0]"
+        );
+        assert_eq!(
+            key_of("[formation]\nslots = [[0, 0], [5, 5], [0.9, 0]]\n"),
+            "formation.slots[2]"
+        );
+        assert_eq!(
+            key_of("[formation]\nslots = [[0, 0]]\naltitude = nan\n"),
+            "formation.altitude"
+        );
+        assert_eq!(
+            key_of(&format!("{FIVE}[failure]\nfailed = [0]\n")),
+            "failure.failed[0]"
+        );
+        assert_eq!(
+            key_of(&format!("{FIVE}[failure]\nfailed = [2, 6]\n")),
+            "failure.failed[1]"
+        );
+        assert_eq!(
+            key_of(&format!("{FIVE}[failure]\nfailed = [-3]\n")),
+            "failure.failed[0]"
+        );
+        assert_eq!(
+            key_of(&format!("{FIVE}[failure]\nfailed = [2, 3, 2]\n")),
+            "failure.failed[2]"
+        );
+        assert_eq!(
+            key_of(&format!("{FIVE}[failure]\nfailed = [1, 2, 3, 4, 5]\n")),
+            "failure.failed"
+        );
+        assert_eq!(
+            key_of(&format!("{FIVE}[failure]\npositions = [[0, 0]]\n")),
+            "failure.positions"
+        );
+        assert_eq!(
+            key_of(&format!("{FIVE}[safety]\ndrone_radius = 0\n")),
+            "safety.drone_radius"
+        );
+        assert_eq!(
+            key_of(&format!("{FIVE}[safety]\ndrone_radius = -1\n")),
+            "safety.drone_radius"
+        );
+    }
+
+    #[test]
+    fn slot_spacing_is_against_twice_the_radius() {
+        // 2.5 m apart: fine at r_d = 1, too close at r_d = 1.25 (exactly 2 r_d) and beyond.
+        let two = "[formation]\nslots = [[0, 0], [2.5, 0]]\n";
+        assert!(scenario(&format!("{two}[safety]\ndrone_radius = 1.0\n")).is_ok());
+        let e = scenario(&format!("{two}[safety]\ndrone_radius = 1.25\n")).unwrap_err();
+        assert!(
+            e.to_string().contains("slot 2 is 2.5000 m from slot 1"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn failed_drones_may_overlap_but_survivors_may_not() {
+        let base = "[formation]\nslots = [[0, 0], [4, 0], [8, 0]]\n";
+        // Drone 1 (failed) sits on drone 2's position: fine.
+        assert!(
+            scenario(&format!(
+                "{base}[failure]\nfailed = [1]\npositions = [[4, 0], [4, 0.2], [8, 0]]\n"
+            ))
+            .is_ok()
+        );
+        // Survivors 2 and 3 0.5 m apart: rejected, naming drone 3's entry.
+        let e = scenario(&format!(
+            "{base}[failure]\nfailed = [1]\npositions = [[0, 0], [4, 0], [4.5, 0]]\n"
+        ))
+        .unwrap_err();
+        assert_eq!(e.key(), Some("failure.positions[2]"));
+    }
+}
