@@ -15,7 +15,9 @@ const EXAMPLES: &str = "\
 Examples:
   regroup scenarios                 list the paper's twelve built-in cases
   regroup show paper-s5-c2          a built-in case: formation, failed and surviving drones
-  regroup show my-swarm.toml --json a scenario file of your own, as JSON";
+  regroup show my-swarm.toml --json a scenario file of your own, as JSON
+  regroup plan paper-s1-c2 --planner doa   the paper's distance-optimal plan
+  regroup plan --list               the six planners";
 
 const EXIT_CODES: &str = "\
 Exit codes: 0 success, 2 bad input (unreadable or invalid scenario, bad arguments),
@@ -40,7 +42,24 @@ enum Command {
                       SCENARIO is a built-in name (see `regroup scenarios`) or a .toml or .json file."
     )]
     Show(cmd::show::Args),
+    /// Decide which surviving drone takes which slot, with one of six planners.
+    #[command(after_help = "Examples:\n  regroup plan paper-s1-c2 --planner doa\n  \
+                      regroup plan paper-s6-c2 --planner min-max --fill best --json\n  \
+                      regroup plan paper-s3-c2 --planner tps --lambda 1000\n  regroup plan --list")]
+    Plan(cmd::plan::Args),
 }
+
+/// A request the user can fix: reported like bad input, with exit code 2.
+#[derive(Debug)]
+pub struct UsageError(pub String);
+
+impl std::fmt::Display for UsageError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for UsageError {}
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -59,12 +78,19 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Scenarios(args) => cmd::scenarios::run(&args),
         Command::Show(args) => cmd::show::run(&args),
+        Command::Plan(args) => cmd::plan::run(&args),
     }
 }
 
 /// 2 for errors in what the user gave us, 1 for everything else.
 fn exit_code_for(error: &anyhow::Error) -> ExitCode {
-    if error.chain().any(|e| e.is::<regroup_core::ScenarioError>()) {
+    let is_input = |e: &(dyn std::error::Error + 'static)| {
+        e.is::<regroup_core::ScenarioError>()
+            || e.is::<UsageError>()
+            || e.downcast_ref::<regroup_plan::PlanError>()
+                .is_some_and(regroup_plan::PlanError::is_input_error)
+    };
+    if error.chain().any(is_input) {
         ExitCode::from(2)
     } else {
         ExitCode::from(1)

@@ -386,3 +386,79 @@ fn builtins_work_from_any_directory() {
     assert!(output.status.success(), "{}", stderr(&output));
     assert!(Path::new(env!("CARGO_BIN_EXE_regroup")).is_absolute());
 }
+
+#[test]
+fn plan_json_has_the_documented_fields() {
+    let output = regroup(&["plan", "paper-s1-c2", "--planner", "doa", "--json"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    for key in [
+        "planner",
+        "scenario",
+        "valid",
+        "assignment",
+        "moves",
+        "total_distance",
+        "max_distance",
+        "sum_squared_distance",
+        "planning_time_s",
+    ] {
+        assert!(json.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(json["planner"], "doa");
+    assert_eq!(json["valid"], true);
+    // Every survivor (1, 3, 4, 5) is in the assignment, 1-based; the paper's DOA moves drone 5
+    // to slot 2, D_T = 2 sqrt 10 = 6.3246 m (Table 6).
+    assert_eq!(json["assignment"].as_array().unwrap().len(), 4);
+    assert_eq!(json["moves"][0]["drone"], 5);
+    assert_eq!(json["moves"][0]["slot"], 2);
+    let d_t = json["total_distance"].as_f64().unwrap();
+    assert!((d_t - 2.0 * 10.0_f64.sqrt()).abs() < 1e-12);
+}
+
+#[test]
+fn plan_list_names_all_six_planners() {
+    let output = regroup(&["plan", "--list"]);
+    assert!(output.status.success());
+    let text = stdout(&output);
+    for name in ["tps", "doa", "toa", "min-total", "min-max", "capt"] {
+        assert!(text.lines().any(|l| l.starts_with(name)), "{name}");
+    }
+}
+
+#[test]
+fn plan_refusals_exit_2() {
+    for args in [
+        &["plan", "paper-s1-c1", "--planner", "doa", "--fill", "best"][..],
+        &["plan", "paper-s1-c1", "--planner", "capt", "--lambda", "1"],
+        &["plan", "paper-s1-c1", "--planner", "nope"],
+        &["plan", "paper-s1-c1", "--planner", "tps", "--lambda", "-1"],
+        &["plan", "paper-s6-c2", "--planner", "doa", "--budget", "2"],
+    ] {
+        let output = regroup(args);
+        assert_eq!(
+            output.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            stderr(&output)
+        );
+        assert!(!stderr(&output).contains("panicked"));
+    }
+}
+
+#[test]
+fn an_invalid_tps_plan_is_reported_not_repaired() {
+    let output = regroup(&[
+        "plan",
+        "paper-s3-c2",
+        "--planner",
+        "tps",
+        "--lambda",
+        "1000",
+        "--json",
+    ]);
+    assert!(output.status.success());
+    let json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(json["valid"], false);
+    assert!(stderr(&output).contains("not valid"));
+}

@@ -169,6 +169,28 @@ pub fn find_close_pair(points: &[Point], threshold: f64) -> Option<ClosePair> {
     None
 }
 
+/// The smallest distance in metres between two of `points`, or `None` for fewer than two.
+///
+/// A sweep along x: points sorted by x, each compared only with those after it whose x lies
+/// within the best distance so far. O(n log n) for well-spread points.
+pub fn min_pair_distance(points: &[Point]) -> Option<f64> {
+    if points.len() < 2 {
+        return None;
+    }
+    let mut order: Vec<usize> = (0..points.len()).collect();
+    order.sort_by(|&a, &b| points[a].x.total_cmp(&points[b].x));
+    let mut best = f64::INFINITY;
+    for (k, &i) in order.iter().enumerate() {
+        for &j in &order[k + 1..] {
+            if points[j].x - points[i].x >= best {
+                break;
+            }
+            best = best.min((points[j] - points[i]).norm());
+        }
+    }
+    Some(best)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -408,6 +430,21 @@ mod tests {
                     "seed {seed}, threshold {threshold}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn min_pair_distance_matches_brute_force() {
+        assert_eq!(min_pair_distance(&[p(1.0, 2.0, 3.0)]), None);
+        for seed in 0..100_u64 {
+            let points = scatter(2 + seed as usize % 50, 30.0, seed + 1000);
+            let mut expected = f64::INFINITY;
+            for i in 0..points.len() {
+                for j in 0..i {
+                    expected = expected.min((points[i] - points[j]).norm());
+                }
+            }
+            assert_eq!(min_pair_distance(&points), Some(expected), "seed {seed}");
         }
     }
 

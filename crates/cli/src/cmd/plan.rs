@@ -1,0 +1,303 @@
+//! `regroup plan`: which survivor takes which slot, by a chosen planner.
+
+use std::process::ExitCode;
+use std::time::Instant;
+
+use regroup_core::{Point, number};
+use regroup_plan::{ChainSearch, FillPolicy, Plan, Planner, PlannerChoice, PlannerKind, Tps};
+use serde::Serialize;
+
+use super::{print_json, print_text};
+use crate::UsageError;
+use crate::table::Table;
+
+/// The fill policy, as a command-line value.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum Fill {
+    /// The N survivors take slots 1..N (the paper).
+    First,
+    /// The N survivors take whichever N slots are best for the planner's objective.
+    Best,
+}
+
+impl From<Fill> for FillPolicy {
+    fn from(fill: Fill) -> Self {
+        match fill {
+            Fill::First => FillPolicy::First,
+            Fill::Best => FillPolicy::Best,
+        }
+    }
+}
+
+fn parse_planner(name: &str) -> Result<PlannerKind, String> {
+    PlannerKind::from_name(name).ok_or_else(|| {
+        let names: Vec<&str> = PlannerKind::ALL.iter().map(|k| k.name()).collect();
+        format!(
+            "unknown planner {name:?}; the planners are {}",
+            names.join(", ")
+        )
+    })
+}
+
+/// Arguments of `regroup plan`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// A built-in scenario name (`regroup scenarios` lists them) or a .toml or .json file.
+    #[arg(value_name = "SCENARIO", required_unless_present = "list")]
+    scenario: Option<String>,
+    /// The planner: tps, doa, toa, min-total, min-max or capt (`--list` describes them).
+    #[arg(long, short, default_value = "capt", value_parser = parse_planner)]
+    planner: PlannerKind,
+    /// Which slots to fill: `first` (slots 1..N, the paper) or `best` (exact planners only).
+    #[arg(long, value_enum, default_value = "first")]
+    fill: Fill,
+    /// TPS regularisation lambda (>= 0; tps only).
+    #[arg(long)]
+    lambda: Option<f64>,
+    /// Line-of-sight clearance in metres for doa and toa.
+    #[arg(long, value_name = "METRES")]
+    los_clearance: Option<f64>,
+    /// Search budget (explored nodes) for doa and toa.
+    #[arg(long, value_name = "NODES")]
+    budget: Option<u64>,
+    /// Print JSON on stdout instead of text.
+    #[arg(long)]
+    json: bool,
+    /// List the planners with one line each, and exit.
+    #[arg(long)]
+    list: bool,
+}
+
+/// The planner `args` ask for, with their parameters; parameters for another planner are a
+/// usage error rather than silently ignored.
+fn choose(args: &Args) -> Result<PlannerChoice, UsageError> {
+    let misplaced = |flag: &str, owner: &str| {
+        UsageError(format!(
+            "{flag} applies to {owner} only, not to --planner {}",
+            args.planner
+        ))
+    };
+    let chain = |base: ChainSearch| ChainSearch {
+        los_clearance: args.los_clearance.unwrap_or(base.los_clearance),
+        budget: args.budget.unwrap_or(base.budget),
+        ..base
+    };
+    let kind = args.planner;
+    if args.lambda.is_some() && kind != PlannerKind::Tps {
+        return Err(misplaced("--lambda", "tps"));
+    }
+    if !matches!(kind, PlannerKind::Doa | PlannerKind::Toa) {
+        if args.los_clearance.is_some() {
+            return Err(misplaced("--los-clearance", "doa and toa"));
+        }
+        if args.budget.is_some() {
+            return Err(misplaced("--budget", "doa and toa"));
+        }
+    }
+    Ok(match kind {
+        PlannerKind::Tps => PlannerChoice::Tps(Tps::with_lambda(args.lambda.unwrap_or(0.0))),
+        PlannerKind::Doa => PlannerChoice::Doa(chain(ChainSearch::doa())),
+        PlannerKind::Toa => PlannerChoice::Toa(chain(ChainSearch::toa())),
+        other => other.with_defaults(),
+    })
+}
+
+/// Plans a scenario, or lists the planners.
+pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    if args.list {
+        let mut table = Table::new(&["planner", "what it does"]);
+        for kind in PlannerKind::ALL {
+            table.row(vec![kind.name().to_owned(), kind.summary().to_owned()]);
+        }
+        print_text(&table.render())?;
+        return Ok(ExitCode::SUCCESS);
+    }
+    let name = args.scenario.as_deref().unwrap_or_default();
+    let scenario = regroup_core::load(name)?;
+    let planner = choose(args)?;
+    let started = Instant::now();
+    let plan = planner.plan(&scenario, args.fill.into())?;
+    let seconds = started.elapsed().as_secs_f64();
+    if args.json {
+        print_json(&PlanJson::new(&plan, scenario.name(), seconds))?;
+    } else {
+        print_text(&to_text(&plan, scenario.name(), seconds))?;
+    }
+    if !plan.valid() {
+        eprintln!(
+            "regroup: warning: the {} plan is not valid: {}",
+            plan.planner,
+            plan.problems.join("; ")
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn xyz(p: &Point) -> [f64; 3] {
+    [p.x, p.y, p.z]
+}
+
+/// The JSON form of a plan: drones and slots 1-based, metres.
+#[derive(Serialize)]
+struct PlanJson<'a> {
+    planner: &'static str,
+    scenario: &'a str,
+    fill: &'static str,
+    parameters: std::collections::BTreeMap<&'static str, f64>,
+    valid: bool,
+    problems: &'a [String],
+    assignment: Vec<TargetJson>,
+    moves: Vec<MoveJson>,
+    total_distance: f64,
+    max_distance: f64,
+    sum_squared_distance: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    capt: Option<CaptJson>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    explored_nodes: Option<u64>,
+    planning_time_s: f64,
+}
+
+#[derive(Serialize)]
+struct TargetJson {
+    drone: usize,
+    slot: usize,
+}
+
+#[derive(Serialize)]
+struct MoveJson {
+    drone: usize,
+    from: [f64; 3],
+    slot: usize,
+    to: [f64; 3],
+    distance: f64,
+}
+
+#[derive(Serialize)]
+struct CaptJson {
+    delta: Option<f64>,
+    separation_bound: Option<f64>,
+    required: f64,
+    holds: bool,
+}
+
+impl<'a> PlanJson<'a> {
+    fn new(plan: &'a Plan, scenario: &'a str, seconds: f64) -> Self {
+        PlanJson {
+            planner: plan.planner,
+            scenario,
+            fill: plan.fill.name(),
+            parameters: plan.parameters.iter().copied().collect(),
+            valid: plan.valid(),
+            problems: &plan.problems,
+            assignment: plan
+                .assignment
+                .iter()
+                .map(|t| TargetJson {
+                    drone: number(t.drone),
+                    slot: number(t.slot),
+                })
+                .collect(),
+            moves: plan
+                .moves
+                .iter()
+                .map(|m| MoveJson {
+                    drone: number(m.drone),
+                    from: xyz(&m.from),
+                    slot: number(m.slot),
+                    to: xyz(&m.to),
+                    distance: m.distance,
+                })
+                .collect(),
+            total_distance: plan.total_distance,
+            max_distance: plan.max_distance,
+            sum_squared_distance: plan.sum_squared_distance,
+            capt: plan.capt.map(|c| CaptJson {
+                delta: c.delta,
+                separation_bound: c.separation_bound,
+                required: c.required,
+                holds: c.holds,
+            }),
+            explored_nodes: plan.explored_nodes,
+            planning_time_s: seconds,
+        }
+    }
+}
+
+fn to_text(plan: &Plan, scenario: &str, seconds: f64) -> String {
+    let parameters: Vec<String> = plan
+        .parameters
+        .iter()
+        .map(|(k, v)| format!("{k} = {v}"))
+        .collect();
+    let mut out = format!(
+        "{scenario}: planner {}{} , fill {}\n\n",
+        plan.planner,
+        if parameters.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", parameters.join(", "))
+        },
+        plan.fill.name()
+    )
+    .replace(" ,", ",");
+    if plan.moves.is_empty() {
+        out.push_str("no drone moves: every survivor is already on its slot\n");
+    } else {
+        let mut table = Table::new(&[
+            "drone",
+            "from x",
+            "from y",
+            "from z",
+            "slot",
+            "distance (m)",
+        ]);
+        for m in &plan.moves {
+            table.row(vec![
+                number(m.drone).to_string(),
+                format!("{:.3}", m.from.x),
+                format!("{:.3}", m.from.y),
+                format!("{:.3}", m.from.z),
+                number(m.slot).to_string(),
+                format!("{:.4}", m.distance),
+            ]);
+        }
+        out.push_str(&table.render());
+    }
+    let stays: Vec<String> = plan
+        .assignment
+        .iter()
+        .filter(|t| plan.moves.iter().all(|m| m.drone != t.drone))
+        .map(|t| number(t.drone).to_string())
+        .collect();
+    if !stays.is_empty() && !plan.moves.is_empty() {
+        out.push_str(&format!("staying on their slots: {}\n", stays.join(", ")));
+    }
+    out.push_str(&format!(
+        "\nD_T (total distance)  {:.4} m\nD_M (longest move)    {:.4} m\nsum of squares        {:.4} m^2\n",
+        plan.total_distance, plan.max_distance, plan.sum_squared_distance
+    ));
+    if let Some(c) = plan.capt {
+        out.push_str(&match c.separation_bound {
+            Some(bound) => format!(
+                "CAPT certificate      {}: with synchronized straight moves no two drones come \
+                 closer than Delta/sqrt2 = {bound:.4} m (2 r_d = {} m)\n",
+                if c.holds { "holds" } else { "does NOT hold" },
+                c.required
+            ),
+            None => "CAPT certificate      holds: a single drone cannot collide\n".to_owned(),
+        });
+    }
+    if let Some(n) = plan.explored_nodes {
+        out.push_str(&format!("search nodes          {n}\n"));
+    }
+    out.push_str(&format!(
+        "valid                 {}\nplanning time         {:.3} ms\n",
+        if plan.valid() { "yes" } else { "NO" },
+        seconds * 1e3
+    ));
+    for problem in &plan.problems {
+        out.push_str(&format!("  problem: {problem}\n"));
+    }
+    out
+}

@@ -1,0 +1,217 @@
+//! Maximum bipartite matching (Hopcroft-Karp) on a graph given by a predicate, and the
+//! bottleneck threshold search built on it.
+
+const NONE: usize = usize::MAX;
+
+/// The size of a maximum matching of `rows` rows to `columns` columns using only the pairs for
+/// which `allowed(row, column)` holds.
+///
+/// Hopcroft and Karp, SIAM J. Computing 2(4), 1973: breadth-first layering from the free rows,
+/// then vertex-disjoint augmenting paths along the layers, O(E sqrt(V)). Edges are asked for on
+/// the fly. The depth-first part keeps its own stack, so long paths cannot overflow the thread's.
+pub fn maximum_matching<F>(rows: usize, columns: usize, allowed: F) -> usize
+where
+    F: Fn(usize, usize) -> bool,
+{
+    let mut column_of = vec![NONE; rows];
+    let mut row_of = vec![NONE; columns];
+    let mut size = 0;
+
+    // A greedy start: most rows are matched before the first phase.
+    for (r, column) in column_of.iter_mut().enumerate() {
+        if let Some(c) = (0..columns).find(|&c| row_of[c] == NONE && allowed(r, c)) {
+            *column = c;
+            row_of[c] = r;
+            size += 1;
+        }
+    }
+
+    let mut layer = vec![usize::MAX; rows];
+    let mut next_column = vec![0usize; rows];
+    let mut queue = Vec::with_capacity(rows);
+    let mut stack: Vec<usize> = Vec::new();
+    let mut path_columns: Vec<usize> = Vec::new();
+    loop {
+        // Layering.
+        queue.clear();
+        for r in 0..rows {
+            if column_of[r] == NONE {
+                layer[r] = 0;
+                queue.push(r);
+            } else {
+                layer[r] = usize::MAX;
+            }
+        }
+        let mut reaches_free_column = false;
+        let mut head = 0;
+        while head < queue.len() {
+            let r = queue[head];
+            head += 1;
+            for (c, &owner) in row_of.iter().enumerate() {
+                if !allowed(r, c) {
+                    continue;
+                }
+                if owner == NONE {
+                    reaches_free_column = true;
+                } else if layer[owner] == usize::MAX {
+                    layer[owner] = layer[r] + 1;
+                    queue.push(owner);
+                }
+            }
+        }
+        if !reaches_free_column {
+            return size;
+        }
+
+        // Augmentation along the layers.
+        next_column.fill(0);
+        for root in 0..rows {
+            if column_of[root] != NONE {
+                continue;
+            }
+            stack.clear();
+            path_columns.clear();
+            stack.push(root);
+            'search: while let Some(&r) = stack.last() {
+                while next_column[r] < columns {
+                    let c = next_column[r];
+                    next_column[r] += 1;
+                    if !allowed(r, c) {
+                        continue;
+                    }
+                    let owner = row_of[c];
+                    if owner == NONE {
+                        path_columns.push(c);
+                        for (&row, &column) in stack.iter().zip(&path_columns) {
+                            column_of[row] = column;
+                            row_of[column] = row;
+                        }
+                        size += 1;
+                        break 'search;
+                    }
+                    if layer[owner] == layer[r] + 1 {
+                        path_columns.push(c);
+                        stack.push(owner);
+                        continue 'search;
+                    }
+                }
+                // Dead end: no augmenting path goes through r in this phase.
+                layer[r] = usize::MAX;
+                stack.pop();
+                path_columns.pop();
+            }
+        }
+    }
+}
+
+/// The smallest value `t` among `candidates` such that every row can be matched to a distinct
+/// column using only pairs with `cost(row, column) <= t`, or `None` if even the largest candidate
+/// does not allow it. `candidates` must be sorted ascending; binary search, one matching each.
+pub fn bottleneck_threshold<F>(
+    rows: usize,
+    columns: usize,
+    candidates: &[f64],
+    cost: F,
+) -> Option<f64>
+where
+    F: Fn(usize, usize) -> f64,
+{
+    let feasible = |t: f64| maximum_matching(rows, columns, |r, c| cost(r, c) <= t) == rows;
+    if candidates.is_empty() || !feasible(candidates[candidates.len() - 1]) {
+        return None;
+    }
+    // Invariant: candidates[high] is feasible; everything below `low` is not.
+    let (mut low, mut high) = (0, candidates.len() - 1);
+    while low < high {
+        let middle = low + (high - low) / 2;
+        if feasible(candidates[middle]) {
+            high = middle;
+        } else {
+            low = middle + 1;
+        }
+    }
+    Some(candidates[high])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn brute_force_matching(rows: usize, columns: usize, allowed: &[bool]) -> usize {
+        fn go(
+            row: usize,
+            rows: usize,
+            columns: usize,
+            used: &mut [bool],
+            allowed: &[bool],
+        ) -> usize {
+            if row == rows {
+                return 0;
+            }
+            let mut best = go(row + 1, rows, columns, used, allowed);
+            for c in 0..columns {
+                if !used[c] && allowed[row * columns + c] {
+                    used[c] = true;
+                    best = best.max(1 + go(row + 1, rows, columns, used, allowed));
+                    used[c] = false;
+                }
+            }
+            best
+        }
+        go(0, rows, columns, &mut vec![false; columns], allowed)
+    }
+
+    #[test]
+    fn matching_size_against_brute_force() {
+        let mut state = 99_u64;
+        let mut coin = |p: u64| {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 33) % 100 < p
+        };
+        for rows in 1..=7 {
+            for columns in 1..=7 {
+                for p in [15, 30, 60] {
+                    let allowed: Vec<bool> = (0..rows * columns).map(|_| coin(p)).collect();
+                    assert_eq!(
+                        maximum_matching(rows, columns, |r, c| allowed[r * columns + c]),
+                        brute_force_matching(rows, columns, &allowed),
+                        "{rows}x{columns} p={p}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn long_augmenting_paths_do_not_overflow() {
+        // A staircase: row r < n-1 may take columns r and r+1, the last row only column 0. The
+        // greedy start gives row r column r, so the last row needs one augmenting path through
+        // every other row, n deep.
+        let n = 3_000;
+        let size = maximum_matching(n, n, |r, c| {
+            if r == n - 1 {
+                c == 0
+            } else {
+                c == r || c == r + 1
+            }
+        });
+        assert_eq!(size, n);
+    }
+
+    #[test]
+    fn threshold_search() {
+        // Costs: row 0 -> [1, 5], row 1 -> [2, 9]. Perfect matchings: {1+9 max 9}, {5+2 max 5}.
+        let cost = [1.0, 5.0, 2.0, 9.0];
+        let candidates = [1.0, 2.0, 5.0, 9.0];
+        assert_eq!(
+            bottleneck_threshold(2, 2, &candidates, |r, c| cost[r * 2 + c]),
+            Some(5.0)
+        );
+        assert_eq!(
+            bottleneck_threshold(2, 2, &candidates[..2], |r, c| cost[r * 2 + c]),
+            None
+        );
+    }
+}

@@ -1,0 +1,177 @@
+//! The plan a planner returns, with its totals and the one shared validity check.
+
+use std::collections::BTreeSet;
+
+use regroup_core::{Point, number};
+
+use crate::capt::CaptCertificate;
+use crate::problem::{FillPolicy, Problem};
+
+/// One survivor's target.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Target {
+    /// The drone (0-based).
+    pub drone: usize,
+    /// The slot it is to take (0-based).
+    pub slot: usize,
+}
+
+/// One survivor's straight move (a survivor already at its target slot makes none).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Move {
+    /// The drone (0-based).
+    pub drone: usize,
+    /// Where it is now, metres.
+    pub from: Point,
+    /// The slot it goes to (0-based).
+    pub slot: usize,
+    /// The slot's position, metres.
+    pub to: Point,
+    /// Straight-line length of the move, metres.
+    pub distance: f64,
+}
+
+/// A planner's answer: which survivor takes which slot, and what that costs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// The planner's name (`doa`, `capt`, ...).
+    pub planner: &'static str,
+    /// The planner's parameters, by name, with their values.
+    pub parameters: Vec<(&'static str, f64)>,
+    /// The fill policy planned for.
+    pub fill: FillPolicy,
+    /// Every survivor's target, by ascending drone.
+    pub assignment: Vec<Target>,
+    /// The moves of the survivors that do move, by ascending drone.
+    pub moves: Vec<Move>,
+    /// D_T, the paper's Eq. 2: the sum of the moves' straight-line lengths, metres.
+    pub total_distance: f64,
+    /// D_M, the paper's Eq. 3: the longest move, metres (0 when nothing moves).
+    pub max_distance: f64,
+    /// The sum of squared move lengths, square metres (the CAPT objective).
+    pub sum_squared_distance: f64,
+    /// The problems the shared check found; empty for a valid plan.
+    pub problems: Vec<String>,
+    /// For the capt planner: Turpin et al.'s collision-free certificate.
+    pub capt: Option<CaptCertificate>,
+    /// For the combinatorial searches: how many search nodes they explored.
+    pub explored_nodes: Option<u64>,
+}
+
+impl Plan {
+    /// Whether the plan passed the shared check: every survivor assigned once, each target slot
+    /// used once, and the targets the slots the fill policy asks for.
+    pub fn valid(&self) -> bool {
+        self.problems.is_empty()
+    }
+
+    /// The slot drone `drone` (0-based) is assigned, if it is a survivor.
+    pub fn slot_of(&self, drone: usize) -> Option<usize> {
+        self.assignment
+            .binary_search_by_key(&drone, |t| t.drone)
+            .ok()
+            .map(|i| self.assignment[i].slot)
+    }
+}
+
+/// What a planner returns to the shared code: a column (index into [`Problem::slots`]) for each
+/// row (survivor), and whatever it knows besides.
+#[derive(Debug, Clone, Default)]
+pub struct Solution {
+    /// `column_of[row]`, one per survivor. Need not be a permutation: the check says if not.
+    pub column_of: Vec<usize>,
+    /// See [`Plan::capt`].
+    pub capt: Option<CaptCertificate>,
+    /// See [`Plan::explored_nodes`].
+    pub explored_nodes: Option<u64>,
+}
+
+/// Builds the plan for `solution`, computing its totals and running the shared check.
+pub(crate) fn build(
+    problem: &Problem<'_>,
+    planner: &'static str,
+    parameters: Vec<(&'static str, f64)>,
+    solution: Solution,
+) -> Plan {
+    let mut problems = Vec::new();
+    if solution.column_of.len() != problem.rows() {
+        problems.push(format!(
+            "{} survivors but {} assignments",
+            problem.rows(),
+            solution.column_of.len()
+        ));
+    }
+    let mut assignment = Vec::with_capacity(problem.rows());
+    let mut moves = Vec::new();
+    let (mut total, mut max, mut squares) = (0.0_f64, 0.0_f64, 0.0_f64);
+    for (row, &column) in solution.column_of.iter().enumerate().take(problem.rows()) {
+        let drone = problem.drones[row];
+        let Some(&slot) = problem.slots.get(column) else {
+            problems.push(format!(
+                "drone {} is assigned a slot outside the formation",
+                number(drone)
+            ));
+            continue;
+        };
+        assignment.push(Target { drone, slot });
+        let from = problem.starts[row];
+        let to = problem.targets[column];
+        let distance = (to - from).norm();
+        if distance > 0.0 {
+            moves.push(Move {
+                drone,
+                from,
+                slot,
+                to,
+                distance,
+            });
+            total += distance;
+            max = max.max(distance);
+            squares += distance * distance;
+        }
+    }
+
+    let mut drones_of_slot: std::collections::BTreeMap<usize, Vec<usize>> = Default::default();
+    for t in &assignment {
+        drones_of_slot.entry(t.slot).or_default().push(t.drone);
+    }
+    for (slot, drones) in &drones_of_slot {
+        if drones.len() > 1 {
+            let list: Vec<String> = drones.iter().map(|&d| number(d).to_string()).collect();
+            problems.push(format!(
+                "slot {} is taken by {} drones ({})",
+                number(*slot),
+                drones.len(),
+                list.join(", ")
+            ));
+        }
+    }
+    if problem.fill == FillPolicy::First {
+        let used: BTreeSet<usize> = drones_of_slot.keys().copied().collect();
+        let missing: Vec<String> = (0..problem.rows())
+            .filter(|k| !used.contains(k))
+            .map(|k| number(k).to_string())
+            .collect();
+        if !missing.is_empty() {
+            problems.push(format!(
+                "fill policy `first` needs slots 1 to {} filled; empty: {}",
+                problem.rows(),
+                missing.join(", ")
+            ));
+        }
+    }
+
+    Plan {
+        planner,
+        parameters,
+        fill: problem.fill,
+        assignment,
+        moves,
+        total_distance: total,
+        max_distance: max,
+        sum_squared_distance: squares,
+        problems,
+        capt: solution.capt,
+        explored_nodes: solution.explored_nodes,
+    }
+}
