@@ -47,6 +47,28 @@ enum Command {
                       regroup plan paper-s6-c2 --planner min-max --fill best --json\n  \
                       regroup plan paper-s3-c2 --planner tps --lambda 1000\n  regroup plan --list")]
     Plan(cmd::plan::Args),
+    /// Plan, then fly the plan through the nonlinear quadcopter model with the LQR-I, and
+    /// measure D_C, D_T, KE and E (the paper's metrics).
+    #[command(
+        after_help = "Examples:\n  regroup simulate paper-s1-c2 --planner doa\n  \
+                      regroup simulate paper-s6-c2 --planner capt --reference synchronized --json\n  \
+                      regroup simulate paper-s1-c1 --planner toa --trace s1c1.csv"
+    )]
+    Simulate(cmd::simulate::Args),
+}
+
+/// Sorts a library error into bad input (exit 2) or an internal failure (exit 1).
+pub struct InputOr;
+
+impl InputOr {
+    /// Simulation errors about parameters or an invalid plan are the user's to fix.
+    pub fn classify(error: regroup_sim::SimError) -> anyhow::Error {
+        match error {
+            regroup_sim::SimError::InvalidParameter { .. }
+            | regroup_sim::SimError::InvalidPlan { .. } => UsageError(error.to_string()).into(),
+            other => other.into(),
+        }
+    }
 }
 
 /// A request the user can fix: reported like bad input, with exit code 2.
@@ -79,6 +101,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Scenarios(args) => cmd::scenarios::run(&args),
         Command::Show(args) => cmd::show::run(&args),
         Command::Plan(args) => cmd::plan::run(&args),
+        Command::Simulate(args) => cmd::simulate::run(&args),
     }
 }
 

@@ -462,3 +462,95 @@ fn an_invalid_tps_plan_is_reported_not_repaired() {
     assert_eq!(json["valid"], false);
     assert!(stderr(&output).contains("not valid"));
 }
+
+#[test]
+fn simulate_json_has_the_documented_metrics_and_a_csv_trace() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("trace.csv");
+    let output = regroup(&[
+        "simulate",
+        "paper-s1-c1",
+        "--planner",
+        "doa",
+        "--json",
+        "--trace",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    for key in ["planner", "scenario", "assignment", "metrics"] {
+        assert!(json.get(key).is_some(), "missing {key}");
+    }
+    let m = &json["metrics"];
+    for key in [
+        "min_separation",
+        "min_separation_pair",
+        "pair_min_distance",
+        "distance_flown",
+        "distance_planned",
+        "max_distance",
+        "kinetic_energy",
+        "energy",
+        "settle_time_s",
+    ] {
+        assert!(m.get(key).is_some(), "missing metrics.{key}");
+    }
+    // Three survivors, three pairs; the paper's D_T for swarm 1 case 1.
+    assert_eq!(m["pair_min_distance"].as_array().unwrap().len(), 3);
+    assert!((m["distance_planned"].as_f64().unwrap() - 5.6569).abs() < 1e-4);
+
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("t,drone,x,y,z,vx,vy,vz,power"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert!(
+        rows.iter()
+            .all(|r| r.len() == 9 && r.iter().all(|v| v.is_finite()))
+    );
+    // Three drones per sample, 100 Hz, up to the settling time.
+    let settle = m["settle_time_s"].as_f64().unwrap();
+    assert_eq!(rows.len(), 3 * ((settle * 100.0).round() as usize + 1));
+}
+
+#[test]
+fn simulate_is_byte_identical_with_one_and_two_threads() {
+    let run = |threads: &str| {
+        Command::new(env!("CARGO_BIN_EXE_regroup"))
+            .args(["simulate", "paper-s6-c1", "--planner", "toa", "--json"])
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .unwrap()
+    };
+    let (one, two) = (run("1"), run("2"));
+    assert!(one.status.success() && two.status.success());
+    assert_eq!(one.stdout, two.stdout);
+}
+
+#[test]
+fn simulate_refusals_exit_2_and_leave_no_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("never.csv");
+    let output = regroup(&[
+        "simulate",
+        "paper-s1-c1",
+        "--dt",
+        "0.1",
+        "--trace",
+        csv.to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
+    assert!(stderr(&output).contains("dt"));
+    assert!(!csv.exists());
+    let output = regroup(&[
+        "simulate",
+        "paper-s3-c2",
+        "--planner",
+        "tps",
+        "--lambda",
+        "1000",
+    ]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(stderr(&output).contains("not valid"));
+}

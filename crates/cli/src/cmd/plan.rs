@@ -39,27 +39,35 @@ fn parse_planner(name: &str) -> Result<PlannerKind, String> {
     })
 }
 
+/// The planner options shared by `plan` and `simulate`.
+#[derive(Debug, clap::Args)]
+pub struct PlannerArgs {
+    /// The planner: tps, doa, toa, min-total, min-max or capt (`regroup plan --list` describes
+    /// them).
+    #[arg(long, short, default_value = "capt", value_parser = parse_planner)]
+    pub planner: PlannerKind,
+    /// Which slots to fill: `first` (slots 1..N, the paper) or `best` (exact planners only).
+    #[arg(long, value_enum, default_value = "first")]
+    pub fill: Fill,
+    /// TPS regularisation lambda (>= 0; tps only).
+    #[arg(long)]
+    pub lambda: Option<f64>,
+    /// Line-of-sight clearance in metres for doa and toa [default: 0.5].
+    #[arg(long, value_name = "METRES")]
+    pub los_clearance: Option<f64>,
+    /// Search budget (explored nodes) for doa and toa [default: 10000000].
+    #[arg(long, value_name = "NODES")]
+    pub budget: Option<u64>,
+}
+
 /// Arguments of `regroup plan`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// A built-in scenario name (`regroup scenarios` lists them) or a .toml or .json file.
     #[arg(value_name = "SCENARIO", required_unless_present = "list")]
     scenario: Option<String>,
-    /// The planner: tps, doa, toa, min-total, min-max or capt (`--list` describes them).
-    #[arg(long, short, default_value = "capt", value_parser = parse_planner)]
-    planner: PlannerKind,
-    /// Which slots to fill: `first` (slots 1..N, the paper) or `best` (exact planners only).
-    #[arg(long, value_enum, default_value = "first")]
-    fill: Fill,
-    /// TPS regularisation lambda (>= 0; tps only).
-    #[arg(long)]
-    lambda: Option<f64>,
-    /// Line-of-sight clearance in metres for doa and toa.
-    #[arg(long, value_name = "METRES")]
-    los_clearance: Option<f64>,
-    /// Search budget (explored nodes) for doa and toa.
-    #[arg(long, value_name = "NODES")]
-    budget: Option<u64>,
+    #[command(flatten)]
+    planner: PlannerArgs,
     /// Print JSON on stdout instead of text.
     #[arg(long)]
     json: bool,
@@ -70,7 +78,7 @@ pub struct Args {
 
 /// The planner `args` ask for, with their parameters; parameters for another planner are a
 /// usage error rather than silently ignored.
-fn choose(args: &Args) -> Result<PlannerChoice, UsageError> {
+pub fn choose(args: &PlannerArgs) -> Result<PlannerChoice, UsageError> {
     let misplaced = |flag: &str, owner: &str| {
         UsageError(format!(
             "{flag} applies to {owner} only, not to --planner {}",
@@ -114,15 +122,21 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     }
     let name = args.scenario.as_deref().unwrap_or_default();
     let scenario = regroup_core::load(name)?;
-    let planner = choose(args)?;
+    let planner = choose(&args.planner)?;
     let started = Instant::now();
-    let plan = planner.plan(&scenario, args.fill.into())?;
+    let plan = planner.plan(&scenario, args.planner.fill.into())?;
     let seconds = started.elapsed().as_secs_f64();
     if args.json {
         print_json(&PlanJson::new(&plan, scenario.name(), seconds))?;
     } else {
         print_text(&to_text(&plan, scenario.name(), seconds))?;
     }
+    warn_if_invalid(&plan);
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Tells the user, on stderr, that a plan failed the validity check.
+pub fn warn_if_invalid(plan: &Plan) {
     if !plan.valid() {
         eprintln!(
             "regroup: warning: the {} plan is not valid: {}",
@@ -130,10 +144,10 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             plan.problems.join("; ")
         );
     }
-    Ok(ExitCode::SUCCESS)
 }
 
-fn xyz(p: &Point) -> [f64; 3] {
+/// A point as a JSON triple.
+pub fn xyz(p: &Point) -> [f64; 3] {
     [p.x, p.y, p.z]
 }
 
@@ -158,10 +172,24 @@ struct PlanJson<'a> {
     planning_time_s: f64,
 }
 
+/// One survivor's target in JSON, 1-based.
 #[derive(Serialize)]
-struct TargetJson {
+pub struct TargetJson {
     drone: usize,
     slot: usize,
+}
+
+impl TargetJson {
+    /// Every survivor's target in `plan`.
+    pub fn all(plan: &Plan) -> Vec<TargetJson> {
+        plan.assignment
+            .iter()
+            .map(|t| TargetJson {
+                drone: number(t.drone),
+                slot: number(t.slot),
+            })
+            .collect()
+    }
 }
 
 #[derive(Serialize)]
@@ -190,14 +218,7 @@ impl<'a> PlanJson<'a> {
             parameters: plan.parameters.iter().copied().collect(),
             valid: plan.valid(),
             problems: &plan.problems,
-            assignment: plan
-                .assignment
-                .iter()
-                .map(|t| TargetJson {
-                    drone: number(t.drone),
-                    slot: number(t.slot),
-                })
-                .collect(),
+            assignment: TargetJson::all(plan),
             moves: plan
                 .moves
                 .iter()

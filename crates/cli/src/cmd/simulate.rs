@@ -1,0 +1,230 @@
+//! `regroup simulate`: plan, fly the plan through the nonlinear model with the LQR-I, measure.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use regroup_core::number;
+use regroup_metrics::Metrics;
+use regroup_plan::Planner;
+use regroup_sim::{ReferenceKind, SimParams, Trace, simulate};
+use serde::Serialize;
+
+use super::plan::{PlannerArgs, TargetJson, choose, warn_if_invalid};
+use super::{print_json, print_text, write_atomically};
+use crate::table::Table;
+
+/// The reference, as a command-line value.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum Reference {
+    /// The paper's: every reference jumps to its target slot at t = 0.
+    Step,
+    /// All references slide along their straight segments on one shared minimum-jerk profile.
+    Synchronized,
+}
+
+/// Arguments of `regroup simulate`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// A built-in scenario name (`regroup scenarios` lists them) or a .toml or .json file.
+    #[arg(value_name = "SCENARIO")]
+    scenario: String,
+    #[command(flatten)]
+    planner: PlannerArgs,
+    /// How the references move: `step` (the paper) or `synchronized`.
+    #[arg(long, value_enum, default_value = "step")]
+    reference: Reference,
+    /// Peak reference speed of the longest move with `--reference synchronized`, m/s.
+    #[arg(long, value_name = "M_PER_S", default_value_t = 1.0)]
+    max_speed: f64,
+    /// RK4 step, s.
+    #[arg(long, value_name = "SECONDS", default_value_t = 1e-3)]
+    dt: f64,
+    /// Stop here if the swarm has not settled, s.
+    #[arg(long, value_name = "SECONDS", default_value_t = 120.0)]
+    time_limit: f64,
+    /// Write every drone's samples (100 Hz) to this CSV file: t,drone,x,y,z,vx,vy,vz,power.
+    #[arg(long, value_name = "FILE.csv")]
+    trace: Option<PathBuf>,
+    /// Print JSON on stdout instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Serialize)]
+struct SimulationJson<'a> {
+    planner: &'static str,
+    scenario: &'a str,
+    reference: &'static str,
+    assignment: Vec<TargetJson>,
+    metrics: MetricsJson,
+}
+
+#[derive(Serialize)]
+struct PairJson {
+    p: usize,
+    q: usize,
+    distance: f64,
+}
+
+#[derive(Serialize)]
+struct MetricsJson {
+    min_separation: Option<f64>,
+    min_separation_pair: Option<[usize; 2]>,
+    pair_min_distance: Vec<PairJson>,
+    distance_flown: f64,
+    distance_planned: f64,
+    max_distance: f64,
+    kinetic_energy: f64,
+    energy: f64,
+    settled: bool,
+    settle_time_s: Option<f64>,
+}
+
+impl MetricsJson {
+    fn new(m: &Metrics) -> Self {
+        MetricsJson {
+            min_separation: m.min_separation.map(|p| p.distance),
+            min_separation_pair: m.min_separation.map(|p| [number(p.p), number(p.q)]),
+            pair_min_distance: m
+                .pairs
+                .iter()
+                .map(|p| PairJson {
+                    p: number(p.p),
+                    q: number(p.q),
+                    distance: p.distance,
+                })
+                .collect(),
+            distance_flown: m.distance_flown,
+            distance_planned: m.distance_planned,
+            max_distance: m.max_distance,
+            kinetic_energy: m.kinetic_energy,
+            energy: m.energy,
+            settled: m.settle_time_s.is_some(),
+            settle_time_s: m.settle_time_s,
+        }
+    }
+}
+
+/// Plans, simulates and measures one scenario.
+pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    let scenario = regroup_core::load(&args.scenario)?;
+    let planner = choose(&args.planner)?;
+    let plan = planner.plan(&scenario, args.planner.fill.into())?;
+    warn_if_invalid(&plan);
+    let params = SimParams {
+        reference: match args.reference {
+            Reference::Step => ReferenceKind::Step,
+            Reference::Synchronized => ReferenceKind::Synchronized {
+                max_speed: args.max_speed,
+            },
+        },
+        dt: args.dt,
+        time_limit_s: args.time_limit,
+        ..SimParams::default()
+    };
+    let trace = simulate(&scenario, &plan, &params).map_err(crate::InputOr::classify)?;
+    let metrics = regroup_metrics::evaluate(&plan, &trace);
+    if let Some(path) = &args.trace {
+        write_atomically(path, |out| write_trace_csv(&trace, out))?;
+        eprintln!("regroup: wrote the trace to {}", path.display());
+    }
+    if !trace.settled {
+        eprintln!(
+            "regroup: warning: not every drone settled within {} s",
+            args.time_limit
+        );
+    }
+    if args.json {
+        print_json(&SimulationJson {
+            planner: plan.planner,
+            scenario: scenario.name(),
+            reference: params.reference.name(),
+            assignment: TargetJson::all(&plan),
+            metrics: MetricsJson::new(&metrics),
+        })?;
+    } else {
+        print_text(&to_text(
+            scenario.name(),
+            plan.planner,
+            params.reference.name(),
+            &metrics,
+            scenario.min_separation(),
+        ))?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// One row per drone per sample; refuses a non-finite number rather than write it.
+fn write_trace_csv(trace: &Trace, out: &mut dyn Write) -> anyhow::Result<()> {
+    writeln!(out, "t,drone,x,y,z,vx,vy,vz,power")?;
+    for (k, t) in trace.times.iter().enumerate() {
+        for d in &trace.drones {
+            let (p, v) = (d.position[k], d.velocity[k]);
+            let values = [*t, p.x, p.y, p.z, v.x, v.y, v.z, d.power[k]];
+            if let Some(bad) = values.iter().find(|x| !x.is_finite()) {
+                anyhow::bail!(
+                    "drone {} at t = {t} s has a non-finite value ({bad}); the trace was not written",
+                    number(d.drone)
+                );
+            }
+            writeln!(
+                out,
+                "{},{},{},{},{},{},{},{},{}",
+                values[0],
+                number(d.drone),
+                values[1],
+                values[2],
+                values[3],
+                values[4],
+                values[5],
+                values[6],
+                values[7]
+            )?;
+        }
+    }
+    Ok(())
+}
+
+fn to_text(scenario: &str, planner: &str, reference: &str, m: &Metrics, required: f64) -> String {
+    let mut out = format!("{scenario}: planner {planner}, reference {reference}\n\n");
+    let mut table = Table::new(&["p", "q", "D_C (m)"]);
+    for p in &m.pairs {
+        table.row(vec![
+            number(p.p).to_string(),
+            number(p.q).to_string(),
+            format!("{:.4}", p.distance),
+        ]);
+    }
+    if !m.pairs.is_empty() {
+        out.push_str(&table.render());
+        out.push('\n');
+    }
+    if let Some(worst) = m.min_separation {
+        out.push_str(&format!(
+            "min separation D_C   {:.4} m (drones {} and {} at t = {:.2} s); 2 r_d = {} m: {}\n",
+            worst.distance,
+            number(worst.p),
+            number(worst.q),
+            worst.time_s,
+            required,
+            if worst.distance > required {
+                "no collision"
+            } else {
+                "COLLISION"
+            }
+        ));
+    }
+    out.push_str(&format!(
+        "D_T planned          {:.4} m\nD_T flown            {:.4} m\nD_M                  {:.4} m\n\
+         KE                   {:.4} J\nE                    {:.4} J\nsettled              {}\n",
+        m.distance_planned,
+        m.distance_flown,
+        m.max_distance,
+        m.kinetic_energy,
+        m.energy,
+        m.settle_time_s
+            .map_or("no (time limit)".to_owned(), |t| format!("at {t:.2} s")),
+    ));
+    out
+}

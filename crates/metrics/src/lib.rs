@@ -1,0 +1,291 @@
+//! The paper's metrics, as pure functions over a [`Plan`] or a [`Trace`].
+//!
+//! | metric | paper | here |
+//! | --- | --- | --- |
+//! | D_C(p, q) | Eq. 10 | [`pair_min_distances`]: minimum over time of the 3D distance (the planar one for a flat formation), exact between samples |
+//! | D_T | Eq. 2 | [`Plan::total_distance`] (planned); [`distance_flown`] (flown path length) |
+//! | D_M | Eq. 3 | [`Plan::max_distance`] |
+//! | KE | Eq. 11 | [`kinetic_energy`]: maximum over time of the swarm's total 0.5 m \|v\|^2, world frame |
+//! | E | Eq. 12 | [`energy`]: sum over drones of the integral of total rotor power minus hover power |
+//! | D_C%, D_T%, E% | Eqs. 13-15 | [`indices`], over planners run on one scenario |
+
+#![deny(missing_docs)]
+
+use regroup_core::geometry::closest_approach;
+use regroup_plan::Plan;
+use regroup_sim::Trace;
+
+/// The smallest distance two drones came to during a flight.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairDistance {
+    /// One drone (0-based), the smaller index.
+    pub p: usize,
+    /// The other drone (0-based).
+    pub q: usize,
+    /// D_C(p, q), metres.
+    pub distance: f64,
+    /// When it happened, s.
+    pub time_s: f64,
+}
+
+/// D_C(p, q) of the paper's Eq. 10 for every pair of simulated drones, by ascending (p, q).
+///
+/// Between two samples both drones are taken to move linearly, and the exact closest approach
+/// of the two linear motions is used, so that a near miss between samples is not lost.
+pub fn pair_min_distances(trace: &Trace) -> Vec<PairDistance> {
+    let drones = &trace.drones;
+    let mut out = Vec::new();
+    for (i, a) in drones.iter().enumerate() {
+        for b in &drones[i + 1..] {
+            let mut best = PairDistance {
+                p: a.drone.min(b.drone),
+                q: a.drone.max(b.drone),
+                distance: (a.position[0] - b.position[0]).norm(),
+                time_s: 0.0,
+            };
+            for k in 1..a.position.len().min(b.position.len()) {
+                let approach = closest_approach(
+                    &a.position[k - 1],
+                    &a.position[k],
+                    &b.position[k - 1],
+                    &b.position[k],
+                );
+                if approach.distance < best.distance {
+                    best.distance = approach.distance;
+                    best.time_s = trace.times[k - 1]
+                        + approach.fraction * (trace.times[k] - trace.times[k - 1]);
+                }
+            }
+            out.push(best);
+        }
+    }
+    out.sort_by_key(|d| (d.p, d.q));
+    out
+}
+
+/// The smallest D_C over all pairs, with the pair; `None` with fewer than two drones.
+pub fn min_separation(pairs: &[PairDistance]) -> Option<PairDistance> {
+    pairs
+        .iter()
+        .copied()
+        .min_by(|a, b| a.distance.total_cmp(&b.distance))
+}
+
+/// The total length of the flown paths, metres (the flown D_T), from the samples.
+pub fn distance_flown(trace: &Trace) -> f64 {
+    trace
+        .drones
+        .iter()
+        .map(|d| {
+            d.position
+                .windows(2)
+                .map(|w| (w[1] - w[0]).norm())
+                .sum::<f64>()
+        })
+        .sum()
+}
+
+/// KE of Eq. 11: the largest, over the samples, of the swarm's total kinetic energy
+/// `sum 0.5 m |v|^2` with world-frame velocities, joules.
+pub fn kinetic_energy(trace: &Trace) -> f64 {
+    (0..trace.samples())
+        .map(|k| {
+            trace
+                .drones
+                .iter()
+                .map(|d| 0.5 * trace.mass * d.velocity[k].norm_squared())
+                .sum::<f64>()
+        })
+        .fold(0.0, f64::max)
+}
+
+/// E of Eq. 12: the sum over drones of the integral of (total rotor power - hover power) from
+/// t = 0 to the end of the run (the settling time when the run settled), joules.
+pub fn energy(trace: &Trace) -> f64 {
+    trace
+        .drones
+        .iter()
+        .map(|d| d.energy.last().copied().unwrap_or(0.0))
+        .sum()
+}
+
+/// Everything regroup measures for one flown plan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Metrics {
+    /// D_C for every pair of survivors.
+    pub pairs: Vec<PairDistance>,
+    /// The smallest D_C and its pair (`None` with a single survivor).
+    pub min_separation: Option<PairDistance>,
+    /// Flown path length, all drones, m.
+    pub distance_flown: f64,
+    /// D_T of the plan (Eq. 2), m.
+    pub distance_planned: f64,
+    /// D_M of the plan (Eq. 3), m.
+    pub max_distance: f64,
+    /// KE (Eq. 11), J.
+    pub kinetic_energy: f64,
+    /// E (Eq. 12), J.
+    pub energy: f64,
+    /// When every drone had settled, s; `None` if the time limit came first.
+    pub settle_time_s: Option<f64>,
+}
+
+/// Measures a flown plan.
+pub fn evaluate(plan: &Plan, trace: &Trace) -> Metrics {
+    let pairs = pair_min_distances(trace);
+    Metrics {
+        min_separation: min_separation(&pairs),
+        pairs,
+        distance_flown: distance_flown(trace),
+        distance_planned: plan.total_distance,
+        max_distance: plan.max_distance,
+        kinetic_energy: kinetic_energy(trace),
+        energy: energy(trace),
+        settle_time_s: trace.settle_time_s,
+    }
+}
+
+/// The performance indices of Eqs. 13-15 for one method among several run on one scenario, in
+/// percent (100 is the best among them).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Indices {
+    /// D_C% (Eq. 13): this method's smallest separation over the largest among the methods.
+    /// The equation as printed has the smallest over the methods in the numerator, which would
+    /// give every method the same value; Fig. 8 shows one bar per method, so the method's own
+    /// value is used.
+    pub collision: f64,
+    /// D_T% (Eq. 14): the smallest D_T among the methods over this method's.
+    pub distance: f64,
+    /// E% (Eq. 15): the smallest E among the methods over this method's.
+    pub energy: f64,
+}
+
+/// Eqs. 13-15 for each of `methods` (in the same order). A ratio with a zero denominator (no
+/// method moved anything, or no pair) is 100.
+pub fn indices(methods: &[&Metrics]) -> Vec<Indices> {
+    let separation = |m: &Metrics| m.min_separation.map_or(f64::INFINITY, |p| p.distance);
+    let best_separation = methods.iter().map(|m| separation(m)).fold(0.0, f64::max);
+    let least_distance = methods
+        .iter()
+        .map(|m| m.distance_planned)
+        .fold(f64::INFINITY, f64::min);
+    let least_energy = methods
+        .iter()
+        .map(|m| m.energy)
+        .fold(f64::INFINITY, f64::min);
+    let percent = |numerator: f64, denominator: f64| {
+        if denominator > 0.0 && denominator.is_finite() && numerator.is_finite() {
+            100.0 * numerator / denominator
+        } else {
+            100.0
+        }
+    };
+    methods
+        .iter()
+        .map(|m| Indices {
+            collision: percent(separation(m), best_separation),
+            distance: percent(least_distance, m.distance_planned),
+            energy: percent(least_energy, m.energy),
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use regroup_core::Point;
+    use regroup_sim::DroneTrace;
+
+    fn drone(index: usize, path: &[(f64, f64)], speed: &[f64], energy: f64) -> DroneTrace {
+        let position: Vec<Point> = path.iter().map(|&(x, y)| Point::new(x, y, 10.0)).collect();
+        DroneTrace {
+            drone: index,
+            slot: index,
+            start: position[0],
+            target: *position.last().unwrap(),
+            velocity: speed.iter().map(|&s| Point::new(s, 0.0, 0.0)).collect(),
+            thrusts: vec![[0.0; 4]; path.len()],
+            power: vec![0.0; path.len()],
+            energy: (0..path.len()).map(|k| energy * k as f64).collect(),
+            position,
+        }
+    }
+
+    fn trace(drones: Vec<DroneTrace>) -> Trace {
+        let samples = drones[0].position.len();
+        Trace {
+            times: (0..samples).map(|k| k as f64).collect(),
+            drones,
+            dt: 1e-3,
+            mass: 2.0,
+            settled: true,
+            settle_time_s: Some((samples - 1) as f64),
+        }
+    }
+
+    #[test]
+    fn crossing_between_samples_is_caught() {
+        // A goes (-1, 0) -> (1, 0) and B (0, -1) -> (0, 1) in one sample interval: both sample
+        // points are sqrt 2 apart, but they meet at the origin half-way.
+        let t = trace(vec![
+            drone(0, &[(-1.0, 0.0), (1.0, 0.0)], &[0.0, 0.0], 0.0),
+            drone(3, &[(0.0, -1.0), (0.0, 1.0)], &[0.0, 0.0], 0.0),
+        ]);
+        let pairs = pair_min_distances(&t);
+        assert_eq!(pairs.len(), 1);
+        assert_eq!((pairs[0].p, pairs[0].q), (0, 3));
+        assert!(pairs[0].distance.abs() < 1e-12);
+        assert!((pairs[0].time_s - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn distances_energies_and_kinetic_energy() {
+        let t = trace(vec![
+            drone(
+                0,
+                &[(0.0, 0.0), (3.0, 4.0), (3.0, 4.0)],
+                &[0.0, 2.0, 0.0],
+                0.5,
+            ),
+            drone(
+                1,
+                &[(10.0, 0.0), (10.0, 0.0), (10.0, 1.0)],
+                &[1.0, 1.0, 3.0],
+                0.25,
+            ),
+        ]);
+        assert!((distance_flown(&t) - 6.0).abs() < 1e-12);
+        // Sample 1: 0.5*2*(4 + 1) = 5; sample 2: 0.5*2*9 = 9.
+        assert!((kinetic_energy(&t) - 9.0).abs() < 1e-12);
+        // Final cumulative energies 1.0 and 0.5.
+        assert!((energy(&t) - 1.5).abs() < 1e-12);
+    }
+
+    fn metrics(separation: f64, distance: f64, energy: f64) -> Metrics {
+        Metrics {
+            pairs: vec![],
+            min_separation: Some(PairDistance {
+                p: 0,
+                q: 1,
+                distance: separation,
+                time_s: 0.0,
+            }),
+            distance_flown: distance,
+            distance_planned: distance,
+            max_distance: distance,
+            kinetic_energy: 0.0,
+            energy,
+            settle_time_s: None,
+        }
+    }
+
+    #[test]
+    fn indices_follow_eqs_13_to_15() {
+        let a = metrics(2.0, 10.0, 4.0);
+        let b = metrics(1.0, 8.0, 5.0);
+        let i = indices(&[&a, &b]);
+        assert!((i[0].collision - 100.0).abs() < 1e-12 && (i[1].collision - 50.0).abs() < 1e-12);
+        assert!((i[0].distance - 80.0).abs() < 1e-12 && (i[1].distance - 100.0).abs() < 1e-12);
+        assert!((i[0].energy - 100.0).abs() < 1e-12 && (i[1].energy - 80.0).abs() < 1e-12);
+    }
+}

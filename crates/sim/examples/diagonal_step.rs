@@ -1,0 +1,51 @@
+//! One drone stepping 2 sqrt 2 m diagonally from hover, with the paper's LQR-I: its peak kinetic
+//! energy, path length, settling time and energy above hover. The figures the paper's reading
+//! predicts are KE = 0.4427 J and a nearly straight path of 2.832 m.
+//!
+//! Run: `cargo run --release -p regroup-sim --example diagonal_step`
+
+use regroup_core::spec::{FailureSpec, FormationSpec, SafetySpec};
+use regroup_core::{Scenario, ScenarioSpec};
+use regroup_plan::{FillPolicy, Planner, PlannerKind};
+use regroup_sim::{Controller, LqrWeights, QuadParams, SimParams, simulate};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let spec = ScenarioSpec {
+        name: None,
+        description: None,
+        formation: FormationSpec {
+            slots: vec![vec![0.0, 0.0], vec![2.0, 2.0]],
+            altitude: 10.0,
+        },
+        failure: FailureSpec {
+            failed: vec![1],
+            positions: None,
+        },
+        safety: SafetySpec { drone_radius: 0.5 },
+    };
+    let scenario = Scenario::from_spec(spec, "example", "diagonal")?;
+    let plan = PlannerKind::MinTotal
+        .with_defaults()
+        .plan(&scenario, FillPolicy::First)?;
+    let controller = Controller::design(&QuadParams::default(), &LqrWeights::default())?;
+    println!(
+        "Riccati residual {:.3e}, slowest closed-loop pole {:.4} 1/s",
+        controller.care.residual, controller.care.max_closed_loop_real
+    );
+    let trace = simulate(&scenario, &plan, &SimParams::default())?;
+    let d = &trace.drones[0];
+    let ke = d
+        .velocity
+        .iter()
+        .map(|v| 0.5 * trace.mass * v.norm_squared())
+        .fold(0.0, f64::max);
+    let length: f64 = d.position.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+    println!("peak KE          {ke:.4} J");
+    println!("path length      {length:.4} m");
+    println!("settled at       {:?} s", trace.settle_time_s);
+    println!(
+        "energy above hover {:.4} J (k_P = 1)",
+        d.energy.last().unwrap()
+    );
+    Ok(())
+}
