@@ -13,6 +13,7 @@ mod table;
 
 const EXAMPLES: &str = "\
 Examples:
+  regroup paper                     reproduce the paper: report in regroup-report/
   regroup scenarios                 list the paper's twelve built-in cases
   regroup show paper-s5-c2          a built-in case: formation, failed and surviving drones
   regroup show my-swarm.toml --json a scenario file of your own, as JSON
@@ -33,6 +34,13 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Reproduce the paper: all twelve cases, six planners, flown and measured, beside the
+    /// paper's Tables 3-7 and Figures 5-9, written as an HTML report with JSON and CSV.
+    #[command(
+        after_help = "Examples:\n  regroup paper\n  regroup paper --out /tmp/report --cases paper-s1-c1,paper-s1-c2\n  \
+                      regroup paper --json > results.json"
+    )]
+    Paper(cmd::paper::Args),
     /// List the built-in scenarios (the paper's six swarms, two failure cases each).
     #[command(after_help = "Example:\n  regroup scenarios --json")]
     Scenarios(cmd::scenarios::Args),
@@ -98,6 +106,7 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
+        Command::Paper(args) => cmd::paper::run_paper(&args),
         Command::Scenarios(args) => cmd::scenarios::run(&args),
         Command::Show(args) => cmd::show::run(&args),
         Command::Plan(args) => cmd::plan::run(&args),
@@ -110,6 +119,10 @@ fn exit_code_for(error: &anyhow::Error) -> ExitCode {
     let is_input = |e: &(dyn std::error::Error + 'static)| {
         e.is::<regroup_core::ScenarioError>()
             || e.is::<UsageError>()
+            || matches!(
+                e.downcast_ref::<regroup_report::StudyError>(),
+                Some(regroup_report::StudyError::NotAPaperCase(_))
+            )
             || e.downcast_ref::<regroup_plan::PlanError>()
                 .is_some_and(regroup_plan::PlanError::is_input_error)
     };

@@ -63,6 +63,65 @@ pub fn pair_min_distances(trace: &Trace) -> Vec<PairDistance> {
     out
 }
 
+/// D_C for every pair of survivors if the plan were flown as synchronized straight lines (every
+/// drone from its position to its slot at constant speed over the same interval, drones that
+/// stay hovering), by the exact closest approach of two linear motions. By ascending (p, q);
+/// `time_s` is the fraction of the move, in [0, 1].
+pub fn planned_pair_distances(scenario: &regroup_core::Scenario, plan: &Plan) -> Vec<PairDistance> {
+    let ends: Vec<(usize, regroup_core::Point, regroup_core::Point)> = plan
+        .assignment
+        .iter()
+        .map(|t| {
+            (
+                t.drone,
+                scenario.positions()[t.drone],
+                scenario.formation().slots()[t.slot],
+            )
+        })
+        .collect();
+    let mut out = Vec::new();
+    for (i, a) in ends.iter().enumerate() {
+        for b in &ends[i + 1..] {
+            let approach = closest_approach(&a.1, &a.2, &b.1, &b.2);
+            out.push(PairDistance {
+                p: a.0.min(b.0),
+                q: a.0.max(b.0),
+                distance: approach.distance,
+                time_s: approach.fraction,
+            });
+        }
+    }
+    out.sort_by_key(|d| (d.p, d.q));
+    out
+}
+
+/// The pairs of moving drones whose straight paths cross or touch, as (p, q) with p < q,
+/// 0-based. The paper claims that distance- or time-optimal paths never cross.
+///
+/// Paths are compared with a millionth of their length trimmed off both ends, so that a chain
+/// of moves (one drone flying into the slot another has just left) does not count as crossing at
+/// the shared point; segments then closer than `tolerance` metres cross.
+pub fn crossing_paths(plan: &Plan, tolerance: f64) -> Vec<(usize, usize)> {
+    const TRIM: f64 = 1e-6;
+    let trimmed = |from: &regroup_core::Point, to: &regroup_core::Point| {
+        let d = to - from;
+        (from + d * TRIM, to - d * TRIM)
+    };
+    let mut out = Vec::new();
+    for (i, a) in plan.moves.iter().enumerate() {
+        let (a0, a1) = trimmed(&a.from, &a.to);
+        for b in &plan.moves[i + 1..] {
+            let (b0, b1) = trimmed(&b.from, &b.to);
+            let d = regroup_core::geometry::segment_segment_distance(&a0, &a1, &b0, &b1);
+            if d <= tolerance {
+                out.push((a.drone.min(b.drone), a.drone.max(b.drone)));
+            }
+        }
+    }
+    out.sort_unstable();
+    out
+}
+
 /// The smallest D_C over all pairs, with the pair; `None` with fewer than two drones.
 pub fn min_separation(pairs: &[PairDistance]) -> Option<PairDistance> {
     pairs
@@ -277,6 +336,49 @@ mod tests {
             energy,
             settle_time_s: None,
         }
+    }
+
+    #[test]
+    fn crossing_paths_but_not_chains() {
+        use regroup_plan::{Move, Plan};
+        let mv = |drone, from: (f64, f64), to: (f64, f64)| Move {
+            drone,
+            from: Point::new(from.0, from.1, 10.0),
+            slot: drone,
+            to: Point::new(to.0, to.1, 10.0),
+            distance: 0.0,
+        };
+        let plan = |moves| Plan {
+            planner: "test",
+            parameters: vec![],
+            fill: regroup_plan::FillPolicy::First,
+            assignment: vec![],
+            moves,
+            total_distance: 0.0,
+            max_distance: 0.0,
+            sum_squared_distance: 0.0,
+            problems: vec![],
+            capt: None,
+            explored_nodes: None,
+        };
+        // An X: crossing.
+        let x = plan(vec![
+            mv(0, (0.0, 0.0), (2.0, 2.0)),
+            mv(1, (0.0, 2.0), (2.0, 0.0)),
+        ]);
+        assert_eq!(crossing_paths(&x, 1e-9), vec![(0, 1)]);
+        // A chain: drone 1 flies into the slot drone 0 left; they share a point only.
+        let chain = plan(vec![
+            mv(0, (0.0, 0.0), (2.0, 0.0)),
+            mv(1, (2.0, 2.0), (0.0, 0.0)),
+        ]);
+        assert!(crossing_paths(&chain, 1e-9).is_empty());
+        // Parallel, apart.
+        let apart = plan(vec![
+            mv(0, (0.0, 0.0), (2.0, 0.0)),
+            mv(1, (0.0, 1.0), (2.0, 1.0)),
+        ]);
+        assert!(crossing_paths(&apart, 1e-9).is_empty());
     }
 
     #[test]

@@ -1,5 +1,6 @@
 //! One module per subcommand: its arguments and its `run`.
 
+pub mod paper;
 pub mod plan;
 pub mod scenarios;
 pub mod show;

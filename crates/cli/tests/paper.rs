@@ -1,0 +1,169 @@
+//! `regroup paper` on a subset (swarm 1, both cases): the D_T values against the paper's Table 6,
+//! every file of the report present and parseable, and `index.html` rendered by a real headless
+//! browser (Chromium). Without a browser the rendering check is skipped with a message locally;
+//! under CI (`CI` set) a missing browser fails the test, and `.ci/run` installs one.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn chromium() -> Option<PathBuf> {
+    ["chromium", "chromium-browser", "google-chrome"]
+        .iter()
+        .find_map(|name| {
+            std::env::var_os("PATH").and_then(|paths| {
+                std::env::split_paths(&paths)
+                    .map(|dir| dir.join(name))
+                    .find(|p| p.is_file())
+            })
+        })
+}
+
+fn render(browser: &Path, page: &Path, profile: &Path) -> (String, String) {
+    let output = Command::new(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--enable-logging=stderr",
+            "--v=0",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg("--dump-dom")
+        .arg(format!("file://{}", page.display()))
+        .output()
+        .expect("the browser runs");
+    assert!(output.status.success(), "the browser failed");
+    (
+        String::from_utf8_lossy(&output.stdout).into_owned(),
+        String::from_utf8_lossy(&output.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn paper_on_swarm_1_writes_a_report_that_a_browser_renders() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("report");
+    let output = Command::new(env!("CARGO_BIN_EXE_regroup"))
+        .args([
+            "paper",
+            "--cases",
+            "paper-s1-c1,paper-s1-c2",
+            "--json",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+
+    // D_T of DOA and TOA against Table 6, read from the project's copy of the paper's numbers.
+    let json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let tables: serde_json::Value =
+        serde_json::from_str(include_str!("../../../data/paper_tables.json")).unwrap();
+    let cases = json["study"]["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 2);
+    let mut checked = 0;
+    for case in cases {
+        for method in case["methods"].as_array().unwrap() {
+            let name = method["planner"].as_str().unwrap().to_uppercase();
+            if name != "DOA" && name != "TOA" {
+                continue;
+            }
+            let published = tables["table6"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|r| {
+                    r["swarm"] == case["swarm"]
+                        && r["case"] == case["case"]
+                        && r["method"] == name.as_str()
+                })
+                .unwrap();
+            let ours = method["total_distance"].as_f64().unwrap();
+            assert!((ours - published["D_T_m"].as_f64().unwrap()).abs() < 0.5e-4);
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 4);
+
+    // Every file named in the report, parseable.
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert!(results["summary"]["d_t_searches_total"].as_u64() == Some(4));
+    for csv in ["table6.csv", "tables3_5_d_c.csv", "table7.csv"] {
+        let text = std::fs::read_to_string(out.join(csv)).unwrap();
+        let mut lines = text.lines();
+        let columns = lines.next().unwrap().split(',').count();
+        let rows: Vec<&str> = lines.collect();
+        assert!(!rows.is_empty(), "{csv} has rows");
+        assert!(
+            rows.iter().all(|r| r.split(',').count() == columns),
+            "{csv}"
+        );
+    }
+    for svg in [
+        "figures/paper-s1-c1.svg",
+        "figures/paper-s1-c2.svg",
+        "figures/fig8-indices.svg",
+    ] {
+        let text = std::fs::read_to_string(out.join(svg)).unwrap();
+        assert!(
+            text.trim_start().starts_with("<svg") && text.trim_end().ends_with("</svg>"),
+            "{svg}"
+        );
+    }
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    // Self-contained: nothing loaded from anywhere (SVG's xmlns is a name, not a load).
+    for load in [
+        "src=\"http",
+        "href=\"http",
+        "<link",
+        "<script src",
+        "@import",
+    ] {
+        assert!(!html.contains(load), "index.html loads something: {load}");
+    }
+    assert!(
+        html.contains("regroup paper --cases paper-s1-c1,paper-s1-c2"),
+        "the command"
+    );
+    // No staging folder left beside the report.
+    let leftovers: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| {
+            e.file_name()
+                .to_string_lossy()
+                .starts_with(".regroup-report")
+        })
+        .collect();
+    assert!(leftovers.is_empty());
+
+    let Some(browser) = chromium() else {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must have a browser: .ci/run installs Debian's chromium"
+        );
+        eprintln!("SKIPPED the browser check: no chromium on PATH (apt-get install chromium)");
+        return;
+    };
+    let (dom, log) = render(
+        &browser,
+        &out.join("index.html"),
+        &dir.path().join("profile"),
+    );
+    assert!(dom.contains("<table"), "the tables render");
+    assert!(dom.contains("<svg"), "an SVG renders");
+    assert!(dom.contains("Table 6"), "the Table 6 heading renders");
+    assert!(!log.contains("Uncaught"), "no script errors: {log}");
+    assert!(!log.contains(":CONSOLE"), "no console errors: {log}");
+}

@@ -1,0 +1,283 @@
+//! The report's figures, as SVG text (plotters): the paper's Figs. 5-7 (formations before and
+//! after, flown paths, one panel per planner), Fig. 8 (the indices of Eqs. 13-15) and Fig. 9 (TPS
+//! with a lambda above its limit).
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use crate::study::{CaseStudy, Study};
+
+/// A figure could not be drawn.
+#[derive(Debug, thiserror::Error)]
+#[error("drawing a figure failed: {0}")]
+pub struct FigureError(String);
+
+fn fail<E: std::fmt::Debug>(e: E) -> FigureError {
+    FigureError(format!("{e:?}"))
+}
+
+const FAILED: RGBColor = RGBColor(214, 39, 40);
+const ACTIVE: RGBColor = RGBColor(31, 119, 180);
+const RECONFIGURED: RGBColor = RGBColor(44, 160, 44);
+const PATH: RGBColor = RGBColor(90, 90, 90);
+const FONT: &str = "sans-serif";
+
+/// Square plotting bounds around the slots with a margin, m.
+fn bounds(slots: &[[f64; 2]]) -> ((f64, f64), (f64, f64)) {
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for [x, y] in slots {
+        x0 = x0.min(*x);
+        x1 = x1.max(*x);
+        y0 = y0.min(*y);
+        y1 = y1.max(*y);
+    }
+    let half = 0.5 * (x1 - x0).max(y1 - y0) + 2.0;
+    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    ((cx - half, cx + half), (cy - half, cy + half))
+}
+
+/// Draws one formation panel: failed drones red, survivors blue where they started, their
+/// targets green, and the lines they flew (or, for a plan that was not flown, the straight
+/// moves, dashed).
+fn formation_panel(
+    area: &DrawingArea<SVGBackend<'_>, Shift>,
+    title: &str,
+    case: &CaseStudy,
+    assignment: &[[usize; 2]],
+    paths: &[Vec<[f64; 2]>],
+    straight: bool,
+) -> Result<(), FigureError> {
+    let ((x0, x1), (y0, y1)) = bounds(&case.slots);
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FONT, 17))
+        .margin(8)
+        .x_label_area_size(36)
+        .y_label_area_size(44)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(fail)?;
+    chart
+        .configure_mesh()
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .label_style((FONT, 12))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(fail)?;
+    for path in paths {
+        if straight {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    path.iter().map(|p| (p[0], p[1])),
+                    6,
+                    4,
+                    PATH.stroke_width(2),
+                ))
+                .map_err(fail)?;
+        } else {
+            chart
+                .draw_series(LineSeries::new(
+                    path.iter().map(|p| (p[0], p[1])),
+                    PATH.stroke_width(2),
+                ))
+                .map_err(fail)?;
+        }
+    }
+    let failed: Vec<(f64, f64)> = case
+        .failed
+        .iter()
+        .map(|&d| (case.slots[d - 1][0], case.slots[d - 1][1]))
+        .collect();
+    let starts: Vec<(f64, f64)> = assignment
+        .iter()
+        .map(|&[d, _]| (case.slots[d - 1][0], case.slots[d - 1][1]))
+        .collect();
+    let targets: Vec<(f64, f64)> = assignment
+        .iter()
+        .map(|&[_, s]| (case.slots[s - 1][0], case.slots[s - 1][1]))
+        .collect();
+    chart
+        .draw_series(failed.iter().map(|&p| Circle::new(p, 7, FAILED.filled())))
+        .map_err(fail)?
+        .label("failed")
+        .legend(|(x, y)| Circle::new((x, y), 5, FAILED.filled()));
+    chart
+        .draw_series(starts.iter().map(|&p| Circle::new(p, 7, ACTIVE.filled())))
+        .map_err(fail)?
+        .label("active (start)")
+        .legend(|(x, y)| Circle::new((x, y), 5, ACTIVE.filled()));
+    chart
+        .draw_series(
+            targets
+                .iter()
+                .map(|&p| Circle::new(p, 10, RECONFIGURED.stroke_width(3))),
+        )
+        .map_err(fail)?
+        .label("reconfigured")
+        .legend(|(x, y)| Circle::new((x, y), 5, RECONFIGURED.stroke_width(2)));
+    chart
+        .draw_series(assignment.iter().map(|&[d, _]| {
+            let [x, y] = case.slots[d - 1];
+            Text::new(format!("{d}"), (x + 0.35, y + 0.35), (FONT, 12))
+        }))
+        .map_err(fail)?;
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font((FONT, 11))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(fail)?;
+    Ok(())
+}
+
+/// Figs. 5-7 for one case: one panel per planner, 2 x 3.
+pub fn formation_figure(case: &CaseStudy) -> Result<String, FigureError> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1260, 860)).into_drawing_area();
+        root.fill(&WHITE).map_err(fail)?;
+        let root = root
+            .titled(
+                &format!(
+                    "{}: swarm {} failure case {}, flown with the LQR-I (step reference)",
+                    case.name, case.swarm, case.case
+                ),
+                (FONT, 22),
+            )
+            .map_err(fail)?;
+        for (area, method) in root.split_evenly((2, 3)).iter().zip(&case.methods) {
+            let paths: Vec<Vec<[f64; 2]>> = method.paths.iter().map(|p| p.xy.clone()).collect();
+            let title = format!(
+                "{}: D_T {:.3} m, min D_C {:.3} m",
+                method.planner.to_uppercase(),
+                method.total_distance,
+                method.min_separation.unwrap_or(f64::NAN)
+            )
+            .replace("NaN", "-");
+            formation_panel(area, &title, case, &method.assignment, &paths, false)?;
+        }
+        root.present().map_err(fail)?;
+    }
+    Ok(svg)
+}
+
+/// Fig. 9: the TPS plan at `lambda` on `case`, which is not valid; its straight moves are
+/// drawn dashed, since an invalid plan is not flown.
+pub fn stiff_tps_figure(
+    case: &CaseStudy,
+    lambda: f64,
+    assignment: &[[usize; 2]],
+    problems: &str,
+) -> Result<String, FigureError> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (720, 720)).into_drawing_area();
+        root.fill(&WHITE).map_err(fail)?;
+        let moves: Vec<Vec<[f64; 2]>> = assignment
+            .iter()
+            .map(|&[d, s]| vec![case.slots[d - 1], case.slots[s - 1]])
+            .collect();
+        let title = format!("{}: TPS with lambda = {lambda:.4} (invalid)", case.name);
+        let (upper, lower) = root.split_vertically(660);
+        formation_panel(&upper, &title, case, assignment, &moves, true)?;
+        lower
+            .draw(&Text::new(problems.to_owned(), (20, 20), (FONT, 13)))
+            .map_err(fail)?;
+        root.present().map_err(fail)?;
+    }
+    Ok(svg)
+}
+
+/// Reads one index of Eqs. 13-15 off a row.
+type IndexOf = fn(&crate::study::IndicesRow) -> f64;
+
+/// Fig. 8: D_C%, D_T% and E% (Eqs. 13-15) per case for the paper's three methods.
+pub fn indices_figure(study: &Study) -> Result<String, FigureError> {
+    let mut svg = String::new();
+    let colours = [ACTIVE, FAILED, RECONFIGURED];
+    {
+        let root = SVGBackend::with_string(&mut svg, (1260, 960)).into_drawing_area();
+        root.fill(&WHITE).map_err(fail)?;
+        let root = root
+            .titled(
+                "Performance indices of the paper's methods (Eqs. 13-15), per case",
+                (FONT, 22),
+            )
+            .map_err(fail)?;
+        let names: Vec<String> = study
+            .cases
+            .iter()
+            .map(|c| format!("s{}c{}", c.swarm, c.case))
+            .collect();
+        let n = names.len();
+        let panels = root.split_evenly((3, 1));
+        let quantities: [(&str, IndexOf); 3] = [
+            ("D_C% (collision margin)", |i| i.collision),
+            ("D_T% (distance)", |i| i.distance),
+            ("E% (energy)", |i| i.energy),
+        ];
+        for (area, (label, value)) in panels.iter().zip(quantities) {
+            let mut chart = ChartBuilder::on(area)
+                .caption(label, (FONT, 16))
+                .margin(8)
+                .x_label_area_size(34)
+                .y_label_area_size(50)
+                .build_cartesian_2d(0.0..n as f64, -12.0..112.0)
+                .map_err(fail)?;
+            chart
+                .configure_mesh()
+                .disable_x_mesh()
+                .x_labels(0)
+                .x_desc("case (swarm, failure case)")
+                .y_desc("%")
+                .label_style((FONT, 12))
+                .draw()
+                .map_err(fail)?;
+            // Case names under each group of bars, inside the plot (below 0 %).
+            chart
+                .draw_series(
+                    names.iter().enumerate().map(|(k, name)| {
+                        Text::new(name.clone(), (k as f64 + 0.3, -3.0), (FONT, 12))
+                    }),
+                )
+                .map_err(fail)?;
+            for (j, method) in ["tps", "doa", "toa"].iter().enumerate() {
+                let colour = colours[j];
+                let bars: Vec<(f64, f64)> = study
+                    .cases
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(k, c)| {
+                        let m = c.methods.iter().find(|m| m.planner == *method)?;
+                        Some((
+                            k as f64 + 0.15 + 0.24 * j as f64,
+                            value(m.indices.as_ref()?),
+                        ))
+                    })
+                    .collect();
+                chart
+                    .draw_series(
+                        bars.iter().map(|&(x, y)| {
+                            Rectangle::new([(x, 0.0), (x + 0.22, y)], colour.filled())
+                        }),
+                    )
+                    .map_err(fail)?
+                    .label(method.to_uppercase())
+                    .legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 5), (x + 10, y + 5)], colour.filled())
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::LowerRight)
+                .label_font((FONT, 12))
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()
+                .map_err(fail)?;
+        }
+        root.present().map_err(fail)?;
+    }
+    Ok(svg)
+}

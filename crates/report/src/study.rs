@@ -1,0 +1,492 @@
+//! The paper study: every built-in case, planned by all six planners, flown with the paper's
+//! step reference, measured, and set beside the paper's numbers.
+
+use rayon::prelude::*;
+use regroup_core::{Scenario, ScenarioError, number};
+use regroup_metrics::{Indices, Metrics, crossing_paths, evaluate, planned_pair_distances};
+use regroup_plan::{FillPolicy, Plan, PlanError, Planner, PlannerKind, Tps};
+use regroup_sim::{SimError, SimParams, Trace, simulate};
+use serde::Serialize;
+
+use crate::paper_data::PaperTables;
+
+/// Why the study could not be run.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum StudyError {
+    /// A scenario could not be loaded.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// A planner failed.
+    #[error("{case}: {source}")]
+    Plan {
+        /// The case.
+        case: String,
+        /// What the planner said.
+        source: PlanError,
+    },
+    /// A simulation failed.
+    #[error("{case}, {planner}: {source}")]
+    Simulation {
+        /// The case.
+        case: String,
+        /// The planner.
+        planner: &'static str,
+        /// What the simulator said.
+        source: SimError,
+    },
+    /// A case name that is not one of the paper's (`paper-sS-cC`).
+    #[error("{0} is not one of the paper's cases (paper-s1-c1 ... paper-s6-c2)")]
+    NotAPaperCase(String),
+}
+
+/// One drone's flown path in the plane, for the figures (10 Hz), m.
+#[derive(Debug, Clone, Serialize)]
+pub struct FlownPath {
+    /// The drone, 1-based.
+    pub drone: usize,
+    /// (x, y) samples.
+    pub xy: Vec<[f64; 2]>,
+}
+
+/// D_C of one pair: ours beside the paper's.
+#[derive(Debug, Clone, Serialize)]
+pub struct PairComparison {
+    /// Drone, 1-based.
+    pub p: usize,
+    /// Drone, 1-based.
+    pub q: usize,
+    /// Ours, flown, m.
+    pub ours: f64,
+    /// The paper's Tables 3-5, m, when it lists the pair for this method.
+    pub paper: Option<f64>,
+}
+
+/// The paper's Table 6 row for a method, when it has one.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct PaperRow {
+    /// D_T, m.
+    pub total_distance: f64,
+    /// KE, J.
+    pub kinetic_energy: f64,
+    /// E, J.
+    pub energy: f64,
+}
+
+/// One planner on one case.
+#[derive(Debug, Clone, Serialize)]
+pub struct MethodStudy {
+    /// The planner's name.
+    pub planner: &'static str,
+    /// One of the paper's three.
+    pub from_paper: bool,
+    /// Whether the plan passed the validity check.
+    pub valid: bool,
+    /// (drone, slot), 1-based, every survivor.
+    pub assignment: Vec<[usize; 2]>,
+    /// D_T, m.
+    pub total_distance: f64,
+    /// D_M, m.
+    pub max_distance: f64,
+    /// Sum of squared move lengths, m^2.
+    pub sum_squared_distance: f64,
+    /// Flown path length, m.
+    pub distance_flown: f64,
+    /// Smallest flown D_C, m.
+    pub min_separation: Option<f64>,
+    /// The pair that reached it, 1-based.
+    pub min_separation_pair: Option<[usize; 2]>,
+    /// Smallest D_C if flown as synchronized straight lines, m.
+    pub planned_min_separation: Option<f64>,
+    /// KE, J.
+    pub kinetic_energy: f64,
+    /// E, J.
+    pub energy: f64,
+    /// Settling time, s.
+    pub settle_time_s: Option<f64>,
+    /// D_C of every pair, ours and the paper's.
+    pub pairs: Vec<PairComparison>,
+    /// Pairs of drones whose straight paths cross (1-based).
+    pub crossing_paths: Vec<[usize; 2]>,
+    /// The paper's Table 6 values for this method.
+    pub paper: Option<PaperRow>,
+    /// Eqs. 13-15 among the paper's three methods (for those three only), %.
+    pub indices: Option<IndicesRow>,
+    /// Flown paths, for the figures.
+    #[serde(skip)]
+    pub paths: Vec<FlownPath>,
+}
+
+/// The indices of Eqs. 13-15, %.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct IndicesRow {
+    /// D_C%.
+    pub collision: f64,
+    /// D_T%.
+    pub distance: f64,
+    /// E%.
+    pub energy: f64,
+}
+
+/// The TPS lambda limit of one case (Table 7).
+#[derive(Debug, Clone, Serialize)]
+pub struct LambdaLimit {
+    /// The largest lambda found for which TPS's plan is valid and collision-free.
+    pub limit: f64,
+    /// The smallest lambda found above it at which it is not (None: none up to the sweep's end).
+    pub first_failure: Option<f64>,
+    /// Why the plan at `first_failure` fails.
+    pub failure: Option<String>,
+    /// The paper's Table 7 value.
+    pub paper: Option<f64>,
+}
+
+/// One case.
+#[derive(Debug, Clone, Serialize)]
+pub struct CaseStudy {
+    /// `paper-sS-cC`.
+    pub name: String,
+    /// Swarm 1-6.
+    pub swarm: u32,
+    /// Failure case 1-2.
+    pub case: u32,
+    /// Drones before the failure.
+    pub drones: usize,
+    /// Failed drones, 1-based.
+    pub failed: Vec<usize>,
+    /// 2 r_d, m.
+    pub min_separation_required: f64,
+    /// The six planners, in `PlannerKind::ALL` order.
+    pub methods: Vec<MethodStudy>,
+    /// Table 7.
+    pub lambda_limit: LambdaLimit,
+    /// Slot positions (x, y), for the figures.
+    #[serde(skip)]
+    pub slots: Vec<[f64; 2]>,
+}
+
+/// The whole study.
+#[derive(Debug, Clone, Serialize)]
+pub struct Study {
+    /// regroup's version.
+    pub version: &'static str,
+    /// The command that produced it.
+    pub command: String,
+    /// The rotor power constant used, W/N^1.5.
+    pub power_constant: f64,
+    /// Where the paper's numbers come from.
+    pub paper_source: String,
+    /// The cases.
+    pub cases: Vec<CaseStudy>,
+}
+
+/// Options of the study.
+#[derive(Debug, Clone)]
+pub struct StudyOptions {
+    /// Which built-in cases (names); all twelve when empty.
+    pub cases: Vec<String>,
+    /// Simulation parameters (the paper's step reference by default).
+    pub sim: SimParams,
+    /// The command line to record in the report.
+    pub command: String,
+}
+
+impl Default for StudyOptions {
+    fn default() -> Self {
+        StudyOptions {
+            cases: Vec::new(),
+            sim: SimParams::default(),
+            command: "regroup paper".to_owned(),
+        }
+    }
+}
+
+fn parse_case(name: &str) -> Option<(u32, u32)> {
+    let rest = name.strip_prefix("paper-s")?;
+    let (s, c) = rest.split_once("-c")?;
+    Some((s.parse().ok()?, c.parse().ok()?))
+}
+
+fn paper_method(kind: PlannerKind) -> Option<&'static str> {
+    match kind {
+        PlannerKind::Tps => Some("TPS"),
+        PlannerKind::Doa => Some("DOA"),
+        PlannerKind::Toa => Some("TOA"),
+        _ => None,
+    }
+}
+
+/// Whether TPS at `lambda` gives a valid plan with no pair within 2 r_d when flown as
+/// synchronized straight lines; the reason when not.
+fn tps_verdict(scenario: &Scenario, lambda: f64) -> Result<Option<String>, PlanError> {
+    let plan = Tps::with_lambda(lambda).plan(scenario, FillPolicy::First)?;
+    if !plan.valid() {
+        return Ok(Some(plan.problems.join("; ")));
+    }
+    let pairs = planned_pair_distances(scenario, &plan);
+    let required = scenario.min_separation();
+    Ok(pairs.iter().find(|p| p.distance <= required).map(|p| {
+        format!(
+            "drones {} and {} come within {:.3} m (2 r_d = {required} m)",
+            number(p.p),
+            number(p.q),
+            p.distance
+        )
+    }))
+}
+
+/// The Table 7 search: lambda on a geometric sweep from 1e-3 to 1e6 (plus 0), and the first
+/// failure refined by bisection to a relative width of 1e-4.
+pub fn lambda_limit(scenario: &Scenario) -> Result<LambdaLimit, PlanError> {
+    let mut good = 0.0;
+    if tps_verdict(scenario, 0.0)?.is_some() {
+        return Ok(LambdaLimit {
+            limit: 0.0,
+            first_failure: Some(0.0),
+            failure: tps_verdict(scenario, 0.0)?,
+            paper: None,
+        });
+    }
+    let sweep: Vec<f64> = (0..=54)
+        .map(|k| 1e-3 * 10f64.powf(k as f64 / 6.0))
+        .collect();
+    let mut bad = None;
+    for &lambda in &sweep {
+        if tps_verdict(scenario, lambda)?.is_some() {
+            bad = Some(lambda);
+            break;
+        }
+        good = lambda;
+    }
+    let Some(mut bad) = bad else {
+        return Ok(LambdaLimit {
+            limit: good,
+            first_failure: None,
+            failure: None,
+            paper: None,
+        });
+    };
+    while bad - good > 1e-4 * bad {
+        let middle = 0.5 * (good + bad);
+        if tps_verdict(scenario, middle)?.is_some() {
+            bad = middle;
+        } else {
+            good = middle;
+        }
+    }
+    Ok(LambdaLimit {
+        limit: good,
+        first_failure: Some(bad),
+        failure: tps_verdict(scenario, bad)?,
+        paper: None,
+    })
+}
+
+fn flown_paths(trace: &Trace) -> Vec<FlownPath> {
+    trace
+        .drones
+        .iter()
+        .map(|d| FlownPath {
+            drone: number(d.drone),
+            xy: d.position.iter().step_by(10).map(|p| [p.x, p.y]).collect(),
+        })
+        .collect()
+}
+
+/// Which of the paper's cases a study is of, and the paper's numbers.
+struct PaperCase<'a> {
+    tables: &'a PaperTables,
+    swarm: u32,
+    case: u32,
+}
+
+fn method_study(
+    kind: PlannerKind,
+    scenario: &Scenario,
+    plan: &Plan,
+    trace: &Trace,
+    metrics: &Metrics,
+    paper_case: &PaperCase<'_>,
+) -> MethodStudy {
+    let PaperCase {
+        tables,
+        swarm,
+        case,
+    } = *paper_case;
+    let method = paper_method(kind);
+    let paper_pairs: Vec<_> = tables.pairs(swarm, case).collect();
+    let pairs = metrics
+        .pairs
+        .iter()
+        .map(|p| {
+            let (pn, qn) = (number(p.p), number(p.q));
+            let paper = paper_pairs
+                .iter()
+                .find(|e| e.p == pn && e.q == qn)
+                .and_then(|e| match method {
+                    Some("TPS") => e.tps,
+                    Some("DOA") => e.doa,
+                    Some("TOA") => e.toa,
+                    _ => None,
+                });
+            PairComparison {
+                p: pn,
+                q: qn,
+                ours: p.distance,
+                paper,
+            }
+        })
+        .collect();
+    let planned = regroup_metrics::min_separation(&planned_pair_distances(scenario, plan));
+    MethodStudy {
+        planner: plan.planner,
+        from_paper: kind.is_from_paper(),
+        valid: plan.valid(),
+        assignment: plan
+            .assignment
+            .iter()
+            .map(|t| [number(t.drone), number(t.slot)])
+            .collect(),
+        total_distance: plan.total_distance,
+        max_distance: plan.max_distance,
+        sum_squared_distance: plan.sum_squared_distance,
+        distance_flown: metrics.distance_flown,
+        min_separation: metrics.min_separation.map(|p| p.distance),
+        min_separation_pair: metrics.min_separation.map(|p| [number(p.p), number(p.q)]),
+        planned_min_separation: planned.map(|p| p.distance),
+        kinetic_energy: metrics.kinetic_energy,
+        energy: metrics.energy,
+        settle_time_s: metrics.settle_time_s,
+        pairs,
+        crossing_paths: crossing_paths(plan, 1e-9)
+            .into_iter()
+            .map(|(p, q)| [number(p), number(q)])
+            .collect(),
+        paper: method
+            .and_then(|m| tables.table6(swarm, case, m))
+            .map(|r| PaperRow {
+                total_distance: r.d_t,
+                kinetic_energy: r.ke,
+                energy: r.e,
+            }),
+        indices: None,
+        paths: flown_paths(trace),
+    }
+}
+
+fn case_study(
+    name: &str,
+    options: &StudyOptions,
+    tables: &PaperTables,
+    on_progress: &(dyn Fn(&str) + Sync),
+) -> Result<CaseStudy, StudyError> {
+    let (swarm, case) = parse_case(name).ok_or_else(|| StudyError::NotAPaperCase(name.into()))?;
+    let scenario = regroup_core::find_builtin(name)
+        .ok_or_else(|| StudyError::NotAPaperCase(name.into()))?
+        .load()?;
+    let plan_error = |source| StudyError::Plan {
+        case: name.to_owned(),
+        source,
+    };
+    let mut methods = Vec::new();
+    let mut paper_metrics = Vec::new();
+    for kind in PlannerKind::ALL {
+        let plan = kind
+            .with_defaults()
+            .plan(&scenario, FillPolicy::First)
+            .map_err(plan_error)?;
+        let trace =
+            simulate(&scenario, &plan, &options.sim).map_err(|source| StudyError::Simulation {
+                case: name.to_owned(),
+                planner: plan.planner,
+                source,
+            })?;
+        let metrics = evaluate(&plan, &trace);
+        let paper_case = PaperCase {
+            tables,
+            swarm,
+            case,
+        };
+        methods.push(method_study(
+            kind,
+            &scenario,
+            &plan,
+            &trace,
+            &metrics,
+            &paper_case,
+        ));
+        if kind.is_from_paper() {
+            paper_metrics.push(metrics);
+        }
+        on_progress(&format!("{name} {}", kind.name()));
+    }
+    let refs: Vec<&Metrics> = paper_metrics.iter().collect();
+    for (
+        method,
+        Indices {
+            collision,
+            distance,
+            energy,
+        },
+    ) in methods.iter_mut().zip(regroup_metrics::indices(&refs))
+    {
+        method.indices = Some(IndicesRow {
+            collision,
+            distance,
+            energy,
+        });
+    }
+    let mut lambda = lambda_limit(&scenario).map_err(plan_error)?;
+    lambda.paper = tables.lambda_limit(swarm, case);
+    on_progress(&format!("{name} lambda limit"));
+    Ok(CaseStudy {
+        name: name.to_owned(),
+        swarm,
+        case,
+        drones: scenario.drone_count(),
+        failed: scenario.failed().iter().map(|&d| number(d)).collect(),
+        min_separation_required: scenario.min_separation(),
+        methods,
+        lambda_limit: lambda,
+        slots: scenario
+            .formation()
+            .slots()
+            .iter()
+            .map(|p| [p.x, p.y])
+            .collect(),
+    })
+}
+
+/// The number of progress steps [`run`] reports for `cases` cases: one per planner and one for
+/// the lambda search, per case.
+pub fn progress_steps(cases: usize) -> usize {
+    cases * (PlannerKind::ALL.len() + 1)
+}
+
+/// Runs the study. Cases run in parallel; the result does not depend on the thread count.
+/// `on_progress` is called after each planner of each case and each lambda search.
+pub fn run(
+    options: &StudyOptions,
+    on_progress: &(dyn Fn(&str) + Sync),
+) -> Result<Study, StudyError> {
+    let tables = PaperTables::load();
+    let names: Vec<String> = if options.cases.is_empty() {
+        regroup_core::BUILTINS
+            .iter()
+            .map(|b| b.name.to_owned())
+            .collect()
+    } else {
+        options.cases.clone()
+    };
+    let cases = names
+        .par_iter()
+        .map(|name| case_study(name, options, &tables, on_progress))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(Study {
+        version: env!("CARGO_PKG_VERSION"),
+        command: options.command.clone(),
+        power_constant: options.sim.quad.power_constant,
+        paper_source: tables.source.clone(),
+        cases,
+    })
+}

@@ -1,0 +1,393 @@
+//! Writing the report folder: index.html, results.json, one CSV per table, the SVG figures.
+//! Everything is written into a temporary folder beside the target and renamed into place at the
+//! end, so a failed run never leaves a half-written report.
+
+use std::path::{Path, PathBuf};
+
+use minijinja::{Environment, context};
+use regroup_plan::{FillPolicy, Planner, Tps};
+use serde::Serialize;
+
+use crate::figures::{FigureError, formation_figure, indices_figure, stiff_tps_figure};
+use crate::study::{PaperRow, Study};
+use crate::summary::{D_T_TOLERANCE, Finding, Summary, findings, summarise};
+
+/// Why the report could not be written.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ReportError {
+    /// A file could not be written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// What the system said.
+        source: std::io::Error,
+    },
+    /// A figure failed.
+    #[error(transparent)]
+    Figure(#[from] FigureError),
+    /// The template failed.
+    #[error("the HTML template failed: {0}")]
+    Template(#[from] minijinja::Error),
+    /// A CSV writer failed.
+    #[error("writing a CSV table failed: {0}")]
+    Csv(#[from] csv::Error),
+    /// A number to be written is not finite.
+    #[error("{0} is not a finite number; nothing was written")]
+    NotFinite(String),
+}
+
+/// results.json: the study, its summary and its findings.
+#[derive(Serialize)]
+pub struct Results<'a> {
+    /// Everything measured.
+    pub study: &'a Study,
+    /// The headline numbers.
+    pub summary: &'a Summary,
+    /// Where this reading differs from the paper.
+    pub findings: &'a [Finding],
+}
+
+#[derive(Serialize)]
+struct Table6Row {
+    case: String,
+    method: String,
+    d_t: f64,
+    paper: Option<PaperRow>,
+    d_t_diff: f64,
+    d_t_exact: bool,
+    ke: f64,
+    ke_error: f64,
+    e: f64,
+    e_error: f64,
+    min_separation: f64,
+    settle: f64,
+}
+
+#[derive(Serialize)]
+struct PairCell {
+    ours: f64,
+    paper: String,
+    class: &'static str,
+}
+
+#[derive(Serialize)]
+struct PairRow {
+    case: String,
+    p: usize,
+    q: usize,
+    methods: Vec<PairCell>,
+}
+
+#[derive(Serialize)]
+struct FigureEntry {
+    file: String,
+    svg: String,
+    caption: String,
+}
+
+fn table6_rows(study: &Study) -> Vec<Table6Row> {
+    let mut rows = Vec::new();
+    for c in &study.cases {
+        for m in &c.methods {
+            let paper = m.paper;
+            rows.push(Table6Row {
+                case: c.name.clone(),
+                method: m.planner.to_uppercase(),
+                d_t: m.total_distance,
+                paper,
+                // Rounding noise below the table's precision shows as 0, not -0.0.
+                d_t_diff: paper
+                    .map(|p| m.total_distance - p.total_distance)
+                    .filter(|d| d.abs() >= 1e-9)
+                    .unwrap_or(0.0),
+                d_t_exact: paper
+                    .is_some_and(|p| (m.total_distance - p.total_distance).abs() < D_T_TOLERANCE),
+                ke: m.kinetic_energy,
+                ke_error: paper.map_or(0.0, |p| m.kinetic_energy / p.kinetic_energy - 1.0),
+                e: m.energy,
+                e_error: paper.map_or(0.0, |p| m.energy / p.energy - 1.0),
+                min_separation: m.min_separation.unwrap_or(0.0),
+                settle: m.settle_time_s.unwrap_or(-1.0),
+            });
+        }
+    }
+    rows
+}
+
+fn pair_rows(study: &Study) -> Vec<PairRow> {
+    let mut rows = Vec::new();
+    for c in &study.cases {
+        let paper_methods: Vec<_> = c.methods.iter().filter(|m| m.from_paper).collect();
+        let Some(first) = paper_methods.first() else {
+            continue;
+        };
+        for (k, pair) in first.pairs.iter().enumerate() {
+            if paper_methods.iter().all(|m| m.pairs[k].paper.is_none()) {
+                continue;
+            }
+            rows.push(PairRow {
+                case: c.name.clone(),
+                p: pair.p,
+                q: pair.q,
+                methods: paper_methods
+                    .iter()
+                    .map(|m| {
+                        let cell = &m.pairs[k];
+                        let (paper, class) = match cell.paper {
+                            Some(p) if (cell.ours - p).abs() <= 0.05 => (format!("{p:.4}"), "ok"),
+                            Some(p) if (cell.ours - p).abs() > 0.15 => (format!("{p:.4}"), "off"),
+                            Some(p) => (format!("{p:.4}"), ""),
+                            None => ("-".to_owned(), ""),
+                        };
+                        PairCell {
+                            ours: cell.ours,
+                            paper,
+                            class,
+                        }
+                    })
+                    .collect(),
+            });
+        }
+    }
+    rows
+}
+
+/// A serialisable value as a template value.
+fn v<T: Serialize>(value: T) -> minijinja::Value {
+    minijinja::Value::from(minijinja::value::Serde(value))
+}
+
+fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {
+    move |source| ReportError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn write_csv(path: &Path, header: &[&str], rows: &[Vec<String>]) -> Result<(), ReportError> {
+    let mut writer = csv::Writer::from_path(path)?;
+    writer.write_record(header)?;
+    for row in rows {
+        writer.write_record(row)?;
+    }
+    writer.flush().map_err(io_error(path))?;
+    Ok(())
+}
+
+fn number(value: f64, what: &str) -> Result<String, ReportError> {
+    if value.is_finite() {
+        Ok(format!("{value}"))
+    } else {
+        Err(ReportError::NotFinite(what.to_owned()))
+    }
+}
+
+fn optional(value: Option<f64>, what: &str) -> Result<String, ReportError> {
+    value.map_or(Ok(String::new()), |v| number(v, what))
+}
+
+/// Writes the CSV tables into `dir`.
+fn write_tables(study: &Study, dir: &Path) -> Result<(), ReportError> {
+    let mut table6 = Vec::new();
+    let mut pairs = Vec::new();
+    let mut table7 = Vec::new();
+    for c in &study.cases {
+        for m in &c.methods {
+            let what = |q: &str| format!("{} {} {q}", c.name, m.planner);
+            table6.push(vec![
+                c.swarm.to_string(),
+                c.case.to_string(),
+                m.planner.to_owned(),
+                number(m.total_distance, &what("D_T"))?,
+                optional(m.paper.map(|p| p.total_distance), &what("paper D_T"))?,
+                number(m.kinetic_energy, &what("KE"))?,
+                optional(m.paper.map(|p| p.kinetic_energy), &what("paper KE"))?,
+                number(m.energy, &what("E"))?,
+                optional(m.paper.map(|p| p.energy), &what("paper E"))?,
+                optional(m.min_separation, &what("D_C"))?,
+                optional(m.settle_time_s, &what("settle time"))?,
+            ]);
+            for pair in &m.pairs {
+                pairs.push(vec![
+                    c.swarm.to_string(),
+                    c.case.to_string(),
+                    m.planner.to_owned(),
+                    pair.p.to_string(),
+                    pair.q.to_string(),
+                    number(pair.ours, &what("pair D_C"))?,
+                    optional(pair.paper, &what("paper pair D_C"))?,
+                ]);
+            }
+        }
+        table7.push(vec![
+            c.swarm.to_string(),
+            c.case.to_string(),
+            number(c.lambda_limit.limit, "lambda limit")?,
+            optional(c.lambda_limit.first_failure, "first failure")?,
+            optional(c.lambda_limit.paper, "paper lambda limit")?,
+        ]);
+    }
+    write_csv(
+        &dir.join("table6.csv"),
+        &[
+            "swarm",
+            "case",
+            "planner",
+            "d_t_m",
+            "paper_d_t_m",
+            "ke_j",
+            "paper_ke_j",
+            "e_j",
+            "paper_e_j",
+            "min_d_c_m",
+            "settle_time_s",
+        ],
+        &table6,
+    )?;
+    write_csv(
+        &dir.join("tables3_5_d_c.csv"),
+        &["swarm", "case", "planner", "p", "q", "d_c_m", "paper_d_c_m"],
+        &pairs,
+    )?;
+    write_csv(
+        &dir.join("table7.csv"),
+        &[
+            "swarm",
+            "case",
+            "lambda_limit",
+            "first_failure",
+            "paper_lambda_limit",
+        ],
+        &table7,
+    )?;
+    Ok(())
+}
+
+/// Writes the whole report into `out` (replacing what is there only once everything is
+/// written). Returns the summary.
+pub fn write_report(study: &Study, dt_ms: f64, out: &Path) -> Result<Summary, ReportError> {
+    let summary = summarise(study);
+    let findings = findings(study);
+    let parent = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent).map_err(io_error(&parent))?;
+    let staging = tempfile::Builder::new()
+        .prefix(".regroup-report-")
+        .tempdir_in(&parent)
+        .map_err(io_error(&parent))?;
+    let dir = staging.path();
+    let figures_dir = dir.join("figures");
+    std::fs::create_dir(&figures_dir).map_err(io_error(&figures_dir))?;
+
+    let mut formation_figures = Vec::new();
+    for c in &study.cases {
+        let svg = formation_figure(c)?;
+        let file = format!("figures/{}.svg", c.name);
+        std::fs::write(dir.join(&file), &svg).map_err(io_error(&dir.join(&file)))?;
+        formation_figures.push(FigureEntry {
+            caption: format!(
+                "{}: failed drones red, survivors blue where they started, their new slots green \
+                 rings, flown paths grey; one panel per planner.",
+                c.name
+            ),
+            file,
+            svg,
+        });
+    }
+    let indices = indices_figure(study)?;
+    std::fs::write(figures_dir.join("fig8-indices.svg"), &indices)
+        .map_err(io_error(&figures_dir))?;
+
+    // Fig. 9: TPS just above its limit on swarm 1 case 2 (or the first case with a failure).
+    let mut stiff = None;
+    let candidate = study
+        .cases
+        .iter()
+        .find(|c| c.name == "paper-s1-c2" && c.lambda_limit.first_failure.is_some())
+        .or_else(|| {
+            study
+                .cases
+                .iter()
+                .find(|c| c.lambda_limit.first_failure.is_some())
+        });
+    if let Some(c) = candidate {
+        let lambda = c.lambda_limit.first_failure.unwrap_or(0.0);
+        let scenario = regroup_core::find_builtin(&c.name)
+            .and_then(|b| b.load().ok())
+            .ok_or_else(|| ReportError::NotFinite(format!("scenario {}", c.name)))?;
+        if let Ok(plan) = Tps::with_lambda(lambda).plan(&scenario, FillPolicy::First) {
+            let assignment: Vec<[usize; 2]> = plan
+                .assignment
+                .iter()
+                .map(|t| [t.drone + 1, t.slot + 1])
+                .collect();
+            let why = c.lambda_limit.failure.clone().unwrap_or_default();
+            let svg = stiff_tps_figure(c, lambda, &assignment, &why)?;
+            std::fs::write(figures_dir.join("fig9-tps-above-limit.svg"), &svg)
+                .map_err(io_error(&figures_dir))?;
+            stiff = Some((
+                svg,
+                format!(
+                    "{}: TPS at lambda = {lambda:.4}, just above the limit {:.4}: {why}. Planned \
+                     straight moves dashed (an invalid plan is not flown).",
+                    c.name, c.lambda_limit.limit
+                ),
+            ));
+        }
+    }
+
+    write_tables(study, dir)?;
+
+    let results = Results {
+        study,
+        summary: &summary,
+        findings: &findings,
+    };
+    let json = serde_json::to_string_pretty(&results)
+        .map_err(|e| ReportError::NotFinite(format!("results.json ({e})")))?;
+    std::fs::write(dir.join("results.json"), json).map_err(io_error(dir))?;
+
+    let mut env = Environment::new();
+    env.add_template("index.html", include_str!("../templates/index.html"))?;
+    let html = env.get_template("index.html")?.render(context! {
+        study => v(study),
+        summary => v(&summary),
+        findings => v(&findings),
+        table6 => v(table6_rows(study)),
+        pairs => v(pair_rows(study)),
+        formation_figures => v(&formation_figures),
+        indices_figure => indices,
+        stiff_figure => stiff.as_ref().map(|s| s.0.clone()),
+        stiff_caption => stiff.as_ref().map(|s| s.1.clone()),
+        dt_ms => dt_ms,
+    })?;
+    std::fs::write(dir.join("index.html"), html).map_err(io_error(dir))?;
+
+    // Into place: move any old report aside, the new one in, then delete the old one.
+    let staged = staging.keep();
+    let old = if out.exists() {
+        let aside = parent.join(format!(".regroup-report-old-{}", std::process::id()));
+        std::fs::rename(out, &aside).map_err(io_error(out))?;
+        Some(aside)
+    } else {
+        None
+    };
+    if let Err(source) = std::fs::rename(&staged, out) {
+        if let Some(aside) = &old {
+            let _ = std::fs::rename(aside, out);
+        }
+        let _ = std::fs::remove_dir_all(&staged);
+        return Err(ReportError::Io {
+            path: out.to_path_buf(),
+            source,
+        });
+    }
+    if let Some(aside) = old {
+        std::fs::remove_dir_all(&aside).map_err(io_error(&aside))?;
+    }
+    Ok(summary)
+}
