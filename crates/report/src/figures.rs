@@ -223,7 +223,7 @@ pub fn indices_figure(study: &Study) -> Result<String, FigureError> {
                 .margin(8)
                 .x_label_area_size(34)
                 .y_label_area_size(50)
-                .build_cartesian_2d(0.0..n as f64, -12.0..112.0)
+                .build_cartesian_2d(0.0..n as f64, -12.0..140.0)
                 .map_err(fail)?;
             chart
                 .configure_mesh()
@@ -270,7 +270,7 @@ pub fn indices_figure(study: &Study) -> Result<String, FigureError> {
             }
             chart
                 .configure_series_labels()
-                .position(SeriesLabelPosition::LowerRight)
+                .position(SeriesLabelPosition::UpperRight)
                 .label_font((FONT, 12))
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)
