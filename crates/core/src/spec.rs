@@ -129,6 +129,26 @@ impl Format {
 }
 
 impl ScenarioSpec {
+    /// A scenario built in code: slots (metres, `[x, y]` or `[x, y, z]`), failed drones
+    /// (1-based), optional current positions of all drones; altitude and drone radius at their
+    /// defaults. Validate it with [`Scenario::from_spec`](crate::Scenario::from_spec).
+    pub fn from_slots(
+        slots: Vec<Vec<f64>>,
+        failed: Vec<i64>,
+        positions: Option<Vec<Vec<f64>>>,
+    ) -> ScenarioSpec {
+        ScenarioSpec {
+            name: None,
+            description: None,
+            formation: FormationSpec {
+                slots,
+                altitude: DEFAULT_ALTITUDE,
+            },
+            failure: FailureSpec { failed, positions },
+            safety: SafetySpec::default(),
+        }
+    }
+
     /// Parses the text of a scenario file. `origin` names the source in errors.
     pub fn parse(text: &str, format: Format, origin: &str) -> Result<ScenarioSpec, ScenarioError> {
         match format {

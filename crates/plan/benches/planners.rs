@@ -8,7 +8,6 @@
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
-use regroup_core::spec::{FailureSpec, FormationSpec, SafetySpec};
 use regroup_core::{Scenario, ScenarioSpec};
 use regroup_plan::{FillPolicy, Planner, PlannerKind};
 
@@ -37,19 +36,7 @@ fn random_swarm(n: usize, seed: u64) -> Scenario {
     let mut rng = StdRng::seed_from_u64(seed);
     let slots = jittered(n, &mut rng);
     let positions = jittered(n, &mut rng);
-    let spec = ScenarioSpec {
-        name: Some(format!("random-{n}")),
-        description: None,
-        formation: FormationSpec {
-            slots,
-            altitude: 10.0,
-        },
-        failure: FailureSpec {
-            failed: Vec::new(),
-            positions: Some(positions),
-        },
-        safety: SafetySpec { drone_radius: 0.5 },
-    };
+    let spec = ScenarioSpec::from_slots(slots, Vec::new(), Some(positions));
     Scenario::from_spec(spec, "bench", "bench").expect("the generated swarm is valid")
 }
 

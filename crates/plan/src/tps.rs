@@ -268,7 +268,6 @@ impl Planner for Tps {
             (self.initial_temperature_scale * farthest_nearest.max(spacing * spacing)).max(t_final);
 
         let mut warped = model.clone();
-        let mut correspondence;
         let virtual_goals = |m: &DMatrix<f64>| -> Vec<Vec<f64>> {
             (0..model.len())
                 .map(|i| {
@@ -278,31 +277,28 @@ impl Planner for Tps {
                 })
                 .collect()
         };
+        // One alternation: correspondence at temperature t, then the spline fit to it.
+        let alternate = |warped: &[Vec<f64>], t: f64| -> Result<Vec<Vec<f64>>, PlanError> {
+            let correspondence = soft_correspondence(warped, &scene, t, self.sinkhorn_iterations);
+            let goals = virtual_goals(&correspondence);
+            let spline = fit(&model, &goals, self.lambda, dims)
+                .ok_or_else(|| numerical("the spline system could not be solved"))?;
+            Ok(model
+                .iter()
+                .map(|v| spline.apply(&model, v, dims))
+                .collect())
+        };
         loop {
             for _ in 0..self.inner_iterations.max(1) {
-                correspondence = soft_correspondence(&warped, &scene, t, self.sinkhorn_iterations);
-                let goals = virtual_goals(&correspondence);
-                let spline = fit(&model, &goals, self.lambda, dims)
-                    .ok_or_else(|| numerical("the spline system could not be solved"))?;
-                warped = model
-                    .iter()
-                    .map(|v| spline.apply(&model, v, dims))
-                    .collect();
+                warped = alternate(&warped, t)?;
             }
             if t <= t_final {
                 break;
             }
             t = (t * self.annealing_rate).max(t_final);
         }
-        // The last fit with exactly the user's lambda.
-        correspondence = soft_correspondence(&warped, &scene, t_final, self.sinkhorn_iterations);
-        let goals = virtual_goals(&correspondence);
-        let spline = fit(&model, &goals, self.lambda, dims)
-            .ok_or_else(|| numerical("the spline system could not be solved"))?;
-        warped = model
-            .iter()
-            .map(|v| spline.apply(&model, v, dims))
-            .collect();
+        // One more alternation at the final temperature.
+        warped = alternate(&warped, t_final)?;
         if warped.iter().flatten().any(|x| !x.is_finite()) {
             return Err(numerical("the warped positions are not finite"));
         }

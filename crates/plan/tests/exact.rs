@@ -5,7 +5,6 @@
 use proptest::prelude::*;
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
-use regroup_core::spec::{FailureSpec, FormationSpec, SafetySpec};
 use regroup_core::{Scenario, ScenarioSpec};
 use regroup_plan::{FillPolicy, Plan, Planner, PlannerKind, Problem};
 
@@ -38,19 +37,7 @@ fn random_scenario(
                 .map(|s| s.iter().map(|x| x + rng.random_range(-1.5..1.5)).collect())
                 .collect()
         });
-        let spec = ScenarioSpec {
-            name: Some(format!("random-{seed}")),
-            description: None,
-            formation: FormationSpec {
-                slots,
-                altitude: 10.0,
-            },
-            failure: FailureSpec {
-                failed: order[..failed].to_vec(),
-                positions,
-            },
-            safety: SafetySpec { drone_radius: 0.5 },
-        };
+        let spec = ScenarioSpec::from_slots(slots, order[..failed].to_vec(), positions);
         if let Ok(s) = Scenario::from_spec(spec, "random", "random") {
             return s;
         }

@@ -6,7 +6,6 @@
 //! Run: `cargo bench -p regroup-sim --bench throughput` (medians go in BENCHMARKS.md).
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use regroup_core::spec::{FailureSpec, FormationSpec, SafetySpec};
 use regroup_core::{Scenario, ScenarioSpec};
 use regroup_plan::{FillPolicy, Plan, Target};
 use regroup_sim::{SimParams, simulate};
@@ -19,19 +18,7 @@ fn displaced_grid(n: usize) -> (Scenario, Plan) {
         .map(|k| vec![4.0 * (k % side) as f64, 4.0 * (k / side) as f64])
         .collect();
     let positions = slots.iter().map(|s| vec![s[0] + 1.0, s[1]]).collect();
-    let spec = ScenarioSpec {
-        name: None,
-        description: None,
-        formation: FormationSpec {
-            slots,
-            altitude: 10.0,
-        },
-        failure: FailureSpec {
-            failed: Vec::new(),
-            positions: Some(positions),
-        },
-        safety: SafetySpec { drone_radius: 0.5 },
-    };
+    let spec = ScenarioSpec::from_slots(slots, Vec::new(), Some(positions));
     let scenario = Scenario::from_spec(spec, "bench", "grid").unwrap();
     // Drone k back to slot k: built by hand, as planning 10,000 drones is not what is timed.
     let plan = Plan {

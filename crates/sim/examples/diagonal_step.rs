@@ -4,25 +4,12 @@
 //!
 //! Run: `cargo run --release -p regroup-sim --example diagonal_step`
 
-use regroup_core::spec::{FailureSpec, FormationSpec, SafetySpec};
 use regroup_core::{Scenario, ScenarioSpec};
 use regroup_plan::{FillPolicy, Planner, PlannerKind};
 use regroup_sim::{Controller, LqrWeights, QuadParams, SimParams, simulate};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let spec = ScenarioSpec {
-        name: None,
-        description: None,
-        formation: FormationSpec {
-            slots: vec![vec![0.0, 0.0], vec![2.0, 2.0]],
-            altitude: 10.0,
-        },
-        failure: FailureSpec {
-            failed: vec![1],
-            positions: None,
-        },
-        safety: SafetySpec { drone_radius: 0.5 },
-    };
+    let spec = ScenarioSpec::from_slots(vec![vec![0.0, 0.0], vec![2.0, 2.0]], vec![1], None);
     let scenario = Scenario::from_spec(spec, "example", "diagonal")?;
     let plan = PlannerKind::MinTotal
         .with_defaults()

@@ -1,6 +1,5 @@
 //! Flights through the nonlinear model with the LQR-I, against closed-form and published values.
 
-use regroup_core::spec::{FailureSpec, FormationSpec, SafetySpec};
 use regroup_core::{Scenario, ScenarioSpec};
 use regroup_plan::{FillPolicy, Planner, PlannerKind};
 use regroup_sim::{ReferenceKind, SimParams, simulate};
@@ -8,19 +7,7 @@ use regroup_sim::{ReferenceKind, SimParams, simulate};
 /// Two slots 2 sqrt 2 m apart on the diagonal; drone 1 fails, so drone 2 steps diagonally from
 /// (2, 2) to (0, 0).
 fn diagonal_step() -> Scenario {
-    let spec = ScenarioSpec {
-        name: None,
-        description: None,
-        formation: FormationSpec {
-            slots: vec![vec![0.0, 0.0], vec![2.0, 2.0]],
-            altitude: 10.0,
-        },
-        failure: FailureSpec {
-            failed: vec![1],
-            positions: None,
-        },
-        safety: SafetySpec { drone_radius: 0.5 },
-    };
+    let spec = ScenarioSpec::from_slots(vec![vec![0.0, 0.0], vec![2.0, 2.0]], vec![1], None);
     Scenario::from_spec(spec, "test", "diagonal").unwrap()
 }
 
@@ -33,24 +20,13 @@ fn hover_is_an_equilibrium_for_60_seconds() {
     let scenario = regroup_core::load("paper-s1-c1").unwrap();
     // A plan in which nobody moves: no failure among slots 1..N is needed for that, so use a
     // scenario with the last drone failed and min-total, which keeps everybody.
-    let spec = ScenarioSpec {
-        name: None,
-        description: None,
-        formation: FormationSpec {
-            slots: scenario
-                .formation()
-                .slots()
-                .iter()
-                .map(|p| vec![p.x, p.y, p.z])
-                .collect(),
-            altitude: 10.0,
-        },
-        failure: FailureSpec {
-            failed: vec![5],
-            positions: None,
-        },
-        safety: SafetySpec { drone_radius: 0.5 },
-    };
+    let slots = scenario
+        .formation()
+        .slots()
+        .iter()
+        .map(|p| vec![p.x, p.y, p.z])
+        .collect();
+    let spec = ScenarioSpec::from_slots(slots, vec![5], None);
     let hovering = Scenario::from_spec(spec, "test", "hover").unwrap();
     let plan = PlannerKind::MinTotal
         .with_defaults()
