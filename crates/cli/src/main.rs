@@ -63,6 +63,17 @@ enum Command {
                       regroup simulate paper-s1-c1 --planner toa --trace s1c1.csv"
     )]
     Simulate(cmd::simulate::Args),
+    /// Write a test formation of any size (grid, ring, random, sphere) as a scenario file.
+    #[command(
+        after_help = "Examples:\n  regroup generate grid --n 10000 --spacing 4 --fail-fraction 0.1 -o grid.toml\n  \
+                      regroup generate sphere --n 500 -o sphere.json"
+    )]
+    Generate(cmd::generate::Args),
+    /// Time the planners on seeded random instances (n drones in a 1 km square) on this machine.
+    #[command(
+        after_help = "Examples:\n  regroup bench\n  regroup bench --n 1000,5000,10000 --planner min-total,capt --json"
+    )]
+    Bench(cmd::bench::Args),
 }
 
 /// Sorts a library error into bad input (exit 2) or an internal failure (exit 1).
@@ -111,6 +122,8 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Show(args) => cmd::show::run(&args),
         Command::Plan(args) => cmd::plan::run(&args),
         Command::Simulate(args) => cmd::simulate::run(&args),
+        Command::Generate(args) => cmd::generate::run(&args),
+        Command::Bench(args) => cmd::bench::run(&args),
     }
 }
 

@@ -554,3 +554,77 @@ fn simulate_refusals_exit_2_and_leave_no_file() {
     assert_eq!(output.status.code(), Some(2));
     assert!(stderr(&output).contains("not valid"));
 }
+
+#[test]
+fn generate_writes_a_valid_scenario_that_show_reads() {
+    let dir = tempfile::tempdir().unwrap();
+    for (shape, file) in [
+        ("grid", "g.toml"),
+        ("ring", "r.json"),
+        ("random", "x.toml"),
+        ("sphere", "s.json"),
+    ] {
+        let path = dir.path().join(file);
+        let output = regroup(&[
+            "generate",
+            shape,
+            "--n",
+            "200",
+            "--fail-fraction",
+            "0.25",
+            "-o",
+            path.to_str().unwrap(),
+        ]);
+        assert!(output.status.success(), "{shape}: {}", stderr(&output));
+        let shown = regroup(&["show", path.to_str().unwrap(), "--json"]);
+        assert!(shown.status.success(), "{}", stderr(&shown));
+        let json: serde_json::Value = serde_json::from_slice(&shown.stdout).unwrap();
+        assert_eq!(json["drones"], 200);
+        assert_eq!(json["failed"].as_array().unwrap().len(), 50);
+    }
+    // Too tight for 2 r_d: refused, nothing written.
+    let path = dir.path().join("tight.toml");
+    let output = regroup(&[
+        "generate",
+        "grid",
+        "--n",
+        "10",
+        "--spacing",
+        "0.5",
+        "-o",
+        path.to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(
+        stderr(&output).contains("formation.slots"),
+        "{}",
+        stderr(&output)
+    );
+    assert!(!path.exists());
+}
+
+#[test]
+fn bench_reports_every_planner_and_size() {
+    let output = regroup(&[
+        "bench",
+        "--n",
+        "20,50",
+        "--planner",
+        "min-total,capt",
+        "--repeat",
+        "1",
+        "--json",
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let rows: Vec<serde_json::Value> = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(rows.len(), 4);
+    // capt minimises the sum of squares, min-total the sum: each is best at its own objective.
+    for pair in rows.chunks(2) {
+        assert!(pair[0]["total_distance"].as_f64() <= pair[1]["total_distance"].as_f64());
+        assert!(
+            pair[1]["sum_squared_distance"].as_f64() <= pair[0]["sum_squared_distance"].as_f64()
+        );
+    }
+    let output = regroup(&["bench", "--n", "0"]);
+    assert_eq!(output.status.code(), Some(2));
+}

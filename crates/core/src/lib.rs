@@ -33,6 +33,7 @@
 
 pub mod builtin;
 pub mod error;
+pub mod generate;
 pub mod geometry;
 mod load;
 pub mod scenario;

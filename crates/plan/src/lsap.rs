@@ -29,67 +29,226 @@ pub struct Assignment {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Infeasible;
 
+const NONE: usize = usize::MAX;
+
+/// Above this many columns left to scan, a Dijkstra step scans them on two threads.
+const PARALLEL_SCAN: usize = 8192;
+
+/// What one scan of remaining columns found: the smallest tentative distance, its position, and
+/// whether that column is free.
+#[derive(Clone, Copy)]
+struct Best {
+    lowest: f64,
+    position: usize,
+    free: bool,
+}
+
+impl Best {
+    const NONE: Best = Best {
+        lowest: f64::INFINITY,
+        position: NONE,
+        free: false,
+    };
+
+    /// The result of scanning `self`'s positions and then `later`'s, as one sequential scan
+    /// would have it: the smallest value; among equal values the last free column, or if none is
+    /// free the first column. So the answer does not depend on how the scan was split.
+    #[allow(clippy::float_cmp)] // Exact ties are meant: see `scan`.
+    fn then(self, later: Best) -> Best {
+        if later.lowest < self.lowest || (later.lowest == self.lowest && later.free) {
+            later
+        } else {
+            self
+        }
+    }
+}
+
+/// One Dijkstra step over positions `offset..offset + distance.len()`: relaxes every remaining
+/// column through `row` and returns the closest.
+#[allow(clippy::too_many_arguments)]
+fn scan<F: Fn(usize, usize) -> f64>(
+    cost: &F,
+    row: usize,
+    base: f64,
+    offset: usize,
+    columns: &[usize],
+    prices: &[f64],
+    free: &[bool],
+    distance: &mut [f64],
+    path: &mut [usize],
+) -> Best {
+    let mut best = Best::NONE;
+    for (k, (d, p)) in distance.iter_mut().zip(path.iter_mut()).enumerate() {
+        let reduced = base + cost(row, columns[k]) - prices[k];
+        if reduced < *d {
+            *d = reduced;
+            *p = row;
+        }
+        // Exact equality is meant: among equally short columns prefer a free one, which ends
+        // the search early. Any choice among ties is correct.
+        #[allow(clippy::float_cmp)]
+        let tie_to_free = *d == best.lowest && free[k];
+        if *d < best.lowest || tie_to_free {
+            best = Best {
+                lowest: *d,
+                position: offset + k,
+                free: free[k],
+            };
+        }
+    }
+    best
+}
+
 /// Solves the assignment of `rows` rows to `columns >= rows` columns with costs from `cost`.
 ///
 /// Deterministic: ties between equally short paths are broken by preferring an unassigned column,
-/// then by scan order.
+/// then by scan order, and the two-thread scan of large problems gives exactly the sequential
+/// result, so the answer does not depend on the number of threads.
 pub fn solve<F>(rows: usize, columns: usize, cost: F) -> Result<Assignment, Infeasible>
 where
-    F: Fn(usize, usize) -> f64,
+    F: Fn(usize, usize) -> f64 + Sync,
+{
+    solve_splitting_from(rows, columns, cost, PARALLEL_SCAN)
+}
+
+/// [`solve_splitting_from`] run on a thread of rayon's pool: the many small `join`s of the
+/// split scans are then cheap work-stealing forks rather than hand-offs from an outside thread.
+fn solve_splitting_from<F>(
+    rows: usize,
+    columns: usize,
+    cost: F,
+    parallel_scan: usize,
+) -> Result<Assignment, Infeasible>
+where
+    F: Fn(usize, usize) -> f64 + Sync,
+{
+    if columns >= parallel_scan {
+        let cost = &cost;
+        let mut result = Err(Infeasible);
+        rayon::scope(|_| result = solve_on_this_thread(rows, columns, cost, parallel_scan));
+        result
+    } else {
+        solve_on_this_thread(rows, columns, cost, parallel_scan)
+    }
+}
+
+/// [`solve`], with scans of at least `parallel_scan` columns split between two threads.
+fn solve_on_this_thread<F>(
+    rows: usize,
+    columns: usize,
+    cost: F,
+    parallel_scan: usize,
+) -> Result<Assignment, Infeasible>
+where
+    F: Fn(usize, usize) -> f64 + Sync,
 {
     assert!(
         rows <= columns,
         "lsap::solve needs rows <= columns, got {rows} > {columns}"
     );
-    const NONE: usize = usize::MAX;
     let mut u = vec![0.0; rows];
-    let mut v = vec![0.0; columns];
     let mut column_of = vec![NONE; rows];
     let mut row_of = vec![NONE; columns];
 
-    let mut path_row = vec![NONE; columns];
-    let mut distance = vec![f64::INFINITY; columns];
-    let mut remaining: Vec<usize> = Vec::with_capacity(columns);
+    // Per position, not per column: the columns still to scan in a search are kept at positions
+    // 0..remaining, so a scan reads contiguous arrays (and can be split between threads).
+    let mut column_at: Vec<usize> = (0..columns).collect();
+    let mut position_of: Vec<usize> = (0..columns).collect();
+    let mut price_at = vec![0.0; columns];
+    let mut free_at = vec![true; columns];
+    let mut distance_at = vec![f64::INFINITY; columns];
+    let mut path_at = vec![NONE; columns];
     let mut scanned_rows: Vec<usize> = Vec::with_capacity(rows);
-    let mut scanned_columns: Vec<usize> = Vec::with_capacity(columns);
+
+    // Column reduction (Jonker and Volgenant, Computing 38, 1987), for square problems: each
+    // column's price is its cheapest cost, and a column's cheapest row takes it if still free.
+    // Reduced costs are then non-negative and zero on the partial matching, so the shortest
+    // augmenting paths below start from a dual-feasible partial solution and need only run for
+    // the rows left over. (Rectangular problems need v <= 0 on the columns left unassigned, which
+    // this would break, so they start from zero prices.)
+    if rows == columns {
+        for c in 0..columns {
+            let (mut best_row, mut best) = (NONE, f64::INFINITY);
+            for r in 0..rows {
+                let value = cost(r, c);
+                if value < best {
+                    best = value;
+                    best_row = r;
+                }
+            }
+            if best_row == NONE {
+                // A column no row may take: no complete assignment exists.
+                return Err(Infeasible);
+            }
+            price_at[c] = best;
+            if column_of[best_row] == NONE {
+                column_of[best_row] = c;
+                row_of[c] = best_row;
+                free_at[c] = false;
+            }
+        }
+    }
 
     for start in 0..rows {
-        distance.fill(f64::INFINITY);
-        path_row.fill(NONE);
-        remaining.clear();
-        remaining.extend(0..columns);
+        if column_of[start] != NONE {
+            continue;
+        }
+        distance_at.fill(f64::INFINITY);
+        path_at.fill(NONE);
         scanned_rows.clear();
-        scanned_columns.clear();
+        let mut remaining = columns;
 
         let mut shortest = 0.0_f64;
         let mut row = start;
         let sink = loop {
             scanned_rows.push(row);
-            let mut best_index = NONE;
-            let mut lowest = f64::INFINITY;
             let base = shortest - u[row];
-            for (index, &column) in remaining.iter().enumerate() {
-                let reduced = base + cost(row, column) - v[column];
-                if reduced < distance[column] {
-                    path_row[column] = row;
-                    distance[column] = reduced;
-                }
-                // Exact equality is meant: among equally short columns prefer a free one, which
-                // ends the search early. Any choice among ties is correct.
-                #[allow(clippy::float_cmp)]
-                let tie_to_free = distance[column] == lowest && row_of[column] == NONE;
-                if distance[column] < lowest || tie_to_free {
-                    lowest = distance[column];
-                    best_index = index;
-                }
-            }
-            if !lowest.is_finite() {
+            let best = if remaining >= parallel_scan.max(2) {
+                let half = remaining / 2;
+                let (d_low, d_high) = distance_at[..remaining].split_at_mut(half);
+                let (p_low, p_high) = path_at[..remaining].split_at_mut(half);
+                let (c_low, c_high) = column_at[..remaining].split_at(half);
+                let (v_low, v_high) = price_at[..remaining].split_at(half);
+                let (f_low, f_high) = free_at[..remaining].split_at(half);
+                let cost = &cost;
+                let (a, b) = rayon::join(
+                    || scan(cost, row, base, 0, c_low, v_low, f_low, d_low, p_low),
+                    || {
+                        scan(
+                            cost, row, base, half, c_high, v_high, f_high, d_high, p_high,
+                        )
+                    },
+                );
+                a.then(b)
+            } else {
+                scan(
+                    &cost,
+                    row,
+                    base,
+                    0,
+                    &column_at[..remaining],
+                    &price_at[..remaining],
+                    &free_at[..remaining],
+                    &mut distance_at[..remaining],
+                    &mut path_at[..remaining],
+                )
+            };
+            if !best.lowest.is_finite() {
                 return Err(Infeasible);
             }
-            shortest = lowest;
-            let column = remaining.swap_remove(best_index);
-            scanned_columns.push(column);
-            if row_of[column] == NONE {
+            shortest = best.lowest;
+            // Move the chosen column out of the remaining ones, to the front of the scanned.
+            remaining -= 1;
+            let (p, last) = (best.position, remaining);
+            column_at.swap(p, last);
+            price_at.swap(p, last);
+            free_at.swap(p, last);
+            distance_at.swap(p, last);
+            path_at.swap(p, last);
+            position_of[column_at[p]] = p;
+            position_of[column_at[last]] = last;
+            let column = column_at[last];
+            if free_at[last] {
                 break column;
             }
             row = row_of[column];
@@ -98,17 +257,18 @@ where
         // Dual update: keeps reduced costs non-negative and zero along the new matching.
         u[start] += shortest;
         for &r in &scanned_rows[1..] {
-            u[r] += shortest - distance[column_of[r]];
+            u[r] += shortest - distance_at[position_of[column_of[r]]];
         }
-        for &c in &scanned_columns {
-            v[c] -= shortest - distance[c];
+        for p in remaining..columns {
+            price_at[p] -= shortest - distance_at[p];
         }
 
         // Augment along the path back to `start`.
         let mut column = sink;
         loop {
-            let r = path_row[column];
+            let r = path_at[position_of[column]];
             row_of[column] = r;
+            free_at[position_of[column]] = false;
             let previous = std::mem::replace(&mut column_of[r], column);
             if r == start {
                 break;
@@ -117,12 +277,16 @@ where
         }
     }
 
+    let mut column_price = vec![0.0; columns];
+    for (p, &c) in column_at.iter().enumerate() {
+        column_price[c] = price_at[p];
+    }
     let total = column_of.iter().enumerate().map(|(r, &c)| cost(r, c)).sum();
     Ok(Assignment {
         column_of,
         total,
         row_price: u,
-        column_price: v,
+        column_price,
     })
 }
 
@@ -207,6 +371,27 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    #[test]
+    fn the_two_thread_scan_gives_the_sequential_answer_exactly() {
+        let mut state = 7_u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            // Coarse values: many exact ties, the hard case for a split scan.
+            ((state >> 40) % 50) as f64
+        };
+        for (rows, columns) in [(200, 200), (150, 260)] {
+            let cost: Vec<f64> = (0..rows * columns).map(|_| next()).collect();
+            let f = |r: usize, c: usize| cost[r * columns + c];
+            let sequential = solve_splitting_from(rows, columns, f, usize::MAX).unwrap();
+            let split = solve_splitting_from(rows, columns, f, 2).unwrap();
+            assert_eq!(sequential.column_of, split.column_of);
+            assert_eq!(sequential.total.to_bits(), split.total.to_bits());
+            assert_eq!(sequential.row_price, split.row_price);
         }
     }
 

@@ -3,15 +3,16 @@
 
 const NONE: usize = usize::MAX;
 
-/// The size of a maximum matching of `rows` rows to `columns` columns using only the pairs for
-/// which `allowed(row, column)` holds.
+/// The size of a maximum matching of `rows` rows to `columns` columns, where
+/// `neighbours(row)` lists the columns a row may take.
 ///
 /// Hopcroft and Karp, SIAM J. Computing 2(4), 1973: breadth-first layering from the free rows,
-/// then vertex-disjoint augmenting paths along the layers, O(E sqrt(V)). Edges are asked for on
-/// the fly. The depth-first part keeps its own stack, so long paths cannot overflow the thread's.
-pub fn maximum_matching<F>(rows: usize, columns: usize, allowed: F) -> usize
+/// then vertex-disjoint augmenting paths along the layers, O(E sqrt(V)). The depth-first part
+/// keeps its own stack, so long paths cannot overflow the thread's.
+pub fn maximum_matching<N, I>(rows: usize, columns: usize, neighbours: N) -> usize
 where
-    F: Fn(usize, usize) -> bool,
+    N: Fn(usize) -> I,
+    I: Iterator<Item = usize>,
 {
     let mut column_of = vec![NONE; rows];
     let mut row_of = vec![NONE; columns];
@@ -19,7 +20,7 @@ where
 
     // A greedy start: most rows are matched before the first phase.
     for (r, column) in column_of.iter_mut().enumerate() {
-        if let Some(c) = (0..columns).find(|&c| row_of[c] == NONE && allowed(r, c)) {
+        if let Some(c) = neighbours(r).find(|&c| row_of[c] == NONE) {
             *column = c;
             row_of[c] = r;
             size += 1;
@@ -27,7 +28,8 @@ where
     }
 
     let mut layer = vec![usize::MAX; rows];
-    let mut next_column = vec![0usize; rows];
+    // How many of each row's neighbours this phase's depth-first search has used up.
+    let mut tried = vec![0usize; rows];
     let mut queue = Vec::with_capacity(rows);
     let mut stack: Vec<usize> = Vec::new();
     let mut path_columns: Vec<usize> = Vec::new();
@@ -47,10 +49,8 @@ where
         while head < queue.len() {
             let r = queue[head];
             head += 1;
-            for (c, &owner) in row_of.iter().enumerate() {
-                if !allowed(r, c) {
-                    continue;
-                }
+            for c in neighbours(r) {
+                let owner = row_of[c];
                 if owner == NONE {
                     reaches_free_column = true;
                 } else if layer[owner] == usize::MAX {
@@ -64,7 +64,7 @@ where
         }
 
         // Augmentation along the layers.
-        next_column.fill(0);
+        tried.fill(0);
         for root in 0..rows {
             if column_of[root] != NONE {
                 continue;
@@ -73,12 +73,8 @@ where
             path_columns.clear();
             stack.push(root);
             'search: while let Some(&r) = stack.last() {
-                while next_column[r] < columns {
-                    let c = next_column[r];
-                    next_column[r] += 1;
-                    if !allowed(r, c) {
-                        continue;
-                    }
+                for c in neighbours(r).skip(tried[r]) {
+                    tried[r] += 1;
                     let owner = row_of[c];
                     if owner == NONE {
                         path_columns.push(c);
@@ -106,17 +102,20 @@ where
 
 /// The smallest value `t` among `candidates` such that every row can be matched to a distinct
 /// column using only pairs with `cost(row, column) <= t`, or `None` if even the largest candidate
-/// does not allow it. `candidates` must be sorted ascending; binary search, one matching each.
-pub fn bottleneck_threshold<F>(
+/// does not allow it. `adjacency[row]` lists the columns a row may take at the largest
+/// candidate, with their costs; `candidates` must be sorted ascending. Binary search, one
+/// matching each.
+pub fn bottleneck_threshold(
     rows: usize,
     columns: usize,
     candidates: &[f64],
-    cost: F,
-) -> Option<f64>
-where
-    F: Fn(usize, usize) -> f64,
-{
-    let feasible = |t: f64| maximum_matching(rows, columns, |r, c| cost(r, c) <= t) == rows;
+    adjacency: &[Vec<(usize, f64)>],
+) -> Option<f64> {
+    let feasible = |t: f64| {
+        maximum_matching(rows, columns, |r| {
+            adjacency[r].iter().filter(move |e| e.1 <= t).map(|e| e.0)
+        }) == rows
+    };
     if candidates.is_empty() || !feasible(candidates[candidates.len() - 1]) {
         return None;
     }
@@ -174,9 +173,12 @@ mod tests {
             for columns in 1..=7 {
                 for p in [15, 30, 60] {
                     let allowed: Vec<bool> = (0..rows * columns).map(|_| coin(p)).collect();
+                    let allowed = &allowed;
                     assert_eq!(
-                        maximum_matching(rows, columns, |r, c| allowed[r * columns + c]),
-                        brute_force_matching(rows, columns, &allowed),
+                        maximum_matching(rows, columns, |r| {
+                            (0..columns).filter(move |&c| allowed[r * columns + c])
+                        }),
+                        brute_force_matching(rows, columns, allowed),
                         "{rows}x{columns} p={p}"
                     );
                 }
@@ -190,12 +192,8 @@ mod tests {
         // greedy start gives row r column r, so the last row needs one augmenting path through
         // every other row, n deep.
         let n = 3_000;
-        let size = maximum_matching(n, n, |r, c| {
-            if r == n - 1 {
-                c == 0
-            } else {
-                c == r || c == r + 1
-            }
+        let size = maximum_matching(n, n, |r| {
+            if r == n - 1 { vec![0] } else { vec![r, r + 1] }.into_iter()
         });
         assert_eq!(size, n);
     }
@@ -203,14 +201,14 @@ mod tests {
     #[test]
     fn threshold_search() {
         // Costs: row 0 -> [1, 5], row 1 -> [2, 9]. Perfect matchings: {1+9 max 9}, {5+2 max 5}.
-        let cost = [1.0, 5.0, 2.0, 9.0];
+        let adjacency = vec![vec![(0, 1.0), (1, 5.0)], vec![(0, 2.0), (1, 9.0)]];
         let candidates = [1.0, 2.0, 5.0, 9.0];
         assert_eq!(
-            bottleneck_threshold(2, 2, &candidates, |r, c| cost[r * 2 + c]),
+            bottleneck_threshold(2, 2, &candidates, &adjacency),
             Some(5.0)
         );
         assert_eq!(
-            bottleneck_threshold(2, 2, &candidates[..2], |r, c| cost[r * 2 + c]),
+            bottleneck_threshold(2, 2, &candidates[..2], &adjacency),
             None
         );
     }

@@ -1,5 +1,7 @@
 //! One module per subcommand: its arguments and its `run`.
 
+pub mod bench;
+pub mod generate;
 pub mod paper;
 pub mod plan;
 pub mod scenarios;

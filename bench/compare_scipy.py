@@ -1,0 +1,110 @@
+"""regroup's exact planners against scipy's linear_sum_assignment, same instances, same moment.
+
+For each n: n drones at random points of a 1 km square and n slots at other random points (both
+jittered grids, seeded), written as one regroup scenario file. regroup plans it (`regroup plan
+FILE --planner P --json`, its own `planning_time_s`, median of --repeat runs); scipy solves the
+same problem from the cost matrix (median of --repeat runs; building the matrix with cdist is
+timed separately and reported beside it). The optima must agree to 1e-9 relative.
+
+    bench/run_compare.sh                      # sets up bench/.venv, builds regroup, runs this
+    bench/.venv/bin/python bench/compare_scipy.py --n 1000,5000,10000 --repeat 3
+"""
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+from scipy.spatial.distance import cdist
+
+
+def jittered(n, rng):
+    side = int(np.ceil(np.sqrt(n)))
+    cell = 1000.0 / side
+    cells = rng.permutation(side * side)[:n]
+    x = (cells % side + rng.uniform(0.2, 0.8, n)) * cell
+    y = (cells // side + rng.uniform(0.2, 0.8, n)) * cell
+    return np.column_stack([x, y])
+
+
+def regroup_plan(binary, path, planner, repeat):
+    times, result = [], None
+    for _ in range(repeat):
+        out = subprocess.run(
+            [binary, "plan", path, "--planner", planner, "--json"],
+            check=True, capture_output=True, text=True,
+        )
+        result = json.loads(out.stdout)
+        times.append(result["planning_time_s"])
+    return statistics.median(times), result
+
+
+def scipy_solve(cost, repeat):
+    times, total = [], None
+    for _ in range(repeat):
+        started = time.perf_counter()
+        rows, cols = linear_sum_assignment(cost)
+        times.append(time.perf_counter() - started)
+        total = cost[rows, cols].sum()
+    return statistics.median(times), total
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n", default="1000,5000,10000")
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--seed", type=int, default=42)
+    parser.add_argument("--regroup", default=os.path.join("target", "release", "regroup"))
+    args = parser.parse_args()
+
+    print(f"numpy {np.__version__}, scipy {__import__('scipy').__version__}, "
+          f"{os.cpu_count()} cores", flush=True)
+    header = ("n", "regroup min-total s", "scipy lsa s", "ratio", "cdist s",
+              "regroup capt s", "scipy lsa (squared) s", "ratio", "regroup min-max s",
+              "min-max / min-total", "optima agree")
+    print(" | ".join(header), flush=True)
+    ok = True
+    for n in [int(v) for v in args.n.split(",")]:
+        rng = np.random.default_rng(args.seed + n)
+        slots, starts = jittered(n, rng), jittered(n, rng)
+        spec = {
+            "name": f"scipy-compare-{n}",
+            "formation": {"slots": slots.tolist(), "altitude": 10.0},
+            "failure": {"failed": [], "positions": starts.tolist()},
+            "safety": {"drone_radius": 0.01},
+        }
+        with tempfile.TemporaryDirectory() as tmp:
+            path = os.path.join(tmp, "instance.json")
+            with open(path, "w") as f:
+                json.dump(spec, f)
+            ours_total_s, ours_total = regroup_plan(args.regroup, path, "min-total", args.repeat)
+            ours_capt_s, ours_capt = regroup_plan(args.regroup, path, "capt", args.repeat)
+            ours_max_s, _ = regroup_plan(args.regroup, path, "min-max", args.repeat)
+
+        started = time.perf_counter()
+        cost = cdist(starts, slots)
+        cdist_s = time.perf_counter() - started
+        scipy_total_s, scipy_total = scipy_solve(cost, args.repeat)
+        squared = cost * cost
+        scipy_capt_s, scipy_capt = scipy_solve(squared, args.repeat)
+        del cost, squared
+
+        agree = (abs(ours_total["total_distance"] - scipy_total) <= 1e-9 * scipy_total
+                 and abs(ours_capt["sum_squared_distance"] - scipy_capt) <= 1e-9 * scipy_capt)
+        ok &= agree
+        print(" | ".join([
+            str(n), f"{ours_total_s:.4f}", f"{scipy_total_s:.4f}",
+            f"{ours_total_s / scipy_total_s:.3f}", f"{cdist_s:.4f}",
+            f"{ours_capt_s:.4f}", f"{scipy_capt_s:.4f}", f"{ours_capt_s / scipy_capt_s:.3f}",
+            f"{ours_max_s:.4f}", f"{ours_max_s / ours_total_s:.2f}", "yes" if agree else "NO",
+        ]), flush=True)
+    sys.exit(0 if ok else 1)
+
+
+if __name__ == "__main__":
+    main()

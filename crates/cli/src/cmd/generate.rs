@@ -1,0 +1,65 @@
+//! `regroup generate`: a test formation of any size, written as a scenario file.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use regroup_core::generate::{GenerateOptions, Shape, generate};
+use regroup_core::{Format, Scenario};
+
+use super::write_atomically;
+
+fn parse_shape(name: &str) -> Result<Shape, String> {
+    Shape::from_name(name)
+        .ok_or_else(|| format!("unknown shape {name:?}: grid, ring, random or sphere"))
+}
+
+/// Arguments of `regroup generate`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// grid, ring, random (a jittered grid) or sphere (3D).
+    #[arg(value_parser = parse_shape)]
+    shape: Shape,
+    /// Number of drones (slots).
+    #[arg(long, short)]
+    n: usize,
+    /// Distance between neighbouring slots, m.
+    #[arg(long, short, default_value_t = 4.0)]
+    spacing: f64,
+    /// Fraction of the drones that fail, in [0, 1).
+    #[arg(long, default_value_t = 0.1)]
+    fail_fraction: f64,
+    /// Seed of the random choices.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// The scenario file to write (.toml or .json).
+    #[arg(long, short)]
+    output: PathBuf,
+}
+
+/// Generates and writes a scenario.
+pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    let format = Format::of_path(&args.output)?;
+    let spec = generate(&GenerateOptions {
+        shape: args.shape,
+        drones: args.n,
+        spacing: args.spacing,
+        fail_fraction: args.fail_fraction,
+        seed: args.seed,
+    })?;
+    // The same validation as any file gets, before anything is written.
+    let name = spec.name.clone().unwrap_or_default();
+    let scenario = Scenario::from_spec(spec.clone(), "generate", &name)?;
+    let text = match format {
+        Format::Toml => toml::to_string(&spec)?,
+        Format::Json => serde_json::to_string_pretty(&spec)?,
+    };
+    write_atomically(&args.output, |out| Ok(out.write_all(text.as_bytes())?))?;
+    eprintln!(
+        "regroup: wrote {} ({} drones, {} failed) to {}",
+        scenario.name(),
+        scenario.drone_count(),
+        scenario.failed().len(),
+        args.output.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}

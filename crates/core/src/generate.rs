@@ -1,0 +1,240 @@
+//! Test formations of any size: grids, rings, jittered random layouts and spheres, with a
+//! random set of failed drones. Seeded, so the same arguments give the same scenario (for one
+//! version of the `rand` crate: its `StdRng` stream may change between its major versions).
+
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
+
+use crate::error::ScenarioError;
+use crate::scenario::Scenario;
+use crate::spec::{DEFAULT_ALTITUDE, ScenarioSpec};
+
+/// The shape of a generated formation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Shape {
+    /// A square grid, row by row, `spacing` apart.
+    Grid,
+    /// A circle whose neighbouring slots are `spacing` apart (along the arc).
+    Ring,
+    /// A jittered grid: one slot per `spacing`-sized cell of a square, placed uniformly in the
+    /// middle 60 % of its cell, cells in random order; slots are thus at least 0.4 `spacing`
+    /// apart, and random otherwise.
+    Random,
+    /// A Fibonacci lattice on a sphere whose area per slot is `spacing` squared, centred
+    /// `DEFAULT_ALTITUDE` plus its radius above the ground (3D).
+    Sphere,
+}
+
+impl Shape {
+    /// The shape called `name` (`grid`, `ring`, `random`, `sphere`).
+    pub fn from_name(name: &str) -> Option<Shape> {
+        match name {
+            "grid" => Some(Shape::Grid),
+            "ring" => Some(Shape::Ring),
+            "random" => Some(Shape::Random),
+            "sphere" => Some(Shape::Sphere),
+            _ => None,
+        }
+    }
+
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Shape::Grid => "grid",
+            Shape::Ring => "ring",
+            Shape::Random => "random",
+            Shape::Sphere => "sphere",
+        }
+    }
+}
+
+/// What to generate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GenerateOptions {
+    /// The shape.
+    pub shape: Shape,
+    /// Number of slots (drones before the failure), at least 1.
+    pub drones: usize,
+    /// Distance between neighbouring slots, m. Must be more than 2 r_d (2.5 r_d for `random`).
+    pub spacing: f64,
+    /// Fraction of the drones that fail, in [0, 1); at least one drone survives.
+    pub fail_fraction: f64,
+    /// Seed of the random choices (failures; positions for `random`).
+    pub seed: u64,
+}
+
+fn invalid(key: &str, reason: String) -> ScenarioError {
+    ScenarioError::Invalid {
+        origin: "generate".to_owned(),
+        key: key.to_owned(),
+        reason,
+    }
+}
+
+/// Generates a scenario file's content; [`Scenario::from_spec`] checks it like any file.
+pub fn generate(options: &GenerateOptions) -> Result<ScenarioSpec, ScenarioError> {
+    let n = options.drones;
+    let s = options.spacing;
+    if n == 0 {
+        return Err(invalid("n", "must be at least 1".into()));
+    }
+    if !(s.is_finite() && s > 0.0) {
+        return Err(invalid(
+            "spacing",
+            format!("must be a positive number of metres, not {s}"),
+        ));
+    }
+    if !(0.0..1.0).contains(&options.fail_fraction) {
+        return Err(invalid(
+            "fail-fraction",
+            format!("must be in [0, 1), not {}", options.fail_fraction),
+        ));
+    }
+    let mut rng = StdRng::seed_from_u64(options.seed);
+    let side = (n as f64).sqrt().ceil() as usize;
+    let slots: Vec<Vec<f64>> = match options.shape {
+        Shape::Grid => (0..n)
+            .map(|k| vec![s * (k % side) as f64, s * (k / side) as f64])
+            .collect(),
+        Shape::Ring => {
+            let radius = n as f64 * s / std::f64::consts::TAU;
+            (0..n)
+                .map(|k| {
+                    let angle = std::f64::consts::TAU * k as f64 / n as f64;
+                    vec![radius * angle.cos(), radius * angle.sin()]
+                })
+                .collect()
+        }
+        Shape::Random => {
+            let mut cells: Vec<usize> = (0..side * side).collect();
+            for i in (1..cells.len()).rev() {
+                cells.swap(i, rng.random_range(0..=i));
+            }
+            cells[..n]
+                .iter()
+                .map(|&c| {
+                    vec![
+                        s * ((c % side) as f64 + rng.random_range(0.2..0.8)),
+                        s * ((c / side) as f64 + rng.random_range(0.2..0.8)),
+                    ]
+                })
+                .collect()
+        }
+        Shape::Sphere => {
+            let radius = s * (n as f64 / (4.0 * std::f64::consts::PI)).sqrt();
+            let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+            (0..n)
+                .map(|k| {
+                    let z = if n == 1 {
+                        0.0
+                    } else {
+                        1.0 - 2.0 * k as f64 / (n - 1) as f64
+                    };
+                    let r = (1.0 - z * z).sqrt();
+                    let angle = golden * k as f64;
+                    vec![
+                        radius * r * angle.cos(),
+                        radius * r * angle.sin(),
+                        DEFAULT_ALTITUDE + radius + radius * z,
+                    ]
+                })
+                .collect()
+        }
+    };
+    let failures = ((options.fail_fraction * n as f64).round() as usize).min(n - 1);
+    let mut order: Vec<i64> = (1..=n as i64).collect();
+    for i in (1..order.len()).rev() {
+        order.swap(i, rng.random_range(0..=i));
+    }
+    let mut failed = order[..failures].to_vec();
+    failed.sort_unstable();
+    let mut spec = ScenarioSpec::from_slots(slots, failed, None);
+    spec.name = Some(format!("{}-{n}", options.shape.name()));
+    spec.description = Some(format!(
+        "generated by regroup: {} of {n} slots {s} m apart, {failures} failed, seed {}",
+        options.shape.name(),
+        options.seed
+    ));
+    Ok(spec)
+}
+
+/// [`generate`], validated.
+pub fn generate_scenario(options: &GenerateOptions) -> Result<Scenario, ScenarioError> {
+    let spec = generate(options)?;
+    let name = spec.name.clone().unwrap_or_default();
+    Scenario::from_spec(spec, "generate", &name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::min_pair_distance;
+
+    fn options(shape: Shape, drones: usize) -> GenerateOptions {
+        GenerateOptions {
+            shape,
+            drones,
+            spacing: 4.0,
+            fail_fraction: 0.1,
+            seed: 7,
+        }
+    }
+
+    #[test]
+    fn every_shape_is_valid_and_spaced_as_promised() {
+        for shape in [Shape::Grid, Shape::Ring, Shape::Random, Shape::Sphere] {
+            for n in [1, 2, 10, 500] {
+                let s = generate_scenario(&options(shape, n)).unwrap();
+                assert_eq!(s.drone_count(), n);
+                assert_eq!(
+                    s.failed().len(),
+                    ((0.1 * n as f64).round() as usize).min(n - 1)
+                );
+                if let Some(d) = min_pair_distance(s.formation().slots()) {
+                    let promised = match shape {
+                        Shape::Grid => 4.0,
+                        // A chord is shorter than its arc: 2 R sin(pi / n) vs 2 pi R / n.
+                        Shape::Ring => {
+                            4.0 * (std::f64::consts::PI / n as f64).sin()
+                                / (std::f64::consts::PI / n as f64)
+                        }
+                        Shape::Random => 0.4 * 4.0,
+                        // The Fibonacci lattice's nearest neighbours are a bit closer than
+                        // sqrt(area per point).
+                        Shape::Sphere => 0.5 * 4.0,
+                    };
+                    assert!(d >= promised - 1e-9, "{shape:?} n={n}: {d} < {promised}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn same_seed_same_scenario() {
+        let a = generate(&options(Shape::Random, 300)).unwrap();
+        let b = generate(&options(Shape::Random, 300)).unwrap();
+        assert_eq!(a, b);
+        let c = generate(&GenerateOptions {
+            seed: 8,
+            ..options(Shape::Random, 300)
+        })
+        .unwrap();
+        assert_ne!(a, c);
+    }
+
+    #[test]
+    fn bad_options_name_their_key() {
+        let e = generate(&GenerateOptions {
+            spacing: -1.0,
+            ..options(Shape::Grid, 5)
+        })
+        .unwrap_err();
+        assert_eq!(e.key(), Some("spacing"));
+        let e = generate(&GenerateOptions {
+            fail_fraction: 1.0,
+            ..options(Shape::Grid, 5)
+        })
+        .unwrap_err();
+        assert_eq!(e.key(), Some("fail-fraction"));
+    }
+}
