@@ -21,7 +21,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let scenario = regroup_core::load(&name)?;
         let plan = kind.with_defaults().plan(&scenario, FillPolicy::First)?;
         let trace = simulate(&scenario, &plan, &params)?;
-        let m = regroup_metrics::evaluate(&plan, &trace);
+        let m = regroup_metrics::evaluate(&plan, &trace, None);
         let (ke, e) = (row["KE_J"].as_f64().unwrap(), row["E_J"].as_f64().unwrap());
         println!(
             "{name} {:>4}  D_T {:>8.4} ({:>8.4})  KE {:>7.4} ({ke:>7.4}) {:>+6.1}%  E {:>9.6} ({e:>7.4}) {:>+6.1}%  E/KE {:.4}",

@@ -33,10 +33,51 @@ pub struct PairDistance {
 /// Between two samples both drones are taken to move linearly, and the exact closest approach
 /// of the two linear motions is used, so that a near miss between samples is not lost.
 pub fn pair_min_distances(trace: &Trace) -> Vec<PairDistance> {
+    pair_min_distances_within(trace, f64::INFINITY)
+}
+
+/// Like [`pair_min_distances`], but only the pairs that come within `horizon` metres of each
+/// other at some time: for a large swarm the full list has n^2 / 2 entries, almost all far
+/// apart. Candidate pairs are those whose flown paths' bounding boxes come within `horizon`
+/// (a sweep along x), so the cost grows with the number of near pairs, not with n^2.
+pub fn pair_min_distances_within(trace: &Trace, horizon: f64) -> Vec<PairDistance> {
+    use rayon::prelude::*;
     let drones = &trace.drones;
-    let mut out = Vec::new();
-    for (i, a) in drones.iter().enumerate() {
-        for b in &drones[i + 1..] {
+    let boxes: Vec<([f64; 3], [f64; 3])> = drones
+        .iter()
+        .map(|d| {
+            d.position.iter().fold(
+                ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+                |(lo, hi), p| {
+                    (
+                        [lo[0].min(p.x), lo[1].min(p.y), lo[2].min(p.z)],
+                        [hi[0].max(p.x), hi[1].max(p.y), hi[2].max(p.z)],
+                    )
+                },
+            )
+        })
+        .collect();
+    let mut order: Vec<usize> = (0..drones.len()).collect();
+    order.sort_by(|&a, &b| boxes[a].0[0].total_cmp(&boxes[b].0[0]));
+    let mut candidates = Vec::new();
+    for (k, &i) in order.iter().enumerate() {
+        for &j in &order[k + 1..] {
+            if boxes[j].0[0] - boxes[i].1[0] > horizon {
+                break;
+            }
+            let near = (1..3).all(|axis| {
+                boxes[j].0[axis] - boxes[i].1[axis] <= horizon
+                    && boxes[i].0[axis] - boxes[j].1[axis] <= horizon
+            });
+            if near {
+                candidates.push((i.min(j), i.max(j)));
+            }
+        }
+    }
+    let mut out: Vec<PairDistance> = candidates
+        .par_iter()
+        .map(|&(i, j)| {
+            let (a, b) = (&drones[i], &drones[j]);
             let mut best = PairDistance {
                 p: a.drone.min(b.drone),
                 q: a.drone.max(b.drone),
@@ -56,9 +97,10 @@ pub fn pair_min_distances(trace: &Trace) -> Vec<PairDistance> {
                         + approach.fraction * (trace.times[k] - trace.times[k - 1]);
                 }
             }
-            out.push(best);
-        }
-    }
+            best
+        })
+        .filter(|p| p.distance <= horizon)
+        .collect();
     out.sort_by_key(|d| (d.p, d.q));
     out
 }
@@ -171,9 +213,12 @@ pub fn energy(trace: &Trace) -> f64 {
 /// Everything regroup measures for one flown plan.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Metrics {
-    /// D_C for every pair of survivors.
+    /// D_C for every pair of survivors, or for those that came within [`Metrics::pairs_within`].
     pub pairs: Vec<PairDistance>,
-    /// The smallest D_C and its pair (`None` with a single survivor).
+    /// `None`: `pairs` lists every pair; `Some(h)`: only those that came within h metres.
+    pub pairs_within: Option<f64>,
+    /// The smallest D_C and its pair (`None` with a single survivor, or when no pair came within
+    /// `pairs_within`).
     pub min_separation: Option<PairDistance>,
     /// Flown path length, all drones, m.
     pub distance_flown: f64,
@@ -189,12 +234,14 @@ pub struct Metrics {
     pub settle_time_s: Option<f64>,
 }
 
-/// Measures a flown plan.
-pub fn evaluate(plan: &Plan, trace: &Trace) -> Metrics {
-    let pairs = pair_min_distances(trace);
+/// Measures a flown plan; `pairs_within` limits the pair list to the pairs that came that close
+/// (see [`pair_min_distances_within`]), `None` lists them all.
+pub fn evaluate(plan: &Plan, trace: &Trace, pairs_within: Option<f64>) -> Metrics {
+    let pairs = pair_min_distances_within(trace, pairs_within.unwrap_or(f64::INFINITY));
     Metrics {
         min_separation: min_separation(&pairs),
         pairs,
+        pairs_within,
         distance_flown: distance_flown(trace),
         distance_planned: plan.total_distance,
         max_distance: plan.max_distance,
@@ -298,6 +345,27 @@ mod tests {
     }
 
     #[test]
+    fn pairs_within_a_horizon_are_the_near_ones_of_all_pairs() {
+        // Five drones on a line 3 m apart, the middle one flying 2.5 m towards its neighbour.
+        let path = |x: f64, dx: f64| vec![(x, 0.0), (x + dx / 2.0, 0.0), (x + dx, 0.0)];
+        let drones = (0..5)
+            .map(|k| {
+                let dx = if k == 2 { 2.5 } else { 0.0 };
+                drone(k, &path(3.0 * k as f64, dx), &[0.0; 3], 0.0)
+            })
+            .collect();
+        let t = trace(drones);
+        let all = pair_min_distances(&t);
+        assert_eq!(all.len(), 10);
+        let near = pair_min_distances_within(&t, 3.0);
+        let expected: Vec<PairDistance> =
+            all.iter().copied().filter(|p| p.distance <= 3.0).collect();
+        assert_eq!(near, expected);
+        // Drones 3 (index 2, ends at 8.5) and 4 (index 3, at 9): 0.5 m.
+        assert!((min_separation(&near).unwrap().distance - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
     fn distances_energies_and_kinetic_energy() {
         let t = trace(vec![
             drone(
@@ -323,6 +391,7 @@ mod tests {
     fn metrics(separation: f64, distance: f64, energy: f64) -> Metrics {
         Metrics {
             pairs: vec![],
+            pairs_within: None,
             min_separation: Some(PairDistance {
                 p: 0,
                 q: 1,

@@ -24,7 +24,7 @@ fn doa_and_toa_kinetic_energy_and_energy_within_5_percent_of_table_6() {
             .unwrap();
         let trace = simulate(&scenario, &plan, &SimParams::default()).unwrap();
         assert!(trace.settled, "{name}");
-        let m = regroup_metrics::evaluate(&plan, &trace);
+        let m = regroup_metrics::evaluate(&plan, &trace, None);
         let (ke, e) = (row["KE_J"].as_f64().unwrap(), row["E_J"].as_f64().unwrap());
         assert!(
             (m.kinetic_energy / ke - 1.0).abs() < 0.05,

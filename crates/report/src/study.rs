@@ -401,7 +401,7 @@ fn case_study(
                 planner: plan.planner,
                 source,
             })?;
-        let metrics = evaluate(&plan, &trace);
+        let metrics = evaluate(&plan, &trace, None);
         let paper_case = PaperCase {
             tables,
             swarm,

@@ -54,15 +54,58 @@ pub fn hover_state(p: &regroup_core::Point) -> State {
     x
 }
 
+/// Sines and cosines of pitch, roll and yaw, computed once per model evaluation.
+struct Trig {
+    st: f64,
+    ct: f64,
+    sp: f64,
+    cp: f64,
+    ss: f64,
+    cs: f64,
+}
+
+impl Trig {
+    fn of(x: &State) -> Trig {
+        let (st, ct) = x[idx::THETA].sin_cos();
+        let (sp, cp) = x[idx::PHI].sin_cos();
+        let (ss, cs) = x[idx::PSI].sin_cos();
+        Trig {
+            st,
+            ct,
+            sp,
+            cp,
+            ss,
+            cs,
+        }
+    }
+
+    /// Eq. 6: the body velocities rotated into the world frame.
+    fn world(&self, x: &State) -> regroup_core::Point {
+        let (vx, vy, vz) = (x[idx::VX], x[idx::VY], x[idx::VZ]);
+        let Trig {
+            st,
+            ct,
+            sp,
+            cp,
+            ss,
+            cs,
+        } = *self;
+        regroup_core::Point::new(
+            vx * cs * ct + vy * (-ss * cp + cs * st * sp) + vz * (ss * sp + cs * st * cp),
+            vx * ss * ct + vy * (cs * cp + ss * st * sp) + vz * (-cs * sp + ss * st * cp),
+            vx * st - vy * ct * sp - vz * ct * cp,
+        )
+    }
+}
+
 /// dx/dt of the nonlinear model, Eqs. 4-7 with J_mp = 0 (so the gyroscopic terms of Eq. 5
 /// vanish), written as the paper prints them.
 pub fn derivative(params: &QuadParams, x: &State, u: &Input) -> State {
     let (vx, vy, vz) = (x[idx::VX], x[idx::VY], x[idx::VZ]);
     let (wx, wy, wz) = (x[idx::WX], x[idx::WY], x[idx::WZ]);
-    let (theta, phi) = (x[idx::THETA], x[idx::PHI]);
-    let (st, ct) = theta.sin_cos();
-    let (sp, cp) = phi.sin_cos();
-    let world = world_velocity(x);
+    let trig = Trig::of(x);
+    let world = trig.world(x);
+    let Trig { st, ct, sp, cp, .. } = trig;
     let g = params.gravity;
     let thrust = params.hover_thrust() + u[0];
     let (jx, jy, jz) = (params.inertia_x, params.inertia_y, params.inertia_z);
@@ -89,15 +132,7 @@ pub fn derivative(params: &QuadParams, x: &State, u: &Input) -> State {
 /// The world-frame velocity (Ẋ, Ẏ, Ż) of Eq. 6, m/s: the body velocities rotated by yaw, pitch
 /// and roll.
 pub fn world_velocity(x: &State) -> regroup_core::Point {
-    let (vx, vy, vz) = (x[idx::VX], x[idx::VY], x[idx::VZ]);
-    let (st, ct) = x[idx::THETA].sin_cos();
-    let (sp, cp) = x[idx::PHI].sin_cos();
-    let (ss, cs) = x[idx::PSI].sin_cos();
-    regroup_core::Point::new(
-        vx * cs * ct + vy * (-ss * cp + cs * st * sp) + vz * (ss * sp + cs * st * cp),
-        vx * ss * ct + vy * (cs * cp + ss * st * sp) + vz * (-cs * sp + ss * st * cp),
-        vx * st - vy * ct * sp - vz * ct * cp,
-    )
+    Trig::of(x).world(x)
 }
 
 /// The linearisation at hover, Eq. 8: dx/dt = A x + B u.
@@ -145,7 +180,8 @@ pub fn rotor_thrusts(params: &QuadParams, thrust: f64, moments: [f64; 3]) -> Rot
 pub fn power(params: &QuadParams, thrusts: &RotorThrusts) -> f64 {
     thrusts
         .iter()
-        .map(|t| params.power_constant * t.abs().powf(1.5))
+        // |T|^(3/2) as |T| sqrt|T|: the same number, several times faster than powf.
+        .map(|t| params.power_constant * t.abs() * t.abs().sqrt())
         .sum()
 }
 

@@ -12,6 +12,7 @@ use serde::Serialize;
 
 use super::plan::{PlannerArgs, TargetJson, choose, warn_if_invalid};
 use super::{print_json, print_text, write_atomically};
+use crate::UsageError;
 use crate::table::Table;
 
 /// The reference, as a command-line value.
@@ -43,7 +44,15 @@ pub struct Args {
     /// Stop here if the swarm has not settled, s.
     #[arg(long, value_name = "SECONDS", default_value_t = 120.0)]
     time_limit: f64,
-    /// Write every drone's samples (100 Hz) to this CSV file: t,drone,x,y,z,vx,vy,vz,power.
+    /// Samples kept per second (1 / (rate x dt) must be a whole number). A sample costs about
+    /// 100 bytes per drone: lower it for very large swarms.
+    #[arg(long, value_name = "HZ", default_value_t = 100.0)]
+    sample_rate: f64,
+    /// List D_C only for the pairs that came within this many metres (default: every pair for
+    /// up to 200 survivors, 10 m beyond, where the full list has n^2 / 2 entries).
+    #[arg(long, value_name = "METRES")]
+    pairs_within: Option<f64>,
+    /// Write every drone's samples to this CSV file: t,drone,x,y,z,vx,vy,vz,power.
     #[arg(long, value_name = "FILE.csv")]
     trace: Option<PathBuf>,
     /// Print JSON on stdout instead of text.
@@ -69,6 +78,8 @@ struct PairJson {
 
 #[derive(Serialize)]
 struct MetricsJson {
+    /// `null`: `pair_min_distance` lists every pair; a number: only those that came that close.
+    pairs_within: Option<f64>,
     min_separation: Option<f64>,
     min_separation_pair: Option<[usize; 2]>,
     pair_min_distance: Vec<PairJson>,
@@ -84,6 +95,7 @@ struct MetricsJson {
 impl MetricsJson {
     fn new(m: &Metrics) -> Self {
         MetricsJson {
+            pairs_within: m.pairs_within,
             min_separation: m.min_separation.map(|p| p.distance),
             min_separation_pair: m.min_separation.map(|p| [number(p.p), number(p.q)]),
             pair_min_distance: m
@@ -120,11 +132,28 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             },
         },
         dt: args.dt,
+        sample_rate_hz: args.sample_rate,
         time_limit_s: args.time_limit,
         ..SimParams::default()
     };
     let trace = simulate(&scenario, &plan, &params).map_err(crate::InputOr::classify)?;
-    let metrics = regroup_metrics::evaluate(&plan, &trace);
+    if let Some(h) = args.pairs_within {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(UsageError(format!(
+                "--pairs-within must be a positive number of metres, not {h}"
+            ))
+            .into());
+        }
+    }
+    let pairs_within = args.pairs_within.or_else(|| {
+        (plan.assignment.len() > 200).then(|| {
+            eprintln!(
+                "regroup: listing D_C only for the pairs that came within 10 m (--pairs-within)"
+            );
+            10.0
+        })
+    });
+    let metrics = regroup_metrics::evaluate(&plan, &trace, pairs_within);
     if let Some(path) = &args.trace {
         write_atomically(path, |out| write_trace_csv(&trace, out))?;
         eprintln!("regroup: wrote the trace to {}", path.display());
