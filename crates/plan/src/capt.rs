@@ -11,7 +11,6 @@ use regroup_core::geometry::min_pair_distance;
 
 use crate::Planner;
 use crate::error::PlanError;
-use crate::lsap;
 use crate::plan::Solution;
 use crate::problem::Problem;
 
@@ -62,22 +61,15 @@ impl Planner for Capt {
     }
 
     fn solve(&self, problem: &Problem<'_>) -> Result<Solution, PlanError> {
-        let assignment = lsap::solve(problem.rows(), problem.columns(), |r, c| {
-            problem.squared_distance(r, c)
-        })
-        .map_err(|_| PlanError::Infeasible { planner: "capt" })?;
-        let goals: Vec<_> = assignment
-            .column_of
-            .iter()
-            .map(|&c| problem.targets[c])
-            .collect();
+        let column_of = crate::sparse::assign_by_distance(problem, |d| d * d, "capt")?;
+        let goals: Vec<_> = column_of.iter().map(|&c| problem.targets[c]).collect();
         Ok(Solution {
             capt: Some(CaptCertificate::new(
                 &problem.starts,
                 &goals,
                 problem.scenario.drone_radius(),
             )),
-            column_of: assignment.column_of,
+            column_of,
             explored_nodes: None,
         })
     }

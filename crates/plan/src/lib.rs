@@ -36,6 +36,7 @@ pub mod min_max;
 pub mod min_total;
 pub mod plan;
 pub mod problem;
+pub mod sparse;
 pub mod tps;
 
 use regroup_core::Scenario;

@@ -105,7 +105,11 @@ fn nearest_distances(
 /// pairs on the fly.
 const PAIR_BUDGET: usize = 20_000_000;
 
-fn bottleneck(problem: &Problem<'_>, pair_budget: usize) -> Result<f64, PlanError> {
+/// The bottleneck value, and (when the sparse search found it) every pair within it with its
+/// distance, by row.
+type Bottleneck = (f64, Option<Vec<Vec<(usize, f64)>>>);
+
+fn bottleneck(problem: &Problem<'_>, pair_budget: usize) -> Result<Bottleneck, PlanError> {
     let (rows, columns) = (problem.rows(), problem.columns());
     let distance = |r: usize, c: usize| problem.distance(r, c);
     let mut lower = nearest_distances(&problem.starts, &problem.targets)?
@@ -148,8 +152,13 @@ fn bottleneck(problem: &Problem<'_>, pair_budget: usize) -> Result<f64, PlanErro
                         .collect();
                     candidates.sort_by(f64::total_cmp);
                     candidates.dedup_by(|a, b| a.total_cmp(b).is_eq());
-                    return bottleneck_threshold(rows, columns, &candidates, &adjacency)
-                        .ok_or(PlanError::Infeasible { planner: "min-max" });
+                    let t = bottleneck_threshold(rows, columns, &candidates, &adjacency)
+                        .ok_or(PlanError::Infeasible { planner: "min-max" })?;
+                    let within: Vec<Vec<(usize, f64)>> = adjacency
+                        .into_iter()
+                        .map(|list| list.into_iter().filter(|e| e.1 <= t).collect())
+                        .collect();
+                    return Ok((t, Some(within)));
                 }
             }
             None => {
@@ -168,7 +177,7 @@ fn bottleneck(problem: &Problem<'_>, pair_budget: usize) -> Result<f64, PlanErro
                             (0..columns).filter(move |&c| distance(r, c) < high)
                         }) == rows;
                         if !strictly_below {
-                            return Ok(high);
+                            return Ok((high, None));
                         }
                         let middle = 0.5 * (low + high);
                         if feasible(middle) {
@@ -197,18 +206,35 @@ impl Planner for MinMax {
     }
 
     fn solve(&self, problem: &Problem<'_>) -> Result<Solution, PlanError> {
-        let threshold = bottleneck(problem, PAIR_BUDGET)?;
-        // Stage 2: least sum of squares among the moves no longer than the threshold.
-        let assignment = lsap::solve(problem.rows(), problem.columns(), |r, c| {
-            if problem.distance(r, c) <= threshold {
-                problem.squared_distance(r, c)
-            } else {
-                f64::INFINITY
+        let (threshold, within) = bottleneck(problem, PAIR_BUDGET)?;
+        let infeasible = PlanError::Infeasible { planner: "min-max" };
+        // Stage 2: least sum of squares among the moves no longer than the threshold. For large
+        // problems on the sparse graph of exactly those pairs (every other pair is forbidden, so
+        // no certificate is needed); for small ones densely, with the others forbidden.
+        let column_of = match within {
+            Some(pairs) if problem.rows() >= crate::sparse::SPARSE_FROM_ROWS => {
+                let squared: Vec<Vec<(usize, f64)>> = pairs
+                    .into_iter()
+                    .map(|list| list.into_iter().map(|(c, d)| (c, d * d)).collect())
+                    .collect();
+                crate::sparse::solve_graph(problem.rows(), problem.columns(), &squared, None)
+                    .ok_or(infeasible)?
+                    .0
             }
-        })
-        .map_err(|_| PlanError::Infeasible { planner: "min-max" })?;
+            _ => {
+                lsap::solve(problem.rows(), problem.columns(), |r, c| {
+                    if problem.distance(r, c) <= threshold {
+                        problem.squared_distance(r, c)
+                    } else {
+                        f64::INFINITY
+                    }
+                })
+                .map_err(|_| infeasible)?
+                .column_of
+            }
+        };
         Ok(Solution {
-            column_of: assignment.column_of,
+            column_of,
             ..Solution::default()
         })
     }
@@ -218,6 +244,49 @@ impl Planner for MinMax {
 mod tests {
     use super::*;
     use regroup_core::generate::{GenerateOptions, Shape, generate_scenario};
+
+    /// Large problems solve stage 2 on the sparse graph of the pairs within the bottleneck: the
+    /// same optimum as the dense solver with every longer pair forbidden.
+    #[test]
+    fn sparse_second_stage_equals_the_dense_one() {
+        let n = crate::sparse::SPARSE_FROM_ROWS + 100;
+        let layout = |seed| {
+            regroup_core::generate::generate(&GenerateOptions {
+                shape: Shape::Random,
+                drones: n,
+                spacing: 10.0,
+                fail_fraction: 0.0,
+                seed,
+            })
+            .unwrap()
+        };
+        let mut spec = layout(1);
+        spec.failure.positions = Some(layout(2).formation.slots);
+        let scenario = regroup_core::Scenario::from_spec(spec, "test", "test").unwrap();
+        let problem = Problem::new(&scenario, FillPolicy::First);
+        let sparse = MinMax.solve(&problem).unwrap().column_of;
+        let (threshold, _) = bottleneck(&problem, PAIR_BUDGET).unwrap();
+        let dense = lsap::solve(problem.rows(), problem.columns(), |r, c| {
+            if problem.distance(r, c) <= threshold {
+                problem.squared_distance(r, c)
+            } else {
+                f64::INFINITY
+            }
+        })
+        .unwrap();
+        let squares: f64 = sparse
+            .iter()
+            .enumerate()
+            .map(|(r, &c)| problem.squared_distance(r, c))
+            .sum();
+        let longest = sparse
+            .iter()
+            .enumerate()
+            .map(|(r, &c)| problem.distance(r, c))
+            .fold(0.0, f64::max);
+        assert!((squares - dense.total).abs() <= 1e-9 * dense.total);
+        assert!(longest <= threshold);
+    }
 
     /// The on-the-fly search (no pair budget) finds the same bottleneck as the sparse one.
     #[test]
@@ -240,8 +309,8 @@ mod tests {
         for scenario in &cases {
             for fill in [FillPolicy::First, FillPolicy::Best] {
                 let problem = Problem::new(scenario, fill);
-                let sparse = bottleneck(&problem, PAIR_BUDGET).unwrap();
-                let dense = bottleneck(&problem, 0).unwrap();
+                let sparse = bottleneck(&problem, PAIR_BUDGET).unwrap().0;
+                let dense = bottleneck(&problem, 0).unwrap().0;
                 assert!(
                     sparse.total_cmp(&dense).is_eq(),
                     "{} {fill:?}: {sparse} vs {dense}",

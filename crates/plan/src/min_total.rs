@@ -3,7 +3,6 @@
 
 use crate::Planner;
 use crate::error::PlanError;
-use crate::lsap;
 use crate::plan::Solution;
 use crate::problem::Problem;
 
@@ -17,14 +16,9 @@ impl Planner for MinTotal {
     }
 
     fn solve(&self, problem: &Problem<'_>) -> Result<Solution, PlanError> {
-        let assignment = lsap::solve(problem.rows(), problem.columns(), |r, c| {
-            problem.distance(r, c)
-        })
-        .map_err(|_| PlanError::Infeasible {
-            planner: "min-total",
-        })?;
+        let column_of = crate::sparse::assign_by_distance(problem, |d| d, "min-total")?;
         Ok(Solution {
-            column_of: assignment.column_of,
+            column_of,
             ..Solution::default()
         })
     }

@@ -1,0 +1,403 @@
+//! The assignment problem for large swarms, on a sparse graph, with a certificate of optimality
+//! over all pairs.
+//!
+//! When costs grow with distance (a distance, or its square), a drone's slot in an optimal
+//! assignment is almost always among its nearest few. So: (1) take each row's `k` nearest columns
+//! (a k-d tree, kiddo) as candidate pairs; (2) solve on those by shortest augmenting paths, a
+//! Dijkstra with a binary heap per row, touching only the columns it reaches; (3) certify: the
+//! final dual prices `u`, `v` prove the assignment optimal over *all* pairs if every reduced cost
+//! `c(i, j) - u_i - v_j` is non-negative. Pairs outside a row's candidates cost at least its
+//! k-th nearest, so a row whose `c_k(i) - u_i - max v` is non-negative is certified as a whole;
+//! for the others the pairs that could violate it are found with a radius query, and any
+//! violating pair is added to the candidates and the problem solved again. (4) When a row cannot
+//! be matched within its candidates, `k` doubles.
+
+use std::cmp::{Ordering, Reverse};
+use std::collections::BinaryHeap;
+
+use regroup_core::Point;
+
+const NONE: usize = usize::MAX;
+
+/// A sparse solution and its certificate.
+#[derive(Debug, Clone)]
+pub struct SparseAssignment {
+    /// `column_of[row]`.
+    pub column_of: Vec<usize>,
+    /// The sum of the assigned costs.
+    pub total: f64,
+    /// Row prices.
+    pub row_price: Vec<f64>,
+    /// Column prices (non-positive; 0 on unassigned columns).
+    pub column_price: Vec<f64>,
+    /// Candidate pairs per row in the last round.
+    pub candidates_per_row: usize,
+    /// Rounds of solving (1 when the first candidate set sufficed).
+    pub rounds: usize,
+    /// The most negative reduced cost over all pairs at the end (>= -tolerance: certified).
+    pub worst_reduced_cost: f64,
+}
+
+/// A heap entry ordered by distance, then column (so ties pop deterministically).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Entry(f64, usize);
+
+impl Eq for Entry {}
+
+impl PartialOrd for Entry {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Entry {
+    fn cmp(&self, other: &Self) -> Ordering {
+        self.0.total_cmp(&other.0).then(self.1.cmp(&other.1))
+    }
+}
+
+/// A matching with its row and column prices.
+pub(crate) type Warm = (Vec<usize>, Vec<f64>, Vec<f64>);
+
+/// Shortest augmenting paths on the candidate graph `adjacency[row] = [(column, cost)]`.
+/// `None` when some row cannot be matched within its candidates.
+///
+/// `warm` resumes from an earlier round's matching and prices on a graph that has since gained
+/// pairs (square problems only): each row's price is lowered until all its pairs have
+/// non-negative reduced cost again, rows whose matched pair is then no longer tight are
+/// unmatched, and only those are augmented again. Column prices stay, so the invariants of the
+/// method hold.
+pub(crate) fn solve_graph(
+    rows: usize,
+    columns: usize,
+    adjacency: &[Vec<(usize, f64)>],
+    warm: Option<Warm>,
+) -> Option<Warm> {
+    let (mut column_of, mut u, v) =
+        warm.unwrap_or_else(|| (vec![NONE; rows], vec![0.0; rows], vec![0.0; columns]));
+    let mut v = v;
+    let mut row_of = vec![NONE; columns];
+    for (r, &c) in column_of.iter().enumerate() {
+        if c != NONE {
+            row_of[c] = r;
+        }
+    }
+    for r in 0..rows {
+        let lowest = adjacency[r]
+            .iter()
+            .map(|&(c, cost)| cost - v[c])
+            .fold(f64::INFINITY, f64::min);
+        if lowest < u[r] {
+            u[r] = lowest;
+            let c = column_of[r];
+            if c != NONE {
+                let matched_cost = adjacency[r]
+                    .iter()
+                    .find(|e| e.0 == c)
+                    .map_or(f64::INFINITY, |e| e.1);
+                if matched_cost - u[r] - v[c] > 0.0 {
+                    column_of[r] = NONE;
+                    row_of[c] = NONE;
+                }
+            }
+        }
+    }
+    let mut distance = vec![f64::INFINITY; columns];
+    let mut path_row = vec![NONE; columns];
+    let mut scanned = vec![false; columns];
+    let mut touched: Vec<usize> = Vec::new();
+    let mut scanned_columns: Vec<usize> = Vec::new();
+    let mut scanned_rows: Vec<usize> = Vec::new();
+    let mut heap: BinaryHeap<Reverse<Entry>> = BinaryHeap::new();
+
+    for start in 0..rows {
+        if column_of[start] != NONE {
+            continue;
+        }
+        for &c in &touched {
+            distance[c] = f64::INFINITY;
+            path_row[c] = NONE;
+            scanned[c] = false;
+        }
+        touched.clear();
+        scanned_columns.clear();
+        scanned_rows.clear();
+        heap.clear();
+
+        let mut row = start;
+        let mut shortest = 0.0_f64;
+        let sink = loop {
+            scanned_rows.push(row);
+            for &(c, cost) in &adjacency[row] {
+                if scanned[c] {
+                    continue;
+                }
+                let reduced = shortest + cost - u[row] - v[c];
+                if reduced < distance[c] {
+                    if distance[c].is_infinite() {
+                        touched.push(c);
+                    }
+                    distance[c] = reduced;
+                    path_row[c] = row;
+                    heap.push(Reverse(Entry(reduced, c)));
+                }
+            }
+            // The closest column not yet scanned (stale heap entries are skipped).
+            let column = loop {
+                let Reverse(Entry(d, c)) = heap.pop()?;
+                #[allow(clippy::float_cmp)] // the entry is current iff it is the stored value
+                let current = !scanned[c] && d == distance[c];
+                if current {
+                    break c;
+                }
+            };
+            shortest = distance[column];
+            scanned[column] = true;
+            scanned_columns.push(column);
+            if row_of[column] == NONE {
+                break column;
+            }
+            row = row_of[column];
+        };
+
+        u[start] += shortest;
+        for &r in &scanned_rows[1..] {
+            u[r] += shortest - distance[column_of[r]];
+        }
+        for &c in &scanned_columns {
+            v[c] -= shortest - distance[c];
+        }
+        let mut column = sink;
+        loop {
+            let r = path_row[column];
+            row_of[column] = r;
+            let previous = std::mem::replace(&mut column_of[r], column);
+            if r == start {
+                break;
+            }
+            column = previous;
+        }
+    }
+    Some((column_of, u, v))
+}
+
+/// Solves the assignment of `starts` (rows) to `targets` (columns, at least as many) with cost
+/// `cost_of(distance)`, which must grow with the distance, starting from `k` candidates per
+/// row. Optimal over all pairs, as certified by the dual prices (to `tolerance`).
+pub fn solve_nearest(
+    starts: &[Point],
+    targets: &[Point],
+    cost_of: impl Fn(f64) -> f64 + Sync,
+    k: usize,
+    tolerance: f64,
+) -> Result<SparseAssignment, String> {
+    let (rows, columns) = (starts.len(), targets.len());
+    assert!(rows <= columns, "more rows than columns");
+    if rows == 0 {
+        return Ok(SparseAssignment {
+            column_of: vec![],
+            total: 0.0,
+            row_price: vec![],
+            column_price: vec![0.0; columns],
+            candidates_per_row: 0,
+            rounds: 0,
+            worst_reduced_cost: 0.0,
+        });
+    }
+    let entries: Vec<[f64; 3]> = targets.iter().map(|p| [p.x, p.y, p.z]).collect();
+    let tree = kiddo::ImmutableKdTree::<f64, 3>::new_from_slice(&entries)
+        .map_err(|e| format!("the k-d tree of slots could not be built: {e:?}"))?;
+    let cost = |r: usize, c: usize| cost_of((targets[c] - starts[r]).norm());
+
+    let mut k = k.clamp(1, columns);
+    let mut extra: Vec<Vec<usize>> = vec![Vec::new(); rows];
+    let mut rounds = 0;
+    let mut warm = None;
+    loop {
+        rounds += 1;
+        let nonzero = std::num::NonZero::new(k).expect("k >= 1");
+        let adjacency: Vec<Vec<(usize, f64)>> = (0..rows)
+            .map(|r| {
+                let p = starts[r];
+                let mut list: Vec<usize> = tree
+                    .query(&[p.x, p.y, p.z])
+                    .nearest_n::<kiddo::SquaredEuclidean<f64>>(nonzero)
+                    .execute()
+                    .into_iter()
+                    .map(|item| item.item as usize)
+                    .collect();
+                list.extend(&extra[r]);
+                list.sort_unstable();
+                list.dedup();
+                list.into_iter().map(|c| (c, cost(r, c))).collect()
+            })
+            .collect();
+        // The k-th nearest cost of each row: every pair outside its candidates costs at least
+        // this (its extra pairs are the ones added by earlier rounds, inside anyway).
+        let kth: Vec<f64> = adjacency
+            .iter()
+            .enumerate()
+            .map(|(r, list)| {
+                list.iter()
+                    .filter(|(c, _)| !extra[r].contains(c))
+                    .map(|e| e.1)
+                    .fold(0.0, f64::max)
+            })
+            .collect();
+
+        let Some((column_of, u, v)) = solve_graph(rows, columns, &adjacency, warm.take()) else {
+            if k == columns {
+                return Err("no complete assignment exists".into());
+            }
+            k = (2 * k).min(columns);
+            continue;
+        };
+
+        // The certificate over all pairs.
+        let v_max = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let mut worst = 0.0_f64;
+        let mut violated = false;
+        for r in 0..rows {
+            if k == columns || kth[r] - u[r] - v_max >= -tolerance {
+                // Candidates' own reduced costs are non-negative by construction.
+                continue;
+            }
+            // Pairs that could have a negative reduced cost: cost(d) < u_r + v_max.
+            let bound = u[r] + v_max;
+            let mut radius = 1.0;
+            while cost_of(radius) < bound {
+                radius *= 2.0;
+            }
+            let p = starts[r];
+            for item in tree
+                .query(&[p.x, p.y, p.z])
+                .within::<kiddo::SquaredEuclidean<f64>>(radius * radius)
+                .unsorted()
+                .execute()
+            {
+                let c = item.item as usize;
+                let reduced = cost(r, c) - u[r] - v[c];
+                worst = worst.min(reduced);
+                if reduced < -tolerance && !adjacency[r].iter().any(|e| e.0 == c) {
+                    extra[r].push(c);
+                    violated = true;
+                }
+            }
+        }
+        if violated {
+            // Square problems resume from this round's prices and matching (see `solve_graph`).
+            if rows == columns {
+                warm = Some((column_of, u, v));
+            }
+        } else {
+            let total = column_of.iter().enumerate().map(|(r, &c)| cost(r, c)).sum();
+            return Ok(SparseAssignment {
+                column_of,
+                total,
+                row_price: u,
+                column_price: v,
+                candidates_per_row: k,
+                rounds,
+                worst_reduced_cost: worst,
+            });
+        }
+    }
+}
+
+/// Problems with at least this many survivors are solved on the sparse graph; smaller ones by
+/// the dense solver, which is faster there.
+pub const SPARSE_FROM_ROWS: usize = 2_000;
+
+/// Candidates per row to start from.
+const INITIAL_CANDIDATES: usize = 8;
+
+/// The optimal assignment of `problem` for the cost `cost_of(distance)` (a distance, or its
+/// square): dense for small problems, sparse with its certificate for large ones.
+pub fn assign_by_distance(
+    problem: &crate::Problem<'_>,
+    cost_of: impl Fn(f64) -> f64 + Sync,
+    planner: &'static str,
+) -> Result<Vec<usize>, crate::PlanError> {
+    if problem.rows() < SPARSE_FROM_ROWS {
+        return crate::lsap::solve(problem.rows(), problem.columns(), |r, c| {
+            cost_of(problem.distance(r, c))
+        })
+        .map(|a| a.column_of)
+        .map_err(|_| crate::PlanError::Infeasible { planner });
+    }
+    // Reduced costs are certified to a tolerance relative to the costs' scale.
+    let scale = problem
+        .starts
+        .iter()
+        .zip(&problem.targets)
+        .map(|(a, b)| cost_of((a - b).norm()))
+        .fold(1.0, f64::max);
+    solve_nearest(
+        &problem.starts,
+        &problem.targets,
+        cost_of,
+        INITIAL_CANDIDATES,
+        1e-9 * scale,
+    )
+    .map(|a| a.column_of)
+    .map_err(|reason| crate::PlanError::Numerical { planner, reason })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scatter(n: usize, side: f64, mut state: u64) -> Vec<Point> {
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 * side
+        };
+        (0..n).map(|_| Point::new(next(), next(), 10.0)).collect()
+    }
+
+    #[test]
+    fn sparse_equals_dense_and_is_certified() {
+        for (seed, n, m, k) in [
+            (1, 200, 200, 4),
+            (2, 300, 300, 2),
+            (3, 150, 230, 3),
+            (4, 100, 100, 1),
+        ] {
+            let starts = scatter(n, 100.0, seed);
+            let targets = scatter(m, 100.0, seed + 100);
+            for squared in [false, true] {
+                let cost_of = |d: f64| if squared { d * d } else { d };
+                let sparse = solve_nearest(&starts, &targets, cost_of, k, 1e-9).unwrap();
+                let dense =
+                    crate::lsap::solve(n, m, |r, c| cost_of((targets[c] - starts[r]).norm()))
+                        .unwrap();
+                assert!(
+                    (sparse.total - dense.total).abs() <= 1e-9 * dense.total,
+                    "seed {seed} squared {squared}: {} vs {}",
+                    sparse.total,
+                    dense.total
+                );
+                assert!(sparse.worst_reduced_cost >= -1e-9);
+                let mut used = sparse.column_of.clone();
+                used.sort_unstable();
+                used.dedup();
+                assert_eq!(used.len(), n);
+            }
+        }
+    }
+
+    #[test]
+    fn a_far_translation_needs_more_rounds_but_stays_exact() {
+        // Every drone must shift: the nearest slots of the first rows are all taken.
+        let starts: Vec<Point> = (0..60).map(|i| Point::new(i as f64, 0.0, 10.0)).collect();
+        let targets: Vec<Point> = (0..60)
+            .map(|i| Point::new(i as f64 + 30.5, 0.0, 10.0))
+            .collect();
+        let sparse = solve_nearest(&starts, &targets, |d| d * d, 2, 1e-9).unwrap();
+        let dense =
+            crate::lsap::solve(60, 60, |r, c| (targets[c] - starts[r]).norm_squared()).unwrap();
+        assert!((sparse.total - dense.total).abs() <= 1e-9 * dense.total);
+    }
+}
