@@ -1,7 +1,7 @@
 //! How the certified sparse solver behaves on n random drones: rounds, final candidates per row,
 //! the certificate's worst reduced cost, and the time, for both cost functions.
 //!
-//! Run: `cargo run --release -p regroup-plan --example sparse_rounds -- 30000`
+//! Run: `cargo run --release -p regroup-plan --example sparse_rounds -- 30000 8` (n, first k)
 
 use std::time::Instant;
 
@@ -22,6 +22,10 @@ fn main() {
         .nth(1)
         .and_then(|a| a.parse().ok())
         .unwrap_or(30_000);
+    let k: usize = std::env::args()
+        .nth(2)
+        .and_then(|a| a.parse().ok())
+        .unwrap_or(8);
     let starts = scatter(n, 1000.0, 1);
     let targets = scatter(n, 1000.0, 2);
     for (name, squared) in [("distance", false), ("squared", true)] {
@@ -30,7 +34,7 @@ fn main() {
             &starts,
             &targets,
             |d| if squared { d * d } else { d },
-            8,
+            k,
             1e-6,
         )
         .unwrap();
