@@ -165,6 +165,27 @@ pub fn generate_scenario(options: &GenerateOptions) -> Result<Scenario, Scenario
     Scenario::from_spec(spec, "generate", &name)
 }
 
+/// The benchmark instance: `n` drones at random points of a 1 km square (a jittered grid, seed
+/// `seed`) to `n` slots at other random points (seed `seed + 1`), no failures, so an n x n
+/// assignment; r_d is 0.5 m or a tenth of the grid cell if that is smaller. Used by `regroup
+/// bench` and the scaling study.
+pub fn random_pairing(n: usize, seed: u64) -> Result<Scenario, ScenarioError> {
+    let spacing = 1000.0 / (n.max(1) as f64).sqrt().ceil();
+    let layout = |seed| {
+        generate(&GenerateOptions {
+            shape: Shape::Random,
+            drones: n,
+            spacing,
+            fail_fraction: 0.0,
+            seed,
+        })
+    };
+    let mut spec = layout(seed)?;
+    spec.failure.positions = Some(layout(seed.wrapping_add(1))?.formation.slots);
+    spec.safety.drone_radius = (0.1 * spacing).min(0.5);
+    Scenario::from_spec(spec, "random pairing", &format!("random-{n}"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

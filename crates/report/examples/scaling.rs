@@ -9,27 +9,9 @@ use std::time::Instant;
 
 use plotters::prelude::*;
 use regroup_core::Scenario;
-use regroup_core::generate::{GenerateOptions, Shape, generate};
+use regroup_core::generate::{GenerateOptions, Shape, generate, random_pairing};
 use regroup_plan::{FillPolicy, Plan, Planner, PlannerKind, Target};
 use regroup_sim::{SimParams, simulate};
-
-fn random_instance(n: usize, seed: u64) -> Scenario {
-    let spacing = 1000.0 / (n as f64).sqrt().ceil();
-    let layout = |seed| {
-        generate(&GenerateOptions {
-            shape: Shape::Random,
-            drones: n,
-            spacing,
-            fail_fraction: 0.0,
-            seed,
-        })
-        .unwrap()
-    };
-    let mut spec = layout(seed);
-    spec.failure.positions = Some(layout(seed + 1).formation.slots);
-    spec.safety.drone_radius = (0.1 * spacing).min(0.5);
-    Scenario::from_spec(spec, "scaling", "random").unwrap()
-}
 
 fn median_time(mut f: impl FnMut(), repeat: usize) -> f64 {
     let mut times: Vec<f64> = (0..repeat)
@@ -67,7 +49,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let points: Vec<(f64, f64)> = sizes
             .iter()
             .map(|&n| {
-                let scenario = random_instance(n, 42);
+                let scenario = random_pairing(n, 42).unwrap();
                 let t = median_time(
                     || {
                         planner.plan(&scenario, FillPolicy::First).unwrap();

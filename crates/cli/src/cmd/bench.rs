@@ -3,8 +3,7 @@
 use std::process::ExitCode;
 use std::time::Instant;
 
-use regroup_core::Scenario;
-use regroup_core::generate::{GenerateOptions, Shape, generate};
+use regroup_core::generate::random_pairing;
 use regroup_plan::{FillPolicy, Planner, PlannerKind};
 use serde::Serialize;
 
@@ -46,25 +45,6 @@ struct Row {
     sum_squared_distance: f64,
 }
 
-/// n survivors at random points of a 1 km square, n target slots at other random points (both
-/// jittered grids), no failures: an n x n assignment.
-pub fn random_instance(n: usize, seed: u64) -> anyhow::Result<Scenario> {
-    let spacing = 1000.0 / (n as f64).sqrt().ceil();
-    let layout = |seed| {
-        generate(&GenerateOptions {
-            shape: Shape::Random,
-            drones: n,
-            spacing,
-            fail_fraction: 0.0,
-            seed,
-        })
-    };
-    let mut spec = layout(seed)?;
-    spec.failure.positions = Some(layout(seed.wrapping_add(1))?.formation.slots);
-    spec.safety.drone_radius = (0.1 * spacing).min(0.5);
-    Ok(Scenario::from_spec(spec, "bench", &format!("random-{n}"))?)
-}
-
 /// Times the planners.
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     if args.repeat == 0 || args.n.contains(&0) {
@@ -72,7 +52,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     }
     let mut rows = Vec::new();
     for &n in &args.n {
-        let scenario = random_instance(n, args.seed)?;
+        let scenario = random_pairing(n, args.seed)?;
         for &kind in &args.planner {
             let planner = kind.with_defaults();
             let mut times = Vec::new();
