@@ -167,3 +167,26 @@ fn paper_on_swarm_1_writes_a_report_that_a_browser_renders() {
     assert!(!log.contains("Uncaught"), "no script errors: {log}");
     assert!(!log.contains(":CONSOLE"), "no console errors: {log}");
 }
+
+#[test]
+fn paper_output_is_byte_identical_run_to_run_and_with_one_or_two_threads() {
+    let run = |threads: &str| {
+        let dir = tempfile::tempdir().unwrap();
+        let output = Command::new(env!("CARGO_BIN_EXE_regroup"))
+            .args(["paper", "--cases", "paper-s3-c1", "--out", "report"])
+            .current_dir(dir.path())
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .unwrap();
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        let read = |name: &str| std::fs::read(dir.path().join("report").join(name)).unwrap();
+        (read("results.json"), read("index.html"), read("table6.csv"))
+    };
+    let one = run("1");
+    assert_eq!(one, run("2"), "1 and 2 threads");
+    assert_eq!(one, run("2"), "a second run");
+}
