@@ -1,6 +1,6 @@
 //! Simulation throughput, in drone-steps per second: n drones on a 4 m grid, each displaced 1 m
-//! from its slot and flying back to it with the step reference, for 100 RK4 steps of 1 ms (the
-//! full nonlinear model, LQR-I, rotor mixing, power and 10 trace samples). The scenario and plan
+//! from its slot and flying back to it with the step reference, for 1,000 RK4 steps of 1 ms (the
+//! full nonlinear model, LQR-I, rotor mixing, power and 100 trace samples). The scenario and plan
 //! are built outside the timed part; the controller design (one Riccati solve) is inside it.
 //!
 //! Run: `cargo bench -p regroup-sim --bench throughput` (medians go in BENCHMARKS.md).
@@ -10,7 +10,7 @@ use regroup_core::{Scenario, ScenarioSpec};
 use regroup_plan::{FillPolicy, Plan, Target};
 use regroup_sim::{SimParams, simulate};
 
-const STEPS: usize = 100;
+const STEPS: usize = 1000;
 
 fn displaced_grid(n: usize) -> (Scenario, Plan) {
     let side = (n as f64).sqrt().ceil() as usize;

@@ -17,6 +17,8 @@
 
 pub mod care;
 pub mod control;
+pub mod fast_trig;
+pub mod lanes;
 pub mod model;
 pub mod params;
 pub mod reference;

@@ -7,14 +7,14 @@
 //! interact, so the result is the same whatever the number of threads), record a sample, test
 //! settling. Each step is classical RK4 with the control held constant over the step.
 
-use nalgebra::SVector;
 use rayon::prelude::*;
 use regroup_core::{Point, Scenario};
 use regroup_plan::Plan;
 
 use crate::care::CareError;
 use crate::control::Controller;
-use crate::model::{self, Input, State, hover_state, idx, world_velocity};
+use crate::lanes::{Block, LANES, StepConstants};
+use crate::model::{State, idx, world_velocity};
 use crate::params::{LqrWeights, QuadParams};
 use crate::reference::{ReferenceKind, Timing};
 use crate::trace::{DroneTrace, Trace};
@@ -89,55 +89,81 @@ pub enum SimError {
     },
 }
 
-/// One drone's integration state.
-struct Drone {
-    x: State,
-    integral: SVector<f64, 3>,
-    hover: State,
-    start: Point,
-    target: Point,
-    energy: f64,
-    trace: DroneTrace,
+/// A block of drones and their samples.
+struct BlockRun {
+    block: Block,
+    traces: Vec<DroneTrace>,
+    /// Whether every drone of the block was settled at the last sample.
+    settled: bool,
+    /// Per sample of the current chunk: whether every drone of the block was settled.
+    settled_in_chunk: Vec<bool>,
+    /// The chunk's first sample (index within the chunk) at which a state was not finite, and
+    /// the drone's lane.
+    diverged: Option<(usize, usize)>,
 }
 
-/// One RK4 step of the closed loop with `u` held constant; returns the new state and integral.
-fn rk4_step(
-    quad: &QuadParams,
-    x: &State,
-    integral: &SVector<f64, 3>,
-    u: &Input,
-    reference: impl Fn(f64) -> Point,
-    t: f64,
-    dt: f64,
-) -> (State, SVector<f64, 3>) {
-    let f = |x: &State, tau: f64| -> (State, SVector<f64, 3>) {
-        let r = reference(tau);
-        let e = SVector::<f64, 3>::new(r.x - x[idx::X], r.y - x[idx::Y], r.z - x[idx::Z]);
-        (model::derivative(quad, x, u), e)
-    };
-    let (k1x, k1i) = f(x, t);
-    let (k2x, k2i) = f(&(x + k1x * (dt / 2.0)), t + dt / 2.0);
-    let (k3x, k3i) = f(&(x + k2x * (dt / 2.0)), t + dt / 2.0);
-    let (k4x, k4i) = f(&(x + k3x * dt), t + dt);
-    (
-        x + (k1x + k2x * 2.0 + k3x * 2.0 + k4x) * (dt / 6.0),
-        integral + (k1i + k2i * 2.0 + k3i * 2.0 + k4i) * (dt / 6.0),
-    )
+impl BlockRun {
+    /// Appends the block's current sample to each drone's trace and tests settling.
+    fn record(&mut self, c: &StepConstants, params: &SimParams) {
+        let b = &self.block;
+        let thrusts = b.thrusts(c);
+        let power = b.power(c);
+        self.settled = true;
+        for (l, trace) in self.traces.iter_mut().enumerate() {
+            let state = State::from_fn(|s, _| b.x[s][l]);
+            let position = Point::new(state[idx::X], state[idx::Y], state[idx::Z]);
+            let velocity = world_velocity(&state);
+            self.settled &= (position - trace.target).norm() <= params.settle_distance_m
+                && velocity.norm() <= params.settle_speed_m_s;
+            trace.position.push(position);
+            trace.velocity.push(velocity);
+            trace.thrusts.push(std::array::from_fn(|i| thrusts[i][l]));
+            trace.power.push(power[l]);
+            trace.energy.push(b.energy[l]);
+        }
+    }
+
+    /// Flies `samples` sample intervals from sample number `first_sample`, recording each.
+    /// Stops early when a state leaves the finite numbers.
+    fn fly(
+        &mut self,
+        c: &StepConstants,
+        params: &SimParams,
+        chunk: Chunk,
+        progress: impl Fn(f64) -> f64 + Copy,
+    ) {
+        self.settled_in_chunk.clear();
+        self.diverged = None;
+        for k in 0..chunk.samples {
+            let first_step = (chunk.first_sample + k) * chunk.steps_per_sample;
+            self.block
+                .advance(c, first_step, chunk.steps_per_sample, progress);
+            if !self.block.finite() {
+                let b = &self.block;
+                let lane = (0..b.len)
+                    .find(|&l| b.x.iter().any(|s| !s[l].is_finite()))
+                    .unwrap_or(0);
+                self.diverged = Some((k, lane));
+                return;
+            }
+            self.record(c, params);
+            self.settled_in_chunk.push(self.settled);
+        }
+    }
 }
 
-fn record(quad: &QuadParams, drone: &mut Drone, u: &Input) {
-    let thrusts = model::rotor_thrusts(quad, quad.hover_thrust() + u[0], [u[1], u[2], u[3]]);
-    let t = &mut drone.trace;
-    t.position.push(Point::new(
-        drone.x[idx::X],
-        drone.x[idx::Y],
-        drone.x[idx::Z],
-    ));
-    t.velocity.push(world_velocity(&drone.x));
-    t.thrusts.push(thrusts);
-    t.power.push(model::power(quad, &thrusts));
-    t.energy.push(drone.energy);
+/// A run of samples flown by every block between two synchronisations.
+#[derive(Debug, Clone, Copy)]
+struct Chunk {
+    first_sample: usize,
+    samples: usize,
+    steps_per_sample: usize,
 }
+
+/// Sample intervals flown between synchronisations of the threads: long enough that waking the
+/// threads costs little, short enough that little is flown past the moment of settling (the
+/// extra samples are dropped; the result is the same for any chunk length).
+const CHUNK_SECONDS: f64 = 0.5;
 
 /// Flies `plan` for `scenario`: every survivor from where it is (hovering) to its slot.
 ///
@@ -186,24 +212,28 @@ pub fn simulate(scenario: &Scenario, plan: &Plan, params: &SimParams) -> Result<
     let quad = params.quad;
     let controller = Controller::design(&quad, &params.weights)?;
     let timing = Timing::new(params.reference, plan.max_distance);
-    let hover_power = quad.hover_power();
     let dt = params.dt;
+    let constants = StepConstants::new(&quad, &controller, dt);
 
-    let mut drones: Vec<Drone> = plan
+    let mut runs: Vec<BlockRun> = plan
         .assignment
-        .iter()
-        .map(|t| {
-            let start = scenario.positions()[t.drone];
-            let target = scenario.formation().slots()[t.slot];
-            let hover = hover_state(&start);
-            Drone {
-                x: hover,
-                integral: SVector::zeros(),
-                hover,
-                start,
-                target,
-                energy: 0.0,
-                trace: DroneTrace {
+        .chunks(LANES)
+        .map(|chunk| {
+            let starts: Vec<Point> = chunk
+                .iter()
+                .map(|t| scenario.positions()[t.drone])
+                .collect();
+            let targets: Vec<Point> = chunk
+                .iter()
+                .map(|t| scenario.formation().slots()[t.slot])
+                .collect();
+            let xyz = |p: &Point| [p.x, p.y, p.z];
+            let hover: Vec<[f64; 3]> = starts.iter().map(xyz).collect();
+            let to: Vec<[f64; 3]> = targets.iter().map(xyz).collect();
+            let traces = chunk
+                .iter()
+                .zip(starts.iter().zip(&targets))
+                .map(|(t, (&start, &target))| DroneTrace {
                     drone: t.drone,
                     slot: t.slot,
                     start,
@@ -213,67 +243,70 @@ pub fn simulate(scenario: &Scenario, plan: &Plan, params: &SimParams) -> Result<
                     thrusts: Vec::new(),
                     power: Vec::new(),
                     energy: Vec::new(),
-                },
+                })
+                .collect();
+            BlockRun {
+                block: Block::new(&hover, &hover, &to, &constants),
+                traces,
+                settled: false,
+                settled_in_chunk: Vec::new(),
+                diverged: None,
             }
         })
         .collect();
 
-    let control = |d: &Drone| controller.control(&d.x, &d.integral, &d.hover);
-    for d in &mut drones {
-        let u = control(d);
-        record(&quad, d, &u);
+    for run in &mut runs {
+        run.record(&constants, params);
     }
     let mut times = vec![0.0];
     let max_samples = (params.time_limit_s * params.sample_rate_hz).ceil() as usize;
-    let settled = |d: &Drone| {
-        let p = Point::new(d.x[idx::X], d.x[idx::Y], d.x[idx::Z]);
-        (p - d.target).norm() <= params.settle_distance_m
-            && world_velocity(&d.x).norm() <= params.settle_speed_m_s
-    };
+    let progress = |t: f64| timing.progress(t);
+    let chunk_samples = ((CHUNK_SECONDS * params.sample_rate_hz).ceil() as usize).max(1);
     let mut settle_time = None;
-    for sample in 1..=max_samples {
-        let first_step = (sample - 1) * steps_per_sample;
-        drones.par_iter_mut().for_each(|d| {
-            for step in first_step..first_step + steps_per_sample {
-                // Time from the step count, not by accumulation, so that it has no drift.
-                let t = step as f64 * dt;
-                let u = control(d);
-                let thrusts =
-                    model::rotor_thrusts(&quad, quad.hover_thrust() + u[0], [u[1], u[2], u[3]]);
-                d.energy += (model::power(&quad, &thrusts) - hover_power) * dt;
-                let (start, target) = (d.start, d.target);
-                let (x, integral) = rk4_step(
-                    &quad,
-                    &d.x,
-                    &d.integral,
-                    &u,
-                    |tau| timing.position(&start, &target, tau),
-                    t,
-                    dt,
-                );
-                d.x = x;
-                d.integral = integral;
-            }
-            let u = control(d);
-            record(&quad, d, &u);
-        });
-        let t = (sample * steps_per_sample) as f64 * dt;
-        times.push(t);
-        if let Some(d) = drones.iter().find(|d| !d.x.iter().all(|v| v.is_finite())) {
+    let mut done = 0;
+    while done < max_samples && settle_time.is_none() {
+        let chunk = Chunk {
+            first_sample: done,
+            samples: chunk_samples.min(max_samples - done),
+            steps_per_sample,
+        };
+        runs.par_iter_mut()
+            .for_each(|run| run.fly(&constants, params, chunk, progress));
+        let sample_time = |k: usize| ((done + k + 1) * steps_per_sample) as f64 * dt;
+        // The earliest divergence, and among those at one sample the lowest drone.
+        if let Some((k, drone)) = runs
+            .iter()
+            .filter_map(|run| run.diverged.map(|(k, lane)| (k, run.traces[lane].drone)))
+            .min()
+        {
             return Err(SimError::Diverged {
-                drone: d.trace.drone + 1,
-                time_s: t,
+                drone: drone + 1,
+                time_s: sample_time(k),
             });
         }
-        if t >= timing.duration && drones.iter().all(settled) {
-            settle_time = Some(t);
-            break;
+        for k in 0..chunk.samples {
+            let t = sample_time(k);
+            times.push(t);
+            if t >= timing.duration && runs.iter().all(|run| run.settled_in_chunk[k]) {
+                settle_time = Some(t);
+                // Samples flown past the moment of settling are dropped.
+                let keep = done + k + 2;
+                for trace in runs.iter_mut().flat_map(|run| &mut run.traces) {
+                    trace.position.truncate(keep);
+                    trace.velocity.truncate(keep);
+                    trace.thrusts.truncate(keep);
+                    trace.power.truncate(keep);
+                    trace.energy.truncate(keep);
+                }
+                break;
+            }
         }
+        done += chunk.samples;
     }
 
     Ok(Trace {
         times,
-        drones: drones.into_iter().map(|d| d.trace).collect(),
+        drones: runs.into_iter().flat_map(|run| run.traces).collect(),
         dt,
         mass: quad.mass,
         settled: settle_time.is_some(),
