@@ -186,6 +186,48 @@ pub fn random_pairing(n: usize, seed: u64) -> Result<Scenario, ScenarioError> {
     Scenario::from_spec(spec, "random pairing", &format!("random-{n}"))
 }
 
+/// One random trial scenario for the safety studies (the property test and its long run):
+/// from `seed`, a shape among the four (sphere is 3D; a quarter of the planar trials are lifted
+/// to random altitudes too), 2 to 60 slots, a spacing of 1.3 to 5 m (2.6 to 6 m for `random`, 2 to 6 m for `sphere`, 1.6 to 5 m for `ring`;
+/// r_d = 0.5 m, so some are too tight for CAPT's certificate), and 5 to 60 % of the drones
+/// failed.
+pub fn random_trial(seed: u64) -> Result<Scenario, ScenarioError> {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let shape = [Shape::Grid, Shape::Ring, Shape::Random, Shape::Sphere][rng.random_range(0..4)];
+    let drones = rng.random_range(2..=60);
+    // `random` keeps slots only 0.4 spacing apart and the sphere's lattice some 0.6 spacing, so
+    // they need a wider spacing than 2 r_d.
+    let spacing = match shape {
+        Shape::Random => rng.random_range(2.6..6.0),
+        Shape::Sphere => rng.random_range(2.0..6.0),
+        // A ring's chords are shorter than its arcs: two slots are 0.64 spacing apart.
+        Shape::Ring => rng.random_range(1.6..5.0),
+        _ => rng.random_range(1.3..5.0),
+    };
+    let options = GenerateOptions {
+        shape,
+        drones,
+        spacing,
+        fail_fraction: rng.random_range(0.05..0.6),
+        seed: rng.random(),
+    };
+    let mut spec = generate(&options)?;
+    if shape != Shape::Sphere && rng.random_range(0..4) == 0 {
+        // Lifted: every slot at its own altitude within two spacings, so the trial is 3D.
+        // Slots only move apart vertically, so they stay as far apart as before, or farther.
+        for slot in &mut spec.formation.slots {
+            let z = DEFAULT_ALTITUDE + rng.random_range(0.0..2.0 * options.spacing);
+            if slot.len() == 2 {
+                slot.push(z);
+            } else {
+                slot[2] = z;
+            }
+        }
+    }
+    spec.name = Some(format!("trial-{seed}"));
+    Scenario::from_spec(spec, "random trial", &format!("trial-{seed}"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -198,6 +240,15 @@ mod tests {
             spacing: 4.0,
             fail_fraction: 0.1,
             seed: 7,
+        }
+    }
+
+    #[test]
+    fn random_trials_are_valid_scenarios() {
+        for seed in 0..20_000 {
+            let trial = random_trial(seed).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+            assert!((2..=60).contains(&trial.formation().slots().len()));
+            assert!(!trial.survivors().is_empty());
         }
     }
 

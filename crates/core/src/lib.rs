@@ -33,6 +33,7 @@
 
 pub mod builtin;
 pub mod error;
+pub mod finite;
 pub mod generate;
 pub mod geometry;
 mod load;
@@ -41,7 +42,8 @@ pub mod spec;
 
 pub use builtin::{BUILTINS, Builtin, builtins, find_builtin};
 pub use error::{Location, ScenarioError};
+pub use finite::{NonFinite, check_finite};
 pub use geometry::Point;
 pub use load::{load, load_file};
-pub use scenario::{Formation, Scenario, number};
+pub use scenario::{FailureEvent, Formation, Scenario, number};
 pub use spec::{Format, ScenarioSpec};

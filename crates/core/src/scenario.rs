@@ -45,6 +45,76 @@ impl Formation {
     }
 }
 
+/// Checks `[[failure.events]]`: positive finite times, existing drones that have not failed
+/// before, at least one survivor at the end. Returns the events by ascending time (stable, so
+/// two events at one time stay in file order), or the key and reason of the first problem.
+fn validate_events(
+    events: &[crate::spec::FailureEventSpec],
+    failed_at_start: &BTreeSet<usize>,
+    drones: usize,
+) -> Result<Vec<FailureEvent>, (String, String)> {
+    let mut out = Vec::with_capacity(events.len());
+    let mut gone = failed_at_start.clone();
+    let mut order: Vec<usize> = (0..events.len()).collect();
+    for (i, event) in events.iter().enumerate() {
+        if !(event.time.is_finite() && event.time > 0.0) {
+            return Err((
+                format!("failure.events[{i}].time"),
+                format!(
+                    "must be a positive number of seconds, not {} (failures at t = 0 go in \
+                     failure.failed)",
+                    event.time
+                ),
+            ));
+        }
+        if event.drones.is_empty() {
+            return Err((
+                format!("failure.events[{i}].drones"),
+                "is empty: an event needs at least one drone".into(),
+            ));
+        }
+    }
+    order.sort_by(|&a, &b| events[a].time.total_cmp(&events[b].time));
+    for i in order {
+        let event = &events[i];
+        let mut these = BTreeSet::new();
+        for (j, &drone) in event.drones.iter().enumerate() {
+            let key = format!("failure.events[{i}].drones[{j}]");
+            let Some(index) = usize::try_from(drone)
+                .ok()
+                .filter(|&d| (1..=drones).contains(&d))
+                .map(|d| d - 1)
+            else {
+                return Err((
+                    key,
+                    format!("there is no drone {drone}: drones are numbered 1 to {drones}"),
+                ));
+            };
+            if gone.contains(&index) || !these.insert(index) {
+                return Err((
+                    key,
+                    format!("drone {drone} has already failed by t = {} s", event.time),
+                ));
+            }
+        }
+        gone.extend(these.iter().copied());
+        if gone.len() == drones {
+            return Err((
+                format!("failure.events[{i}]"),
+                format!(
+                    "leaves no drone flying at t = {} s: at least one must survive",
+                    event.time
+                ),
+            ));
+        }
+        out.push(FailureEvent {
+            time_s: event.time,
+            drones: these.into_iter().collect(),
+        });
+    }
+    Ok(out)
+}
+
 /// A formation, the drones that failed in it, where the survivors are now, and the safety radius.
 ///
 /// The survivors are to take slots of the formation again; the paper's policy fills slots 1..N
@@ -60,6 +130,17 @@ pub struct Scenario {
     /// Current position of every drone, failed ones included, by drone index.
     positions: Vec<Point>,
     drone_radius: f64,
+    /// Failures during the flight, by ascending time.
+    events: Vec<FailureEvent>,
+}
+
+/// Drones that fail during the reconfiguration (`[[failure.events]]`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FailureEvent {
+    /// Seconds after the reconfiguration starts, > 0.
+    pub time_s: f64,
+    /// The drones that fail, 0-based, ascending.
+    pub drones: Vec<usize>,
 }
 
 impl Scenario {
@@ -85,10 +166,12 @@ impl Scenario {
             ));
         }
         let drone_radius = spec.safety.drone_radius;
-        if !(drone_radius.is_finite() && drone_radius > 0.0) {
+        // The upper bound keeps 2 r_d and the distances computed from it finite; no drone is a
+        // kilometre wide.
+        if !(drone_radius.is_finite() && drone_radius > 0.0 && drone_radius <= 1000.0) {
             return Err(invalid(
                 "safety.drone_radius".into(),
-                format!("must be a positive number of metres, not {drone_radius}"),
+                format!("must be a positive number of metres up to 1000, not {drone_radius}"),
             ));
         }
         let separation = 2.0 * drone_radius;
@@ -186,6 +269,9 @@ impl Scenario {
             }
         };
 
+        let events = validate_events(&spec.failure.events, &failed, drones)
+            .map_err(|(key, reason)| invalid(key, reason))?;
+
         Ok(Scenario {
             name: spec.name.unwrap_or_else(|| default_name.to_owned()),
             description: spec.description,
@@ -193,7 +279,38 @@ impl Scenario {
             failed: failed.into_iter().collect(),
             positions,
             drone_radius,
+            events,
         })
+    }
+
+    /// The scenario as it stands mid-flight: drones `failed` (0-based) gone, every drone at
+    /// `positions` (by drone index, failed ones included), no further events. For replanning
+    /// after a failure event. Unlike [`Scenario::from_spec`] it does not require the survivors
+    /// to be 2 r_d apart: mid-flight they may not be, and refusing to replan would be worse;
+    /// the new plan's separation certificate says whether they are.
+    ///
+    /// # Panics
+    /// If `positions` does not hold one position per drone or `failed` names no drone.
+    pub fn mid_flight(&self, failed: &[usize], positions: Vec<Point>) -> Scenario {
+        assert_eq!(positions.len(), self.drone_count());
+        assert!(failed.iter().all(|&d| d < self.drone_count()));
+        let mut failed = failed.to_vec();
+        failed.sort_unstable();
+        failed.dedup();
+        Scenario {
+            name: self.name.clone(),
+            description: self.description.clone(),
+            formation: self.formation.clone(),
+            failed,
+            positions,
+            drone_radius: self.drone_radius,
+            events: Vec::new(),
+        }
+    }
+
+    /// Failures during the flight, by ascending time (empty for most scenarios).
+    pub fn events(&self) -> &[FailureEvent] {
+        &self.events
     }
 
     /// The scenario's name.

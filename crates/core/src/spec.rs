@@ -13,6 +13,9 @@
 //! [failure]
 //! failed = [1, 5]                       # 1-based drone numbers; may be empty
 //! # positions = [[0.1, 0, 10], ...]     # optional: current positions of ALL drones, slot order
+//! [[failure.events]]                    # optional, repeatable: failures during the flight
+//! time = 2.0                            # seconds after the reconfiguration starts, > 0
+//! drones = [3]                          # 1-based; they leave the swarm at that instant
 //! [safety]
 //! drone_radius = 0.5                    # r_d in metres, default 0.5
 //! ```
@@ -74,6 +77,19 @@ pub struct FailureSpec {
     /// `[x, y, z]`. When absent, drone k is at slot k.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub positions: Option<Vec<Vec<f64>>>,
+    /// Failures during the reconfiguration, `[[failure.events]]`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub events: Vec<FailureEventSpec>,
+}
+
+/// One `[[failure.events]]` entry: drones that fail at a time during the flight.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FailureEventSpec {
+    /// Seconds after the reconfiguration starts; must be positive.
+    pub time: f64,
+    /// The drones that fail then, 1-based (signed, so that 0 and negatives reach validation).
+    pub drones: Vec<i64>,
 }
 
 /// The `[safety]` table.
@@ -144,7 +160,11 @@ impl ScenarioSpec {
                 slots,
                 altitude: DEFAULT_ALTITUDE,
             },
-            failure: FailureSpec { failed, positions },
+            failure: FailureSpec {
+                failed,
+                positions,
+                events: Vec::new(),
+            },
             safety: SafetySpec::default(),
         }
     }

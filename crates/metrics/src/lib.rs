@@ -143,16 +143,16 @@ pub fn planned_pair_distances(scenario: &regroup_core::Scenario, plan: &Plan) ->
 /// Paths are compared with a millionth of their length trimmed off both ends, so that a chain
 /// of moves (one drone flying into the slot another has just left) does not count as crossing at
 /// the shared point; segments then closer than `tolerance` metres cross.
-pub fn crossing_paths(plan: &Plan, tolerance: f64) -> Vec<(usize, usize)> {
+pub fn crossing_paths(moves: &[regroup_plan::Move], tolerance: f64) -> Vec<(usize, usize)> {
     const TRIM: f64 = 1e-6;
     let trimmed = |from: &regroup_core::Point, to: &regroup_core::Point| {
         let d = to - from;
         (from + d * TRIM, to - d * TRIM)
     };
     let mut out = Vec::new();
-    for (i, a) in plan.moves.iter().enumerate() {
+    for (i, a) in moves.iter().enumerate() {
         let (a0, a1) = trimmed(&a.from, &a.to);
-        for b in &plan.moves[i + 1..] {
+        for b in &moves[i + 1..] {
             let (b0, b1) = trimmed(&b.from, &b.to);
             let d = regroup_core::geometry::segment_segment_distance(&a0, &a1, &b0, &b1);
             if d <= tolerance {
@@ -194,7 +194,9 @@ pub fn kinetic_energy(trace: &Trace) -> f64 {
             trace
                 .drones
                 .iter()
-                .map(|d| 0.5 * trace.mass * d.velocity[k].norm_squared())
+                // A drone that failed during the flight has no samples after it left.
+                .filter_map(|d| d.velocity.get(k))
+                .map(|v| 0.5 * trace.mass * v.norm_squared())
                 .sum::<f64>()
         })
         .fold(0.0, f64::max)
@@ -208,6 +210,43 @@ pub fn energy(trace: &Trace) -> f64 {
         .iter()
         .map(|d| d.energy.last().copied().unwrap_or(0.0))
         .sum()
+}
+
+/// The largest tracking error of a flight: over every drone and sample, the distance between
+/// where the drone is and where its reference is at that moment, metres, with the drone and time.
+///
+/// Two drones whose references stay `d` apart are at least `d - 2 e` apart in flight when neither
+/// strays more than `e` from its reference; this is the margin the separation certificate must
+/// keep for flown paths (docs/SAFETY.md). `None` for a trace without phases or drones.
+pub fn max_tracking_error(trace: &Trace) -> Option<TrackingError> {
+    let mut worst: Option<TrackingError> = None;
+    for d in &trace.drones {
+        for (k, &t) in trace.times.iter().enumerate().take(d.position.len()) {
+            let Some(reference) = trace.phase_at(t).and_then(|p| p.reference(d.drone, t)) else {
+                continue;
+            };
+            let error = (d.position[k] - reference).norm();
+            if worst.is_none_or(|w| error > w.error) {
+                worst = Some(TrackingError {
+                    drone: d.drone,
+                    time_s: t,
+                    error,
+                });
+            }
+        }
+    }
+    worst
+}
+
+/// A drone's largest distance from its reference, see [`max_tracking_error`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackingError {
+    /// The drone (0-based).
+    pub drone: usize,
+    /// When, s.
+    pub time_s: f64,
+    /// How far from its reference, m.
+    pub error: f64,
 }
 
 /// Everything regroup measures for one flown plan.
@@ -326,6 +365,7 @@ mod tests {
             mass: 2.0,
             settled: true,
             settle_time_s: Some((samples - 1) as f64),
+            phases: Vec::new(),
         }
     }
 
@@ -409,7 +449,7 @@ mod tests {
 
     #[test]
     fn crossing_paths_but_not_chains() {
-        use regroup_plan::{Move, Plan};
+        use regroup_plan::Move;
         let mv = |drone, from: (f64, f64), to: (f64, f64)| Move {
             drone,
             from: Point::new(from.0, from.1, 10.0),
@@ -417,36 +457,14 @@ mod tests {
             to: Point::new(to.0, to.1, 10.0),
             distance: 0.0,
         };
-        let plan = |moves| Plan {
-            planner: "test",
-            parameters: vec![],
-            fill: regroup_plan::FillPolicy::First,
-            assignment: vec![],
-            moves,
-            total_distance: 0.0,
-            max_distance: 0.0,
-            sum_squared_distance: 0.0,
-            problems: vec![],
-            capt: None,
-            explored_nodes: None,
-        };
         // An X: crossing.
-        let x = plan(vec![
-            mv(0, (0.0, 0.0), (2.0, 2.0)),
-            mv(1, (0.0, 2.0), (2.0, 0.0)),
-        ]);
+        let x = vec![mv(0, (0.0, 0.0), (2.0, 2.0)), mv(1, (0.0, 2.0), (2.0, 0.0))];
         assert_eq!(crossing_paths(&x, 1e-9), vec![(0, 1)]);
         // A chain: drone 1 flies into the slot drone 0 left; they share a point only.
-        let chain = plan(vec![
-            mv(0, (0.0, 0.0), (2.0, 0.0)),
-            mv(1, (2.0, 2.0), (0.0, 0.0)),
-        ]);
+        let chain = vec![mv(0, (0.0, 0.0), (2.0, 0.0)), mv(1, (2.0, 2.0), (0.0, 0.0))];
         assert!(crossing_paths(&chain, 1e-9).is_empty());
         // Parallel, apart.
-        let apart = plan(vec![
-            mv(0, (0.0, 0.0), (2.0, 0.0)),
-            mv(1, (0.0, 1.0), (2.0, 1.0)),
-        ]);
+        let apart = vec![mv(0, (0.0, 0.0), (2.0, 0.0)), mv(1, (0.0, 1.0), (2.0, 1.0))];
         assert!(crossing_paths(&apart, 1e-9).is_empty());
     }
 

@@ -50,6 +50,14 @@ pub enum PlanError {
         /// The planner's name.
         planner: &'static str,
     },
+    /// `--safe` found no plan that passes the separation check.
+    #[error("no certified plan: the {planner} plan is not certified: {reason}")]
+    NotCertified {
+        /// The planner asked for.
+        planner: &'static str,
+        /// Why neither it nor the fallback passed.
+        reason: String,
+    },
     /// The numerics failed (for TPS: a singular system that the fallbacks did not rescue).
     #[error("the {planner} planner failed numerically: {reason}")]
     Numerical {
@@ -66,7 +74,9 @@ impl PlanError {
     pub fn is_input_error(&self) -> bool {
         !matches!(
             self,
-            PlanError::Infeasible { .. } | PlanError::Numerical { .. }
+            PlanError::Infeasible { .. }
+                | PlanError::Numerical { .. }
+                | PlanError::NotCertified { .. }
         )
     }
 }

@@ -28,6 +28,7 @@
 #![deny(missing_docs)]
 
 pub mod capt;
+pub mod certify;
 pub mod chain;
 pub mod error;
 pub mod lsap;
@@ -36,18 +37,21 @@ pub mod min_max;
 pub mod min_total;
 pub mod plan;
 pub mod problem;
+pub mod safe;
 pub mod sparse;
 pub mod tps;
 
 use regroup_core::Scenario;
 
 pub use capt::{Capt, CaptCertificate};
+pub use certify::{FLIGHT_MARGIN, SeparationCertificate, WorstPair, certify};
 pub use chain::{ChainSearch, Objective};
 pub use error::PlanError;
 pub use min_max::MinMax;
 pub use min_total::MinTotal;
 pub use plan::{Move, Plan, Solution, Target};
 pub use problem::{FillPolicy, Problem};
+pub use safe::{SafePlan, make_safe};
 pub use tps::Tps;
 
 /// A way of assigning survivors to slots.

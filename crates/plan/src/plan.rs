@@ -5,6 +5,7 @@ use std::collections::BTreeSet;
 use regroup_core::{Point, number};
 
 use crate::capt::CaptCertificate;
+use crate::certify::{FLIGHT_MARGIN, SeparationCertificate, certify};
 use crate::problem::{FillPolicy, Problem};
 
 /// One survivor's target.
@@ -54,6 +55,9 @@ pub struct Plan {
     pub problems: Vec<String>,
     /// For the capt planner: Turpin et al.'s collision-free certificate.
     pub capt: Option<CaptCertificate>,
+    /// Every plan's separation check under synchronized straight-line motion
+    /// ([`crate::certify`]): certified or not, and the closest pair.
+    pub separation: SeparationCertificate,
     /// For the combinatorial searches: how many search nodes they explored.
     pub explored_nodes: Option<u64>,
 }
@@ -63,6 +67,42 @@ impl Plan {
     /// used once, and the targets the slots the fill policy asks for.
     pub fn valid(&self) -> bool {
         self.problems.is_empty()
+    }
+
+    /// The plan for an assignment made elsewhere (by hand, by another tool): it gets the same
+    /// totals, validity check and separation certificate as every planner's plan. `targets`
+    /// gives each survivor's slot (0-based); survivors missing from it, or slots outside what
+    /// `fill` allows, are reported in [`Plan::problems`].
+    pub fn from_assignment(
+        scenario: &regroup_core::Scenario,
+        fill: FillPolicy,
+        planner: &'static str,
+        targets: &[Target],
+    ) -> Plan {
+        let problem = Problem::new(scenario, fill);
+        let slot_of: std::collections::HashMap<usize, usize> =
+            targets.iter().map(|t| (t.drone, t.slot)).collect();
+        let column_of_slot: std::collections::HashMap<usize, usize> = problem
+            .slots
+            .iter()
+            .enumerate()
+            .map(|(column, &slot)| (slot, column))
+            .collect();
+        let column_of = problem
+            .drones
+            .iter()
+            .filter_map(|drone| slot_of.get(drone))
+            .map(|slot| column_of_slot.get(slot).copied().unwrap_or(usize::MAX))
+            .collect();
+        build(
+            &problem,
+            planner,
+            Vec::new(),
+            Solution {
+                column_of,
+                ..Solution::default()
+            },
+        )
     }
 
     /// The slot drone `drone` (0-based) is assigned, if it is a survivor.
@@ -161,6 +201,29 @@ pub(crate) fn build(
         }
     }
 
+    let (drones, from, to): (Vec<usize>, Vec<_>, Vec<_>) = solution
+        .column_of
+        .iter()
+        .enumerate()
+        .take(problem.rows())
+        .filter_map(|(row, &column)| {
+            let to = *problem.targets.get(column)?;
+            Some((problem.drones[row], problem.starts[row], to))
+        })
+        .fold(Default::default(), |(mut d, mut f, mut t), (a, b, c)| {
+            d.push(a);
+            f.push(b);
+            t.push(c);
+            (d, f, t)
+        });
+    let separation = certify(
+        &drones,
+        &from,
+        &to,
+        2.0 * problem.scenario.drone_radius(),
+        FLIGHT_MARGIN,
+    );
+
     Plan {
         planner,
         parameters,
@@ -172,6 +235,7 @@ pub(crate) fn build(
         sum_squared_distance: squares,
         problems,
         capt: solution.capt,
+        separation,
         explored_nodes: solution.explored_nodes,
     }
 }

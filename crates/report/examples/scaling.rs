@@ -88,19 +88,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     .collect(),
             );
             let scenario = Scenario::from_spec(spec, "scaling", "grid").unwrap();
-            let plan = Plan {
-                planner: "identity",
-                parameters: Vec::new(),
-                fill: FillPolicy::First,
-                assignment: (0..n).map(|k| Target { drone: k, slot: k }).collect(),
-                moves: Vec::new(),
-                total_distance: 0.0,
-                max_distance: 0.0,
-                sum_squared_distance: 0.0,
-                problems: Vec::new(),
-                capt: None,
-                explored_nodes: None,
-            };
+            let identity: Vec<Target> = (0..n).map(|k| Target { drone: k, slot: k }).collect();
+            let plan = Plan::from_assignment(&scenario, FillPolicy::First, "identity", &identity);
             let t = median_time(
                 || {
                     simulate(&scenario, &plan, &params).unwrap();

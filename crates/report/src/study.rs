@@ -98,6 +98,13 @@ pub struct MethodStudy {
     pub min_separation_pair: Option<[usize; 2]>,
     /// Smallest D_C if flown as synchronized straight lines, m.
     pub planned_min_separation: Option<f64>,
+    /// Whether the plan passes regroup's separation check (synchronized straight lines, every
+    /// pair more than 2 r_d + the flight margin apart).
+    pub certified: bool,
+    /// The check's closest pair, 1-based.
+    pub certificate_pair: Option<[usize; 2]>,
+    /// When the closest pair is closest, as the fraction of the move in [0, 1].
+    pub certificate_fraction: Option<f64>,
     /// KE, J.
     pub kinetic_energy: f64,
     /// E, J.
@@ -354,11 +361,17 @@ fn method_study(
         min_separation: metrics.min_separation.map(|p| p.distance),
         min_separation_pair: metrics.min_separation.map(|p| [number(p.p), number(p.q)]),
         planned_min_separation: planned.map(|p| p.distance),
+        certified: plan.separation.certified,
+        certificate_pair: plan
+            .separation
+            .worst
+            .map(|w| [number(w.first), number(w.second)]),
+        certificate_fraction: plan.separation.worst.map(|w| w.fraction),
         kinetic_energy: metrics.kinetic_energy,
         energy: metrics.energy,
         settle_time_s: metrics.settle_time_s,
         pairs,
-        crossing_paths: crossing_paths(plan, 1e-9)
+        crossing_paths: crossing_paths(&plan.moves, 1e-9)
             .into_iter()
             .map(|(p, q)| [number(p), number(q)])
             .collect(),

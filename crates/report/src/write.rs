@@ -193,8 +193,27 @@ fn write_tables(study: &Study, dir: &Path) -> Result<(), ReportError> {
     let mut table6 = Vec::new();
     let mut pairs = Vec::new();
     let mut table7 = Vec::new();
+    let mut certificates = Vec::new();
     for c in &study.cases {
         for m in &c.methods {
+            certificates.push(vec![
+                c.swarm.to_string(),
+                c.case.to_string(),
+                m.planner.to_owned(),
+                m.certified.to_string(),
+                m.certificate_pair
+                    .map_or(String::new(), |p| p[0].to_string()),
+                m.certificate_pair
+                    .map_or(String::new(), |p| p[1].to_string()),
+                optional(
+                    m.planned_min_separation,
+                    &format!("{} {} certificate", c.name, m.planner),
+                )?,
+                optional(
+                    m.certificate_fraction,
+                    &format!("{} {} fraction", c.name, m.planner),
+                )?,
+            ]);
             let what = |q: &str| format!("{} {} {q}", c.name, m.planner);
             table6.push(vec![
                 c.swarm.to_string(),
@@ -250,6 +269,20 @@ fn write_tables(study: &Study, dir: &Path) -> Result<(), ReportError> {
         &dir.join("tables3_5_d_c.csv"),
         &["swarm", "case", "planner", "p", "q", "d_c_m", "paper_d_c_m"],
         &pairs,
+    )?;
+    write_csv(
+        &dir.join("certificates.csv"),
+        &[
+            "swarm",
+            "case",
+            "planner",
+            "certified",
+            "closest_p",
+            "closest_q",
+            "closest_distance_m",
+            "closest_at_fraction",
+        ],
+        &certificates,
     )?;
     write_csv(
         &dir.join("table7.csv"),
@@ -347,6 +380,8 @@ pub fn write_report(study: &Study, dt_ms: f64, out: &Path) -> Result<Summary, Re
         summary: &summary,
         findings: &findings,
     };
+    regroup_core::check_finite(&results)
+        .map_err(|e| ReportError::NotFinite(format!("results.json: {} ({})", e.path, e.value)))?;
     let json = serde_json::to_string_pretty(&results)
         .map_err(|e| ReportError::NotFinite(format!("results.json ({e})")))?;
     std::fs::write(dir.join("results.json"), json).map_err(io_error(dir))?;
@@ -364,6 +399,12 @@ pub fn write_report(study: &Study, dt_ms: f64, out: &Path) -> Result<Summary, Re
         stiff_figure => stiff.as_ref().map(|s| s.0.clone()),
         stiff_caption => stiff.as_ref().map(|s| s.1.clone()),
         dt_ms => dt_ms,
+        flight_margin => regroup_plan::FLIGHT_MARGIN,
+        planner_names => study
+            .cases
+            .first()
+            .map(|c| c.methods.iter().map(|m| m.planner).collect::<Vec<_>>())
+            .unwrap_or_default(),
     })?;
     std::fs::write(dir.join("index.html"), html).map_err(io_error(dir))?;
 

@@ -20,20 +20,9 @@ fn displaced_grid(n: usize) -> (Scenario, Plan) {
     let positions = slots.iter().map(|s| vec![s[0] + 1.0, s[1]]).collect();
     let spec = ScenarioSpec::from_slots(slots, Vec::new(), Some(positions));
     let scenario = Scenario::from_spec(spec, "bench", "grid").unwrap();
-    // Drone k back to slot k: built by hand, as planning 10,000 drones is not what is timed.
-    let plan = Plan {
-        planner: "identity",
-        parameters: Vec::new(),
-        fill: FillPolicy::First,
-        assignment: (0..n).map(|k| Target { drone: k, slot: k }).collect(),
-        moves: Vec::new(),
-        total_distance: n as f64,
-        max_distance: 1.0,
-        sum_squared_distance: n as f64,
-        problems: Vec::new(),
-        capt: None,
-        explored_nodes: None,
-    };
+    // Drone k back to slot k, given rather than planned: planning is not what is timed.
+    let identity: Vec<Target> = (0..n).map(|k| Target { drone: k, slot: k }).collect();
+    let plan = Plan::from_assignment(&scenario, FillPolicy::First, "identity", &identity);
     (scenario, plan)
 }
 

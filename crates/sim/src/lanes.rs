@@ -68,6 +68,26 @@ impl StepConstants {
     }
 }
 
+/// Everything a block holds about one drone, to move drones between blocks (after a failure,
+/// the survivors are regrouped into full blocks).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LaneState {
+    /// The 12 states.
+    pub x: [f64; 12],
+    /// The position-error integrators.
+    pub integral: [f64; 3],
+    /// The controller's equilibrium position, m.
+    pub hover: [f64; 3],
+    /// Where the reference starts, m.
+    pub from: [f64; 3],
+    /// Where it ends, m.
+    pub to: [f64; 3],
+    /// The control held over the next step.
+    pub u: [f64; 4],
+    /// Energy above hover so far, J.
+    pub energy: f64,
+}
+
 /// Up to [`LANES`] drones. Lanes past `len` repeat lane 0 (they are integrated and ignored).
 #[derive(Debug, Clone)]
 pub struct Block {
@@ -117,6 +137,45 @@ impl Block {
         };
         block.u = control(c, &block.x, &block.integral, &block.hover);
         block
+    }
+
+    /// A block of the drones `states` (1 to [`LANES`] of them), exactly as they were.
+    ///
+    /// # Panics
+    /// If `states` is empty or longer than [`LANES`].
+    pub fn from_states(states: &[LaneState]) -> Self {
+        let len = states.len();
+        assert!((1..=LANES).contains(&len));
+        let pick = |l: usize| &states[if l < len { l } else { 0 }];
+        Block {
+            len,
+            x: std::array::from_fn(|s| std::array::from_fn(|l| pick(l).x[s])),
+            integral: std::array::from_fn(|d| std::array::from_fn(|l| pick(l).integral[d])),
+            hover: std::array::from_fn(|d| std::array::from_fn(|l| pick(l).hover[d])),
+            from: std::array::from_fn(|d| std::array::from_fn(|l| pick(l).from[d])),
+            to: std::array::from_fn(|d| std::array::from_fn(|l| pick(l).to[d])),
+            u: std::array::from_fn(|i| std::array::from_fn(|l| pick(l).u[i])),
+            energy: std::array::from_fn(|l| pick(l).energy),
+        }
+    }
+
+    /// Recomputes the control held over the next step from the current state (after the block
+    /// was built from states whose control is not known).
+    pub fn refresh_control(&mut self, c: &StepConstants) {
+        self.u = control(c, &self.x, &self.integral, &self.hover);
+    }
+
+    /// Lane `l`'s drone.
+    pub fn state(&self, l: usize) -> LaneState {
+        LaneState {
+            x: std::array::from_fn(|s| self.x[s][l]),
+            integral: std::array::from_fn(|d| self.integral[d][l]),
+            hover: std::array::from_fn(|d| self.hover[d][l]),
+            from: std::array::from_fn(|d| self.from[d][l]),
+            to: std::array::from_fn(|d| self.to[d][l]),
+            u: std::array::from_fn(|i| self.u[i][l]),
+            energy: self.energy[l],
+        }
     }
 
     /// Advances `steps` RK4 steps from step number `first_step` (t = step x dt), the references

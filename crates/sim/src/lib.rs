@@ -29,5 +29,5 @@ pub use care::{CareError, CareSolution, solve_care};
 pub use control::Controller;
 pub use params::{LqrWeights, QuadParams};
 pub use reference::{ReferenceKind, Timing};
-pub use swarm::{SimError, SimParams, simulate};
-pub use trace::{DroneTrace, Trace};
+pub use swarm::{Replanner, SimError, SimParams, fly, simulate, simulate_with};
+pub use trace::{DroneTrace, Leg, Phase, Trace};

@@ -13,11 +13,11 @@ use regroup_plan::Plan;
 
 use crate::care::CareError;
 use crate::control::Controller;
-use crate::lanes::{Block, LANES, StepConstants};
+use crate::lanes::{Block, LANES, LaneState, StepConstants};
 use crate::model::{State, idx, world_velocity};
 use crate::params::{LqrWeights, QuadParams};
 use crate::reference::{ReferenceKind, Timing};
-use crate::trace::{DroneTrace, Trace};
+use crate::trace::{DroneTrace, Leg, Phase, Trace};
 
 /// Parameters of a swarm simulation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -78,6 +78,14 @@ pub enum SimError {
         planner: &'static str,
         /// The plan's problems.
         problems: String,
+    },
+    /// Replanning after a failure during the flight failed.
+    #[error("replanning after the failure at t = {time_s} s failed: {reason}")]
+    Replan {
+        /// When, s.
+        time_s: f64,
+        /// The planner's error.
+        reason: String,
     },
     /// The state left the finite numbers (the model diverged).
     #[error("drone {drone} diverged at t = {time_s} s")]
@@ -170,6 +178,47 @@ const CHUNK_SECONDS: f64 = 0.5;
 /// Failed drones are removed at t = 0 (the paper: they disappear from the swarm). Survivors that
 /// keep their slot hover and are simulated too, as they count in every pair distance.
 pub fn simulate(scenario: &Scenario, plan: &Plan, params: &SimParams) -> Result<Trace, SimError> {
+    let controller = Controller::design(&params.quad, &params.weights)?;
+    simulate_with(scenario, plan, params, &controller)
+}
+
+/// [`simulate`] with a controller designed beforehand (for `params.quad` and `params.weights`),
+/// for callers that fly many plans and design once.
+pub fn simulate_with(
+    scenario: &Scenario,
+    plan: &Plan,
+    params: &SimParams,
+    controller: &Controller,
+) -> Result<Trace, SimError> {
+    let (trace, _) = fly_plans(scenario, plan.clone(), None, params, controller)?;
+    Ok(trace)
+}
+
+/// A function that plans a scenario, for replanning after failures during the flight.
+pub type Replanner<'a> = &'a (dyn Fn(&Scenario) -> Result<Plan, regroup_plan::PlanError> + Sync);
+
+/// Flies `scenario` from its first plan `plan`, and after each of the scenario's failure events
+/// ([`Scenario::events`]) removes the failed drones and replans the rest with `replan`, from where
+/// they are and as they are moving (state, integrators and energy carry over; each reference
+/// starts again at the drone's current position, on a timing for the new plan's longest move).
+///
+/// An event takes effect at the first sample at or after its time (samples are
+/// `1 / sample_rate_hz` apart): the failed drones' traces end there, they are gone from the
+/// swarm (the paper's "disappear"), and the remaining drones fill the slots the fill policy
+/// asks for. The swarm is not declared settled while an event is still to come. Returns the
+/// trace and every plan flown, the first included.
+pub fn fly(
+    scenario: &Scenario,
+    plan: Plan,
+    replan: Replanner<'_>,
+    params: &SimParams,
+    controller: &Controller,
+) -> Result<(Trace, Vec<Plan>), SimError> {
+    fly_plans(scenario, plan, Some(replan), params, controller)
+}
+
+/// Checks the parameters and the plan before anything is flown.
+fn check(params: &SimParams, plan: &Plan) -> Result<(), SimError> {
     let invalid = |parameter, reason: String| SimError::InvalidParameter { parameter, reason };
     if !(params.dt > 0.0 && params.dt <= 0.005) {
         return Err(invalid(
@@ -190,7 +239,6 @@ pub fn simulate(scenario: &Scenario, plan: &Plan, params: &SimParams) -> Result<
             ),
         ));
     }
-    let steps_per_sample = steps_per_sample as usize;
     if !(params.time_limit_s > 0.0 && params.time_limit_s.is_finite()) {
         return Err(invalid("time_limit_s", "must be positive".into()));
     }
@@ -209,31 +257,22 @@ pub fn simulate(scenario: &Scenario, plan: &Plan, params: &SimParams) -> Result<
         });
     }
 
-    let quad = params.quad;
-    let controller = Controller::design(&quad, &params.weights)?;
-    let timing = Timing::new(params.reference, plan.max_distance);
-    let dt = params.dt;
-    let constants = StepConstants::new(&quad, &controller, dt);
+    Ok(())
+}
 
-    let mut runs: Vec<BlockRun> = plan
-        .assignment
-        .chunks(LANES)
-        .map(|chunk| {
-            let starts: Vec<Point> = chunk
-                .iter()
-                .map(|t| scenario.positions()[t.drone])
-                .collect();
-            let targets: Vec<Point> = chunk
-                .iter()
-                .map(|t| scenario.formation().slots()[t.slot])
-                .collect();
-            let xyz = |p: &Point| [p.x, p.y, p.z];
-            let hover: Vec<[f64; 3]> = starts.iter().map(xyz).collect();
-            let to: Vec<[f64; 3]> = targets.iter().map(xyz).collect();
-            let traces = chunk
-                .iter()
-                .zip(starts.iter().zip(&targets))
-                .map(|(t, (&start, &target))| DroneTrace {
+fn lanes_from_plan(scenario: &Scenario, plan: &Plan) -> Vec<(DroneTrace, LaneState)> {
+    let xyz = |p: &Point| [p.x, p.y, p.z];
+    plan.assignment
+        .iter()
+        .map(|t| {
+            let start = scenario.positions()[t.drone];
+            let target = scenario.formation().slots()[t.slot];
+            let mut x = [0.0; 12];
+            x[idx::X] = start.x;
+            x[idx::Y] = start.y;
+            x[idx::Z] = start.z;
+            (
+                DroneTrace {
                     drone: t.drone,
                     slot: t.slot,
                     start,
@@ -243,36 +282,188 @@ pub fn simulate(scenario: &Scenario, plan: &Plan, params: &SimParams) -> Result<
                     thrusts: Vec::new(),
                     power: Vec::new(),
                     energy: Vec::new(),
-                })
-                .collect();
-            BlockRun {
-                block: Block::new(&hover, &hover, &to, &constants),
-                traces,
-                settled: false,
-                settled_in_chunk: Vec::new(),
-                diverged: None,
-            }
+                },
+                LaneState {
+                    x,
+                    integral: [0.0; 3],
+                    hover: xyz(&start),
+                    from: xyz(&start),
+                    to: xyz(&target),
+                    u: [0.0; 4],
+                    energy: 0.0,
+                },
+            )
         })
-        .collect();
+        .collect()
+}
 
+/// Blocks of up to [`LANES`] drones, in the order given.
+fn blocks_of(drones: Vec<(DroneTrace, LaneState)>) -> Vec<BlockRun> {
+    let mut runs = Vec::new();
+    let mut drones = drones.into_iter().peekable();
+    while drones.peek().is_some() {
+        let (traces, states): (Vec<DroneTrace>, Vec<LaneState>) =
+            drones.by_ref().take(LANES).unzip();
+        runs.push(BlockRun {
+            block: Block::from_states(&states),
+            traces,
+            settled: false,
+            settled_in_chunk: Vec::new(),
+            diverged: None,
+        });
+    }
+    runs
+}
+
+fn phase_of(
+    scenario: &Scenario,
+    plan: &Plan,
+    start_s: f64,
+    failed: Vec<usize>,
+    timing: Timing,
+) -> Phase {
+    Phase {
+        start_s,
+        failed,
+        timing,
+        legs: plan
+            .assignment
+            .iter()
+            .map(|t| Leg {
+                drone: t.drone,
+                slot: t.slot,
+                from: scenario.positions()[t.drone],
+                to: scenario.formation().slots()[t.slot],
+            })
+            .collect(),
+    }
+}
+
+fn fly_plans(
+    scenario: &Scenario,
+    plan: Plan,
+    replan: Option<Replanner<'_>>,
+    params: &SimParams,
+    controller: &Controller,
+) -> Result<(Trace, Vec<Plan>), SimError> {
+    if replan.is_none() && !scenario.events().is_empty() {
+        return Err(SimError::InvalidParameter {
+            parameter: "scenario",
+            reason: format!(
+                "{} has failures during the flight ([[failure.events]]); flying it needs a \
+                 planner to replan with",
+                scenario.name()
+            ),
+        });
+    }
+    check(params, &plan)?;
+    let steps_per_sample = (1.0 / (params.sample_rate_hz * params.dt)).round() as usize;
+    let quad = params.quad;
+    let dt = params.dt;
+    let sample_time = |k: usize| (k * steps_per_sample) as f64 * dt;
+    let constants = StepConstants::new(&quad, controller, dt);
+    let max_samples = (params.time_limit_s * params.sample_rate_hz).ceil() as usize;
+    let chunk_samples = ((CHUNK_SECONDS * params.sample_rate_hz).ceil() as usize).max(1);
+
+    let mut timing = Timing::new(params.reference, plan.max_distance);
+    let mut phase_start = 0.0;
+    let mut phases = vec![phase_of(
+        scenario,
+        &plan,
+        0.0,
+        scenario.failed().to_vec(),
+        timing,
+    )];
+    let mut runs = blocks_of(lanes_from_plan(scenario, &plan));
     for run in &mut runs {
+        run.block.refresh_control(&constants);
         run.record(&constants, params);
     }
+    let mut plans = vec![plan];
+    let mut finished: Vec<DroneTrace> = Vec::new();
+    let mut failed_so_far: Vec<usize> = scenario.failed().to_vec();
+    // Each event at the first sample at or after its time.
+    let events: Vec<(usize, &regroup_core::FailureEvent)> = scenario
+        .events()
+        .iter()
+        .map(|e| {
+            (
+                (e.time_s * params.sample_rate_hz - 1e-9).ceil().max(1.0) as usize,
+                e,
+            )
+        })
+        .collect();
+    let mut next_event = 0;
+
     let mut times = vec![0.0];
-    let max_samples = (params.time_limit_s * params.sample_rate_hz).ceil() as usize;
-    let progress = |t: f64| timing.progress(t);
-    let chunk_samples = ((CHUNK_SECONDS * params.sample_rate_hz).ceil() as usize).max(1);
     let mut settle_time = None;
     let mut done = 0;
     while done < max_samples && settle_time.is_none() {
+        if let Some(&(at, event)) = events.get(next_event).filter(|(at, _)| *at == done) {
+            next_event += 1;
+            let t = sample_time(at);
+            // Everyone, as they are now; the failed leave.
+            let mut flying: Vec<(DroneTrace, LaneState)> = Vec::new();
+            for run in runs.drain(..) {
+                for (l, trace) in run.traces.into_iter().enumerate() {
+                    if event.drones.binary_search(&trace.drone).is_ok() {
+                        finished.push(trace);
+                    } else {
+                        flying.push((trace, run.block.state(l)));
+                    }
+                }
+            }
+            failed_so_far.extend(&event.drones);
+            let mut positions = scenario.positions().to_vec();
+            for (trace, state) in &flying {
+                positions[trace.drone] =
+                    Point::new(state.x[idx::X], state.x[idx::Y], state.x[idx::Z]);
+            }
+            let now = scenario.mid_flight(&failed_so_far, positions);
+            let replan = replan.expect("checked above: events need a replanner");
+            let new_plan = replan(&now).map_err(|e| SimError::Replan {
+                time_s: t,
+                reason: e.to_string(),
+            })?;
+            if !new_plan.valid() {
+                return Err(SimError::InvalidPlan {
+                    planner: new_plan.planner,
+                    problems: format!(
+                        "after the failure at t = {t} s: {}",
+                        new_plan.problems.join("; ")
+                    ),
+                });
+            }
+            flying.sort_by_key(|(trace, _)| trace.drone);
+            for (trace, state) in &mut flying {
+                let slot = new_plan
+                    .slot_of(trace.drone)
+                    .expect("the valid new plan assigns every flying drone");
+                let target = scenario.formation().slots()[slot];
+                trace.slot = slot;
+                trace.target = target;
+                state.from = [state.x[idx::X], state.x[idx::Y], state.x[idx::Z]];
+                state.to = [target.x, target.y, target.z];
+            }
+            timing = Timing::new(params.reference, new_plan.max_distance);
+            phase_start = t;
+            let mut failed_now = event.drones.clone();
+            failed_now.sort_unstable();
+            phases.push(phase_of(&now, &new_plan, t, failed_now, timing));
+            plans.push(new_plan);
+            runs = blocks_of(flying);
+        }
+        let until = events
+            .get(next_event)
+            .map_or(max_samples, |(at, _)| (*at).min(max_samples));
         let chunk = Chunk {
             first_sample: done,
-            samples: chunk_samples.min(max_samples - done),
+            samples: chunk_samples.min(until - done),
             steps_per_sample,
         };
+        let progress = |t: f64| timing.progress(t - phase_start);
         runs.par_iter_mut()
             .for_each(|run| run.fly(&constants, params, chunk, progress));
-        let sample_time = |k: usize| ((done + k + 1) * steps_per_sample) as f64 * dt;
         // The earliest divergence, and among those at one sample the lowest drone.
         if let Some((k, drone)) = runs
             .iter()
@@ -281,13 +472,17 @@ pub fn simulate(scenario: &Scenario, plan: &Plan, params: &SimParams) -> Result<
         {
             return Err(SimError::Diverged {
                 drone: drone + 1,
-                time_s: sample_time(k),
+                time_s: sample_time(done + k + 1),
             });
         }
+        let may_settle = next_event == events.len();
         for k in 0..chunk.samples {
-            let t = sample_time(k);
+            let t = sample_time(done + k + 1);
             times.push(t);
-            if t >= timing.duration && runs.iter().all(|run| run.settled_in_chunk[k]) {
+            if may_settle
+                && t >= phase_start + timing.duration
+                && runs.iter().all(|run| run.settled_in_chunk[k])
+            {
                 settle_time = Some(t);
                 // Samples flown past the moment of settling are dropped.
                 let keep = done + k + 2;
@@ -304,12 +499,22 @@ pub fn simulate(scenario: &Scenario, plan: &Plan, params: &SimParams) -> Result<
         done += chunk.samples;
     }
 
-    Ok(Trace {
-        times,
-        drones: runs.into_iter().flat_map(|run| run.traces).collect(),
-        dt,
-        mass: quad.mass,
-        settled: settle_time.is_some(),
-        settle_time_s: settle_time,
-    })
+    let mut drones: Vec<DroneTrace> = runs
+        .into_iter()
+        .flat_map(|run| run.traces)
+        .chain(finished)
+        .collect();
+    drones.sort_by_key(|d| d.drone);
+    Ok((
+        Trace {
+            times,
+            drones,
+            dt,
+            mass: quad.mass,
+            settled: settle_time.is_some(),
+            settle_time_s: settle_time,
+            phases,
+        },
+        plans,
+    ))
 }

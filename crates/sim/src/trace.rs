@@ -2,6 +2,43 @@
 
 use regroup_core::Point;
 
+use crate::reference::Timing;
+
+/// One drone's reference over a phase: from where to which slot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Leg {
+    /// The drone (0-based).
+    pub drone: usize,
+    /// Its target slot (0-based).
+    pub slot: usize,
+    /// Where its reference starts, m.
+    pub from: Point,
+    /// Where it ends (the slot), m.
+    pub to: Point,
+}
+
+/// A stretch of the flight under one plan: from the start, or from a replan after failures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Phase {
+    /// When the phase began, s (0 for the first).
+    pub start_s: f64,
+    /// The drones (0-based) that failed at `start_s` and left the swarm.
+    pub failed: Vec<usize>,
+    /// How the references move during the phase, with time measured from `start_s`.
+    pub timing: Timing,
+    /// Every flying drone's leg, by ascending drone.
+    pub legs: Vec<Leg>,
+}
+
+impl Phase {
+    /// Drone `drone`'s reference position at time `t` (s, absolute), if it flies this phase.
+    pub fn reference(&self, drone: usize, t: f64) -> Option<Point> {
+        let k = self.legs.binary_search_by_key(&drone, |l| l.drone).ok()?;
+        let leg = &self.legs[k];
+        Some(self.timing.position(&leg.from, &leg.to, t - self.start_s))
+    }
+}
+
 /// The samples of one drone.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DroneTrace {
@@ -42,12 +79,19 @@ pub struct Trace {
     pub settled: bool,
     /// The time at which every drone was settled, s (`None` if the time limit came first).
     pub settle_time_s: Option<f64>,
+    /// The plans flown, in order: the first from t = 0, then one per replan.
+    pub phases: Vec<Phase>,
 }
 
 impl Trace {
     /// The number of samples per drone.
     pub fn samples(&self) -> usize {
         self.times.len()
+    }
+
+    /// The phase in force at time `t` (s): the last one that began at or before it.
+    pub fn phase_at(&self, t: f64) -> Option<&Phase> {
+        self.phases.iter().rev().find(|p| p.start_s <= t)
     }
 
     /// The time of the last sample, s.

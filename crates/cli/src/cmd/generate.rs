@@ -49,6 +49,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     // The same validation as any file gets, before anything is written.
     let name = spec.name.clone().unwrap_or_default();
     let scenario = Scenario::from_spec(spec.clone(), "generate", &name)?;
+    regroup_core::check_finite(&spec)?;
     let text = match format {
         Format::Toml => toml::to_string(&spec)?,
         Format::Json => serde_json::to_string_pretty(&spec)?,

@@ -10,8 +10,10 @@ pub mod simulate;
 
 use std::io::Write;
 
-/// Writes `value` as pretty JSON and a newline to stdout.
+/// Writes `value` as pretty JSON and a newline to stdout; refuses (writing nothing) if any
+/// number in it is NaN or infinite, naming which.
 pub fn print_json<T: serde::Serialize>(value: &T) -> anyhow::Result<()> {
+    regroup_core::check_finite(value)?;
     let mut out = std::io::stdout().lock();
     serde_json::to_writer_pretty(&mut out, value)?;
     writeln!(out)?;

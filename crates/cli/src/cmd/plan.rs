@@ -58,6 +58,11 @@ pub struct PlannerArgs {
     /// Search budget (explored nodes) for doa and toa [default: 10000000].
     #[arg(long, value_name = "NODES")]
     pub budget: Option<u64>,
+    /// Never return a plan that fails the separation check (synchronized straight moves, every
+    /// pair more than 2 r_d apart): replace it by the capt plan when that passes, else stop
+    /// with an error. What was changed is printed on stderr.
+    #[arg(long)]
+    pub safe: bool,
 }
 
 /// Arguments of `regroup plan`.
@@ -124,15 +129,36 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let scenario = regroup_core::load(name)?;
     let planner = choose(&args.planner)?;
     let started = Instant::now();
-    let plan = planner.plan(&scenario, args.planner.fill.into())?;
+    let (plan, change) = plan_for(&planner, &scenario, &args.planner)?;
     let seconds = started.elapsed().as_secs_f64();
     if args.json {
-        print_json(&PlanJson::new(&plan, scenario.name(), seconds))?;
+        let mut json = PlanJson::new(&plan, scenario.name(), seconds);
+        json.repair = change.as_deref();
+        print_json(&json)?;
     } else {
         print_text(&to_text(&plan, scenario.name(), seconds))?;
     }
     warn_if_invalid(&plan);
     Ok(ExitCode::SUCCESS)
+}
+
+/// Plans `scenario` with `planner`, and with `--safe` makes the plan pass the separation check
+/// (telling the user on stderr what was changed). Returns the plan and the change.
+pub fn plan_for(
+    planner: &PlannerChoice,
+    scenario: &regroup_core::Scenario,
+    args: &PlannerArgs,
+) -> anyhow::Result<(Plan, Option<String>)> {
+    let fill = args.fill.into();
+    let plan = planner.plan(scenario, fill)?;
+    if !args.safe {
+        return Ok((plan, None));
+    }
+    let safe = regroup_plan::make_safe(scenario, fill, plan)?;
+    if let Some(change) = &safe.change {
+        eprintln!("regroup: --safe: {change}");
+    }
+    Ok((safe.plan, safe.change))
 }
 
 /// Tells the user, on stderr, that a plan failed the validity check.
@@ -167,9 +193,49 @@ struct PlanJson<'a> {
     sum_squared_distance: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     capt: Option<CaptJson>,
+    separation: SeparationJson,
+    /// With `--safe`: what was changed to get a certified plan.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    repair: Option<&'a str>,
     #[serde(skip_serializing_if = "Option::is_none")]
     explored_nodes: Option<u64>,
     planning_time_s: f64,
+}
+
+/// The separation check of a plan in JSON, drones 1-based.
+#[derive(Serialize)]
+pub struct SeparationJson {
+    certified: bool,
+    /// 2 r_d, m.
+    required: f64,
+    /// The flight margin kept beyond 2 r_d, m.
+    margin: f64,
+    /// The closest pair under synchronized straight moves; `null` for a single survivor.
+    worst: Option<WorstPairJson>,
+}
+
+#[derive(Serialize)]
+struct WorstPairJson {
+    drones: [usize; 2],
+    distance: f64,
+    fraction: f64,
+}
+
+impl SeparationJson {
+    /// The JSON form of `plan`'s separation check.
+    pub fn of(plan: &Plan) -> Self {
+        let c = plan.separation;
+        SeparationJson {
+            certified: c.certified,
+            required: c.required,
+            margin: c.margin,
+            worst: c.worst.map(|w| WorstPairJson {
+                drones: [number(w.first), number(w.second)],
+                distance: w.distance,
+                fraction: w.fraction,
+            }),
+        }
+    }
 }
 
 /// One survivor's target in JSON, 1-based.
@@ -239,6 +305,8 @@ impl<'a> PlanJson<'a> {
                 required: c.required,
                 holds: c.holds,
             }),
+            separation: SeparationJson::of(plan),
+            repair: None,
             explored_nodes: plan.explored_nodes,
             planning_time_s: seconds,
         }
@@ -309,6 +377,18 @@ fn to_text(plan: &Plan, scenario: &str, seconds: f64) -> String {
             None => "CAPT certificate      holds: a single drone cannot collide\n".to_owned(),
         });
     }
+    out.push_str(&format!(
+        "separation check      {}: {} (needs > 2 r_d + flight margin = {} + {} m; synchronized \
+         straight moves)\n",
+        if plan.separation.certified {
+            "certified"
+        } else {
+            "NOT certified"
+        },
+        regroup_plan::safe::describe_worst(&plan.separation),
+        plan.separation.required,
+        plan.separation.margin
+    ));
     if let Some(n) = plan.explored_nodes {
         out.push_str(&format!("search nodes          {n}\n"));
     }

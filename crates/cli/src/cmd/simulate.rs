@@ -7,10 +7,10 @@ use std::process::ExitCode;
 use regroup_core::number;
 use regroup_metrics::Metrics;
 use regroup_plan::Planner;
-use regroup_sim::{ReferenceKind, SimParams, Trace, simulate};
+use regroup_sim::{ReferenceKind, SimError, SimParams, Trace, fly};
 use serde::Serialize;
 
-use super::plan::{PlannerArgs, TargetJson, choose, warn_if_invalid};
+use super::plan::{PlannerArgs, SeparationJson, TargetJson, choose, plan_for, warn_if_invalid};
 use super::{print_json, print_text, write_atomically};
 use crate::UsageError;
 use crate::table::Table;
@@ -32,9 +32,10 @@ pub struct Args {
     scenario: String,
     #[command(flatten)]
     planner: PlannerArgs,
-    /// How the references move: `step` (the paper) or `synchronized`.
-    #[arg(long, value_enum, default_value = "step")]
-    reference: Reference,
+    /// How the references move: `step` (the paper) or `synchronized` [default: step, and
+    /// synchronized with --safe, whose check is for synchronized moves].
+    #[arg(long, value_enum)]
+    reference: Option<Reference>,
     /// Peak reference speed of the longest move with `--reference synchronized`, m/s.
     #[arg(long, value_name = "M_PER_S", default_value_t = 1.0)]
     max_speed: f64,
@@ -66,7 +67,21 @@ struct SimulationJson<'a> {
     scenario: &'a str,
     reference: &'static str,
     assignment: Vec<TargetJson>,
+    /// The plan's separation check (synchronized straight moves), before flying it.
+    separation: SeparationJson,
+    /// One entry per failure during the flight: who failed, and the new plan.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    replans: Vec<ReplanJson>,
     metrics: MetricsJson,
+}
+
+#[derive(Serialize)]
+struct ReplanJson {
+    time_s: f64,
+    failed: Vec<usize>,
+    planner: &'static str,
+    assignment: Vec<TargetJson>,
+    separation: SeparationJson,
 }
 
 #[derive(Serialize)]
@@ -122,10 +137,23 @@ impl MetricsJson {
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let scenario = regroup_core::load(&args.scenario)?;
     let planner = choose(&args.planner)?;
-    let plan = planner.plan(&scenario, args.planner.fill.into())?;
+    let reference = match (args.reference, args.planner.safe) {
+        (Some(Reference::Step), true) => {
+            return Err(UsageError(
+                "--safe certifies synchronized straight-line moves; it cannot be combined with \
+                 --reference step, under which drones do not move in step"
+                    .into(),
+            )
+            .into());
+        }
+        (Some(r), _) => r,
+        (None, true) => Reference::Synchronized,
+        (None, false) => Reference::Step,
+    };
+    let (plan, _) = plan_for(&planner, &scenario, &args.planner)?;
     warn_if_invalid(&plan);
     let params = SimParams {
-        reference: match args.reference {
+        reference: match reference {
             Reference::Step => ReferenceKind::Step,
             Reference::Synchronized => ReferenceKind::Synchronized {
                 max_speed: args.max_speed,
@@ -136,7 +164,42 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         time_limit_s: args.time_limit,
         ..SimParams::default()
     };
-    let trace = simulate(&scenario, &plan, &params).map_err(crate::InputOr::classify)?;
+    let controller = regroup_sim::Controller::design(&params.quad, &params.weights)
+        .map_err(|e| crate::InputOr::classify(SimError::from(e)))?;
+    let fill = args.planner.fill.into();
+    let safe = args.planner.safe;
+    let replan = |now: &regroup_core::Scenario| {
+        let plan = planner.plan(now, fill)?;
+        if safe {
+            let repaired = regroup_plan::make_safe(now, fill, plan)?;
+            if let Some(change) = &repaired.change {
+                eprintln!("regroup: --safe, after a failure: {change}");
+            }
+            Ok(repaired.plan)
+        } else {
+            Ok(plan)
+        }
+    };
+    let (trace, plans) =
+        fly(&scenario, plan, &replan, &params, &controller).map_err(crate::InputOr::classify)?;
+    let plan = &plans[0];
+    for (phase, replanned) in trace.phases.iter().zip(&plans).skip(1) {
+        eprintln!(
+            "regroup: t = {} s: drone(s) {} failed; replanned with {}: {} drones to slots {}",
+            phase.start_s,
+            super::number_list(&phase.failed),
+            replanned.planner,
+            replanned.assignment.len(),
+            super::number_list(
+                &replanned
+                    .assignment
+                    .iter()
+                    .map(|t| t.slot)
+                    .collect::<Vec<_>>()
+            )
+        );
+        warn_if_invalid(replanned);
+    }
     if let Some(h) = args.pairs_within {
         if !(h.is_finite() && h > 0.0) {
             return Err(UsageError(format!(
@@ -153,7 +216,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             10.0
         })
     });
-    let metrics = regroup_metrics::evaluate(&plan, &trace, pairs_within);
+    let metrics = regroup_metrics::evaluate(plan, &trace, pairs_within);
     if let Some(path) = &args.trace {
         write_atomically(path, |out| write_trace_csv(&trace, out))?;
         eprintln!("regroup: wrote the trace to {}", path.display());
@@ -169,7 +232,21 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             planner: plan.planner,
             scenario: scenario.name(),
             reference: params.reference.name(),
-            assignment: TargetJson::all(&plan),
+            assignment: TargetJson::all(plan),
+            separation: SeparationJson::of(plan),
+            replans: trace
+                .phases
+                .iter()
+                .zip(&plans)
+                .skip(1)
+                .map(|(phase, p)| ReplanJson {
+                    time_s: phase.start_s,
+                    failed: phase.failed.iter().map(|&d| number(d)).collect(),
+                    planner: p.planner,
+                    assignment: TargetJson::all(p),
+                    separation: SeparationJson::of(p),
+                })
+                .collect(),
             metrics: MetricsJson::new(&metrics),
         })?;
     } else {
@@ -189,8 +266,13 @@ fn write_trace_csv(trace: &Trace, out: &mut dyn Write) -> anyhow::Result<()> {
     writeln!(out, "t,drone,x,y,z,vx,vy,vz,power")?;
     for (k, t) in trace.times.iter().enumerate() {
         for d in &trace.drones {
-            let (p, v) = (d.position[k], d.velocity[k]);
-            let values = [*t, p.x, p.y, p.z, v.x, v.y, v.z, d.power[k]];
+            // A drone that failed during the flight has no rows after it left.
+            let (Some(p), Some(v), Some(power)) =
+                (d.position.get(k), d.velocity.get(k), d.power.get(k))
+            else {
+                continue;
+            };
+            let values = [*t, p.x, p.y, p.z, v.x, v.y, v.z, *power];
             if let Some(bad) = values.iter().find(|x| !x.is_finite()) {
                 anyhow::bail!(
                     "drone {} at t = {t} s has a non-finite value ({bad}); the trace was not written",
