@@ -628,3 +628,74 @@ fn bench_reports_every_planner_and_size() {
     let output = regroup(&["bench", "--n", "0"]);
     assert_eq!(output.status.code(), Some(2));
 }
+
+/// A built-in case with a failure during the flight appended.
+fn with_event(builtin: &str, time: f64, drone: usize) -> (tempfile::TempDir, PathBuf) {
+    let text = regroup_core::find_builtin(builtin).unwrap().toml;
+    write_scenario(
+        "event.toml",
+        &format!("{text}\n[[failure.events]]\ntime = {time}\ndrones = [{drone}]\n"),
+    )
+}
+
+#[test]
+fn simulate_replans_after_a_failure_during_the_flight() {
+    let (_dir, path) = with_event("paper-s3-c1", 2.0, 2);
+    let run = |threads: &str| {
+        Command::new(env!("CARGO_BIN_EXE_regroup"))
+            .args(["simulate", path.to_str().unwrap(), "--planner", "capt"])
+            .args(["--reference", "synchronized", "--json"])
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .unwrap()
+    };
+    let (one, two) = (run("1"), run("2"));
+    assert!(one.status.success(), "{}", stderr(&one));
+    assert_eq!(one.stdout, two.stdout, "same bytes with 1 and 2 threads");
+    assert!(stderr(&one).contains("t = 2 s: drone(s) 2 failed; replanned with capt"));
+    let json: serde_json::Value = serde_json::from_slice(&one.stdout).unwrap();
+    let replans = json["replans"].as_array().unwrap();
+    assert_eq!(replans.len(), 1);
+    assert_eq!(replans[0]["failed"], serde_json::json!([2]));
+    // Swarm 3 case 1 loses drones 1, 3 and 6 at t = 0 and drone 2 at 2 s: three remain, for
+    // slots 1 to 3.
+    let slots: Vec<u64> = replans[0]["assignment"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["slot"].as_u64().unwrap())
+        .collect();
+    assert_eq!(slots.len(), 3);
+    assert!(slots.iter().all(|s| (1..=3).contains(s)));
+    assert!(json["metrics"]["settled"].as_bool().unwrap());
+    assert!(json["metrics"]["min_separation"].as_f64().unwrap() > 1.0);
+}
+
+#[test]
+fn safe_replaces_an_uncertified_plan_or_refuses_the_step_reference() {
+    // min-total's tie on swarm 2 case 1 sends two drones head on: not certified.
+    let plain = regroup(&["plan", "paper-s2-c1", "--planner", "min-total", "--json"]);
+    let json: serde_json::Value = serde_json::from_slice(&plain.stdout).unwrap();
+    assert_eq!(json["separation"]["certified"], false);
+    assert_eq!(
+        json["separation"]["worst"]["drones"],
+        serde_json::json!([5, 6])
+    );
+
+    let safe = regroup(&["plan", "paper-s2-c1", "-p", "min-total", "--safe", "--json"]);
+    assert!(safe.status.success(), "{}", stderr(&safe));
+    let json: serde_json::Value = serde_json::from_slice(&safe.stdout).unwrap();
+    assert_eq!(json["planner"], "capt");
+    assert_eq!(json["separation"]["certified"], true);
+    assert!(
+        json["repair"]
+            .as_str()
+            .unwrap()
+            .contains("replaced by the capt plan")
+    );
+    assert!(stderr(&safe).contains("--safe: the min-total plan is not certified"));
+
+    let step = regroup(&["simulate", "paper-s2-c1", "--safe", "--reference", "step"]);
+    assert_eq!(step.status.code(), Some(2));
+    assert!(stderr(&step).contains("--safe certifies synchronized"));
+}

@@ -6,10 +6,11 @@
 //! `synchronized` reference; drones that keep their slot hover). Two drones' relative position is
 //! then linear in s, so their closest approach is closed form
 //! ([`regroup_core::geometry::closest_approach`]). The check finds the exact minimum over all
-//! pairs without looking at all n^2 / 2 of them: a pair that comes within R of each other has
-//! bounding boxes within R, so the boxes, grown by R / 2, are hashed into a grid and only pairs
-//! sharing a cell are measured. R starts at 2 r_d and grows until some pair is found within it;
-//! the closest pair found is then the closest of all.
+//! pairs without looking at all n^2 / 2 of them: the move is cut into slices short enough that
+//! a drone stays near its position at the slice's middle, and in each slice the middles are hashed
+//! into a grid so that only neighbours are measured (see `search`). The search radius R starts at
+//! 2 r_d + margin and grows until some pair is found within it; the closest pair found is then the
+//! closest of all.
 //!
 //! A plan is certified when its closest pair stays more than 2 r_d + [`FLIGHT_MARGIN`] apart.
 //! The margin is for the flown paths: the LQR-I lags its reference by up to 2.4 m at the default
@@ -87,111 +88,206 @@ fn closest_pair(drones: &[usize], from: &[Point], to: &[Point], radius: f64) -> 
     if n < 2 {
         return None;
     }
-    let boxes: Vec<(Point, Point)> = (0..n)
-        .map(|k| (from[k].inf(&to[k]), from[k].sup(&to[k])))
-        .collect();
-    let (lo, hi) = boxes
+    let (lo, hi) = from
         .iter()
-        .fold((boxes[0].0, boxes[0].1), |(lo, hi), (a, b)| {
-            (lo.inf(a), hi.sup(b))
-        });
+        .chain(to)
+        .fold((from[0], from[0]), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
     let diameter = (hi - lo).norm();
-    // Cells no smaller than the typical box, so that long moves do not fill thousands of cells.
-    let mean_extent = boxes.iter().map(|(a, b)| (b - a).max()).sum::<f64>() / n as f64;
     let mut radius = radius;
     loop {
-        let covers_everything = radius > diameter;
-        let cell = if covers_everything {
-            // One cell: every pair is measured.
-            f64::INFINITY
-        } else {
-            radius.max(mean_extent)
-        };
-        if let Some(found) = search(drones, from, to, &boxes, lo, radius, cell) {
-            if found.distance <= radius || covers_everything {
+        let found = search(drones, from, to, radius);
+        if let Some(found) = found {
+            if found.distance <= radius {
                 return Some(found);
             }
-        } else if covers_everything {
-            return None;
+        }
+        if radius > diameter {
+            // Every pair is within `radius` of each other: the search saw them all.
+            return found;
         }
         radius *= 4.0;
     }
 }
 
-/// The closest pair among those whose grown boxes share a grid cell of side `cell`.
-fn search(
-    drones: &[usize],
-    from: &[Point],
-    to: &[Point],
-    boxes: &[(Point, Point)],
-    origin: Point,
-    radius: f64,
-    cell: f64,
-) -> Option<WorstPair> {
-    let half = radius / 2.0;
-    let index = |v: f64, o: f64| -> i64 {
-        if cell.is_finite() {
-            ((v - o) / cell).floor() as i64
-        } else {
-            0
+/// The closest pair among those that may come within `radius` of each other (every such pair is
+/// examined; others may be too).
+///
+/// The move is cut into K slices of the common progress s, K = longest move / radius. In a slice
+/// drone k stays within L_k / 2K of where it is at the slice's middle, so two drones that come
+/// within `radius` in it have middles at most `radius + (L_a + L_b) / 2K <= 2 radius` apart: each
+/// slice hashes the middles into a grid of cells `2 radius` wide and measures only neighbours.
+/// Short moves (a planner's) need one slice or a few; long criss-crossing moves need many, which
+/// keeps each slice's cells small instead of making every pair a candidate.
+fn search(drones: &[usize], from: &[Point], to: &[Point], radius: f64) -> Option<WorstPair> {
+    use rayon::prelude::*;
+    let n = drones.len();
+    let lengths: Vec<f64> = (0..n).map(|k| (to[k] - from[k]).norm()).collect();
+    let longest = lengths.iter().copied().fold(0.0, f64::max);
+    // Capped so that absurd inputs cannot ask for billions of slices; past the cap the slices
+    // are wider and the cells hold more drones, which costs time, never correctness.
+    let slices = ((longest / radius).ceil() as usize).clamp(1, 100_000);
+    let slack: Vec<f64> = lengths.iter().map(|l| l / (2.0 * slices as f64)).collect();
+    let cell = 2.0 * radius + 2.0 * slack.iter().copied().fold(0.0, f64::max) - radius;
+    let better = |a: &WorstPair, b: &WorstPair| {
+        (a.distance, a.first, a.second)
+            .partial_cmp(&(b.distance, b.first, b.second))
+            .is_some_and(|o| o.is_lt())
+    };
+    let measure = |a: usize, b: usize| {
+        let approach = closest_approach(&from[a], &to[a], &from[b], &to[b]);
+        WorstPair {
+            first: drones[a].min(drones[b]),
+            second: drones[a].max(drones[b]),
+            distance: approach.distance,
+            fraction: approach.fraction,
         }
     };
-    let range = |(a, b): &(Point, Point)| -> ([i64; 3], [i64; 3]) {
-        (
-            [
-                index(a.x - half, origin.x),
-                index(a.y - half, origin.y),
-                index(a.z - half, origin.z),
-            ],
-            [
-                index(b.x + half, origin.x),
-                index(b.y + half, origin.y),
-                index(b.z + half, origin.z),
-            ],
-        )
-    };
-    let ranges: Vec<([i64; 3], [i64; 3])> = boxes.iter().map(range).collect();
-    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
-    for (k, (lo, hi)) in ranges.iter().enumerate() {
-        for x in lo[0]..=hi[0] {
-            for y in lo[1]..=hi[1] {
-                for z in lo[2]..=hi[2] {
-                    grid.entry([x, y, z]).or_default().push(k);
-                }
-            }
-        }
+    // Many slices of few drones cost more than measuring every pair: a slice costs some 30
+    // pair measurements' worth per drone (27 cells looked up and walked).
+    if (n as f64) * (slices as f64) * 30.0 >= (n as f64) * (n as f64) / 2.0 {
+        return (0..n)
+            .into_par_iter()
+            .filter_map(|a| {
+                (a + 1..n)
+                    .map(|b| measure(a, b))
+                    .reduce(|x, y| if better(&y, &x) { y } else { x })
+            })
+            .reduce_with(|x, y| if better(&y, &x) { y } else { x });
     }
-    let mut best: Option<WorstPair> = None;
-    for (cell_index, members) in &grid {
-        for (i, &a) in members.iter().enumerate() {
-            for &b in &members[i + 1..] {
-                // Measure each pair once: in the lowest cell both boxes reach.
-                let (la, lb) = (ranges[a].0, ranges[b].0);
-                let first_shared = [la[0].max(lb[0]), la[1].max(lb[1]), la[2].max(lb[2])];
-                if &first_shared != cell_index {
-                    continue;
-                }
-                let approach = closest_approach(&from[a], &to[a], &from[b], &to[b]);
-                let (first, second) = (drones[a].min(drones[b]), drones[a].max(drones[b]));
-                let candidate = WorstPair {
-                    first,
-                    second,
-                    distance: approach.distance,
-                    fraction: approach.fraction,
-                };
-                // Ties go to the lowest pair of drone numbers, whatever the hash order.
-                let better = best.is_none_or(|w| {
-                    (candidate.distance, candidate.first, candidate.second)
-                        .partial_cmp(&(w.distance, w.first, w.second))
-                        .is_some_and(|o| o.is_lt())
+    (0..slices)
+        .into_par_iter()
+        .filter_map(|slice| {
+            let s = (slice as f64 + 0.5) / slices as f64;
+            let middles: Vec<Point> = (0..n).map(|k| from[k] + (to[k] - from[k]) * s).collect();
+            let grid = CellGrid::new(&middles, cell);
+            let mut best: Option<WorstPair> = None;
+            for b in 0..n {
+                grid.for_each_earlier_neighbour(b, |a| {
+                    let reach = radius + slack[a] + slack[b];
+                    if (middles[a] - middles[b]).norm() > reach {
+                        return;
+                    }
+                    let candidate = measure(a, b);
+                    if best.is_none_or(|w| better(&candidate, &w)) {
+                        best = Some(candidate);
+                    }
                 });
-                if better {
-                    best = Some(candidate);
+            }
+            best
+        })
+        // Ties go to the lowest pair of drone numbers, whatever the order slices finish in.
+        .reduce_with(|a, b| if better(&b, &a) { b } else { a })
+}
+
+/// Points hashed into cubic cells, each cell's points in a linked list (no allocation per cell):
+/// a dense table when the occupied box has few cells, a hash map otherwise.
+struct CellGrid {
+    cells: Vec<[i64; 3]>,
+    heads: Heads,
+    /// The next point in the same cell, `u32::MAX` at the end.
+    next: Vec<u32>,
+}
+
+enum Heads {
+    Dense {
+        origin: [i64; 3],
+        extent: [i64; 3],
+        first: Vec<u32>,
+    },
+    Sparse(HashMap<[i64; 3], u32>),
+}
+
+const END: u32 = u32::MAX;
+
+impl CellGrid {
+    fn new(points: &[Point], cell: f64) -> CellGrid {
+        let cells: Vec<[i64; 3]> = points
+            .iter()
+            .map(|p| {
+                [
+                    (p.x / cell).floor() as i64,
+                    (p.y / cell).floor() as i64,
+                    (p.z / cell).floor() as i64,
+                ]
+            })
+            .collect();
+        let (lo, hi) = cells
+            .iter()
+            .fold(([i64::MAX; 3], [i64::MIN; 3]), |(lo, hi), c| {
+                (
+                    std::array::from_fn(|d| lo[d].min(c[d])),
+                    std::array::from_fn(|d| hi[d].max(c[d])),
+                )
+            });
+        let extent: [i64; 3] =
+            std::array::from_fn(|d| hi[d].saturating_sub(lo[d]).saturating_add(1));
+        let volume = extent
+            .iter()
+            .try_fold(1_i64, |v, &e| v.checked_mul(e))
+            .unwrap_or(i64::MAX);
+        let mut next = vec![END; points.len()];
+        let heads = if volume <= 4 * points.len() as i64 + 64 {
+            let mut first = vec![END; volume as usize];
+            for (k, c) in cells.iter().enumerate() {
+                let i = Self::dense_index(lo, extent, c);
+                next[k] = first[i];
+                first[i] = k as u32;
+            }
+            Heads::Dense {
+                origin: lo,
+                extent,
+                first,
+            }
+        } else {
+            let mut first = HashMap::with_capacity(points.len());
+            for (k, c) in cells.iter().enumerate() {
+                next[k] = first.insert(*c, k as u32).unwrap_or(END);
+            }
+            Heads::Sparse(first)
+        };
+        CellGrid { cells, heads, next }
+    }
+
+    fn dense_index(origin: [i64; 3], extent: [i64; 3], c: &[i64; 3]) -> usize {
+        (((c[2] - origin[2]) * extent[1] + (c[1] - origin[1])) * extent[0] + (c[0] - origin[0]))
+            as usize
+    }
+
+    /// Calls `f(a)` for every point `a < b` in `b`'s cell or a neighbouring one.
+    fn for_each_earlier_neighbour(&self, b: usize, mut f: impl FnMut(usize)) {
+        let c = self.cells[b];
+        for dz in -1..=1_i64 {
+            for dy in -1..=1_i64 {
+                for dx in -1..=1_i64 {
+                    let key = [
+                        c[0].saturating_add(dx),
+                        c[1].saturating_add(dy),
+                        c[2].saturating_add(dz),
+                    ];
+                    let mut a = match &self.heads {
+                        Heads::Dense {
+                            origin,
+                            extent,
+                            first,
+                        } => {
+                            if (0..3).any(|d| key[d] < origin[d] || key[d] >= origin[d] + extent[d])
+                            {
+                                continue;
+                            }
+                            first[Self::dense_index(*origin, *extent, &key)]
+                        }
+                        Heads::Sparse(first) => first.get(&key).copied().unwrap_or(END),
+                    };
+                    while a != END {
+                        if (a as usize) < b {
+                            f(a as usize);
+                        }
+                        a = self.next[a as usize];
+                    }
                 }
             }
         }
     }
-    best
 }
 
 #[cfg(test)]
@@ -263,6 +359,56 @@ mod tests {
             );
             assert_eq!((worst.first, worst.second), (first, second), "case {case}");
             assert_eq!(got.certified, distance > required, "case {case}");
+        }
+    }
+
+    #[test]
+    fn the_sliced_grid_equals_brute_force_on_large_swarms() {
+        // Enough drones, and moves long enough for several slices, that `search` takes the
+        // sliced grid rather than measuring every pair.
+        let mut rng = rand::rngs::StdRng::seed_from_u64(12);
+        for case in 0..6 {
+            let n = 1500;
+            let side = [60.0, 200.0, 400.0][case % 3];
+            let reach = [3.0, 12.0][case % 2];
+            let planar = case < 3;
+            let from: Vec<Point> = (0..n)
+                .map(|_| {
+                    Point::new(
+                        rng.random_range(0.0..side),
+                        rng.random_range(0.0..side),
+                        if planar {
+                            5.0
+                        } else {
+                            rng.random_range(0.0..side / 4.0)
+                        },
+                    )
+                })
+                .collect();
+            let to: Vec<Point> = from
+                .iter()
+                .map(|p| {
+                    p + Point::new(
+                        rng.random_range(-reach..=reach),
+                        rng.random_range(-reach..=reach),
+                        if planar {
+                            0.0
+                        } else {
+                            rng.random_range(-reach..=reach)
+                        },
+                    )
+                })
+                .collect();
+            let drones: Vec<usize> = (0..n).collect();
+            let slices = (reach * 1.5 / 1.0_f64).ceil();
+            assert!(
+                slices * 30.0 < n as f64 / 2.0,
+                "case {case} would not take the grid"
+            );
+            let got = certify(&drones, &from, &to, 1.0, 0.0).worst.unwrap();
+            let (distance, first, second) = brute_force(&drones, &from, &to).unwrap();
+            assert!((got.distance - distance).abs() <= 1e-12, "case {case}");
+            assert_eq!((got.first, got.second), (first, second), "case {case}");
         }
     }
 

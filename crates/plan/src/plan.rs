@@ -56,7 +56,7 @@ pub struct Plan {
     /// For the capt planner: Turpin et al.'s collision-free certificate.
     pub capt: Option<CaptCertificate>,
     /// Every plan's separation check under synchronized straight-line motion
-    /// ([`crate::certify`]): certified or not, and the closest pair.
+    /// ([`mod@crate::certify`]): certified or not, and the closest pair.
     pub separation: SeparationCertificate,
     /// For the combinatorial searches: how many search nodes they explored.
     pub explored_nodes: Option<u64>,

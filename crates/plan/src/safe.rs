@@ -3,7 +3,7 @@
 //! The repair regroup makes today is the one with a proof behind it: the capt planner's plan
 //! (minimum sum of squared distances), flown with synchronized timing, keeps every pair at least
 //! Delta / sqrt 2 apart (Turpin et al., Theorem 4), so it is certified whenever the starts and
-//! slots are spread enough; and the independent check of [`crate::certify`] confirms it. When
+//! slots are spread enough; and the independent check of [`mod@crate::certify`] confirms it. When
 //! even that plan does not pass, [`make_safe`] returns an error instead of a plan: an operator
 //! asking for a safe plan never gets an unsafe one. (Delaying conflicting moves or lifting them to
 //! altitude layers would repair more cases; they need per-drone timing and waypoints in the

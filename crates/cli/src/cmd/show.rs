@@ -31,6 +31,15 @@ struct ScenarioJson<'a> {
     failed: Vec<usize>,
     survivors: Vec<usize>,
     slots_to_fill: Vec<usize>,
+    /// Failures during the flight, 1-based.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    events: Vec<EventJson>,
+}
+
+#[derive(Serialize)]
+struct EventJson {
+    time_s: f64,
+    drones: Vec<usize>,
 }
 
 #[derive(Serialize)]
@@ -80,6 +89,14 @@ fn to_json(s: &Scenario) -> ScenarioJson<'_> {
         failed: s.failed().iter().map(|&d| number(d)).collect(),
         survivors: s.survivors().into_iter().map(number).collect(),
         slots_to_fill: (0..s.slots_to_fill()).map(number).collect(),
+        events: s
+            .events()
+            .iter()
+            .map(|e| EventJson {
+                time_s: e.time_s,
+                drones: e.drones.iter().map(|&d| number(d)).collect(),
+            })
+            .collect(),
     }
 }
 
@@ -134,5 +151,12 @@ fn to_text(s: &Scenario) -> String {
             format!("1-{n}")
         },
     ));
+    for e in s.events() {
+        out.push_str(&format!(
+            "then at t = {} s:   drone(s) {} fail; the rest replan\n",
+            e.time_s,
+            number_list(&e.drones)
+        ));
+    }
     out
 }
