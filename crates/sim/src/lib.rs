@@ -29,5 +29,5 @@ pub use care::{CareError, CareSolution, solve_care};
 pub use control::Controller;
 pub use params::{LqrWeights, QuadParams};
 pub use reference::{ReferenceKind, Timing};
-pub use swarm::{Replanner, SimError, SimParams, fly, simulate, simulate_with};
+pub use swarm::{Replanner, SimError, SimParams, fly, fly_with_progress, simulate, simulate_with};
 pub use trace::{DroneTrace, Leg, Phase, Trace};

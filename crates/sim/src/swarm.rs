@@ -190,7 +190,7 @@ pub fn simulate_with(
     params: &SimParams,
     controller: &Controller,
 ) -> Result<Trace, SimError> {
-    let (trace, _) = fly_plans(scenario, plan.clone(), None, params, controller)?;
+    let (trace, _) = fly_plans(scenario, plan.clone(), None, params, controller, &|_| {})?;
     Ok(trace)
 }
 
@@ -214,7 +214,20 @@ pub fn fly(
     params: &SimParams,
     controller: &Controller,
 ) -> Result<(Trace, Vec<Plan>), SimError> {
-    fly_plans(scenario, plan, Some(replan), params, controller)
+    fly_plans(scenario, plan, Some(replan), params, controller, &|_| {})
+}
+
+/// [`fly`], calling `progress(t)` with the simulated time (s) every half second of flight, for
+/// a progress display on long runs.
+pub fn fly_with_progress(
+    scenario: &Scenario,
+    plan: Plan,
+    replan: Replanner<'_>,
+    params: &SimParams,
+    controller: &Controller,
+    progress: &dyn Fn(f64),
+) -> Result<(Trace, Vec<Plan>), SimError> {
+    fly_plans(scenario, plan, Some(replan), params, controller, progress)
 }
 
 /// Checks the parameters and the plan before anything is flown.
@@ -345,6 +358,7 @@ fn fly_plans(
     replan: Option<Replanner<'_>>,
     params: &SimParams,
     controller: &Controller,
+    on_progress: &dyn Fn(f64),
 ) -> Result<(Trace, Vec<Plan>), SimError> {
     if replan.is_none() && !scenario.events().is_empty() {
         return Err(SimError::InvalidParameter {
@@ -497,6 +511,7 @@ fn fly_plans(
             }
         }
         done += chunk.samples;
+        on_progress(sample_time(done));
     }
 
     let mut drones: Vec<DroneTrace> = runs

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use regroup_core::number;
 use regroup_metrics::Metrics;
 use regroup_plan::Planner;
-use regroup_sim::{ReferenceKind, SimError, SimParams, Trace, fly};
+use regroup_sim::{ReferenceKind, SimError, SimParams, Trace, fly_with_progress};
 use serde::Serialize;
 
 use super::plan::{PlannerArgs, SeparationJson, TargetJson, choose, plan_for, warn_if_invalid};
@@ -180,8 +180,28 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             Ok(plan)
         }
     };
-    let (trace, plans) =
-        fly(&scenario, plan, &replan, &params, &controller).map_err(crate::InputOr::classify)?;
+    // A progress bar in simulated seconds, for long flights; indicatif draws nothing when
+    // stderr is not a terminal. Its length is the first plan's reference duration plus ten
+    // seconds of settling, a guess that is stretched if the flight runs longer.
+    let expected = regroup_sim::Timing::new(params.reference, plan.max_distance).duration + 10.0;
+    let bar = indicatif::ProgressBar::new((expected * 10.0).ceil() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] t = {msg} s simulated",
+        )
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    let flown = fly_with_progress(&scenario, plan, &replan, &params, &controller, &|t| {
+        let tenths = (t * 10.0).round() as u64;
+        if tenths > bar.length().unwrap_or(0) {
+            bar.set_length(tenths);
+        }
+        bar.set_position(tenths);
+        bar.set_message(format!("{t:.1}"));
+    });
+    bar.finish_and_clear();
+    let (trace, plans) = flown.map_err(crate::InputOr::classify)?;
     let plan = &plans[0];
     for (phase, replanned) in trace.phases.iter().zip(&plans).skip(1) {
         eprintln!(
