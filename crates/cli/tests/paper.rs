@@ -99,7 +99,12 @@ fn paper_on_swarm_1_writes_a_report_that_a_browser_renders() {
     let results: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
     assert!(results["summary"]["d_t_searches_total"].as_u64() == Some(4));
-    for csv in ["table6.csv", "tables3_5_d_c.csv", "table7.csv"] {
+    for csv in [
+        "table6.csv",
+        "tables3_5_d_c.csv",
+        "table7.csv",
+        "certificates.csv",
+    ] {
         let text = std::fs::read_to_string(out.join(csv)).unwrap();
         let mut lines = text.lines();
         let columns = lines.next().unwrap().split(',').count();
@@ -121,6 +126,17 @@ fn paper_on_swarm_1_writes_a_report_that_a_browser_renders() {
             "{svg}"
         );
     }
+    // The certificates: swarm 1 case 2's DOA plan passes 1.2649 m between drones 3 and 5 under
+    // synchronized straight moves (by hand: drone 5 flies from (4, 4) to slot 2 at (-2, 2) and
+    // passes 8 / sqrt 40 m from drone 3 hovering at (2, 2), 40 % of the way), above
+    // 2 r_d + margin = 1.25 m.
+    let certificates = std::fs::read_to_string(out.join("certificates.csv")).unwrap();
+    assert!(
+        certificates
+            .lines()
+            .any(|l| l.starts_with("1,2,doa,true,3,5,1.26491106")),
+        "{certificates}"
+    );
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
     // Self-contained: nothing loaded from anywhere (SVG's xmlns is a name, not a load).
     for load in [

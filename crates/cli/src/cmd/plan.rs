@@ -59,8 +59,8 @@ pub struct PlannerArgs {
     #[arg(long, value_name = "NODES")]
     pub budget: Option<u64>,
     /// Never return a plan that fails the separation check (synchronized straight moves, every
-    /// pair more than 2 r_d apart): replace it by the capt plan when that passes, else stop
-    /// with an error. What was changed is printed on stderr.
+    /// pair more than 2 r_d + 0.25 m apart; docs/SAFETY.md): replace it by the capt plan when
+    /// that passes, else stop with an error. What was changed is printed on stderr.
     #[arg(long)]
     pub safe: bool,
 }
