@@ -42,8 +42,8 @@ pub struct WorstPair {
 
 /// Metres kept beyond 2 r_d by every certified plan, for the separation the flown paths lose
 /// against the straight lines under the LQR-I and the synchronized reference (docs/SAFETY.md:
-/// the largest loss measured is 0.082 m at the default 1 m/s peak speed; the margin is three
-/// times that, rounded up).
+/// chosen as three times the largest loss in 1,000 random trials, 0.082 m; over 100,000 trials
+/// the largest loss was 0.185 m and no certified plan came within 2 r_d in flight).
 pub const FLIGHT_MARGIN: f64 = 0.25;
 
 /// The verdict of [`certify`].
