@@ -86,6 +86,26 @@ fn a_second_failure_at_two_seconds_is_replanned_with_every_planner() {
 }
 
 #[test]
+fn an_event_after_the_time_limit_does_not_keep_the_swarm_from_settling() {
+    let builtin = &regroup_core::BUILTINS[0];
+    let mut spec = ScenarioSpec::parse(builtin.toml, Format::Toml, builtin.name).unwrap();
+    spec.failure.events.push(FailureEventSpec {
+        time: 500.0,
+        drones: vec![2],
+    });
+    let scenario = Scenario::from_spec(spec, "test", builtin.name).unwrap();
+    let params = SimParams::default(); // 120 s limit
+    let controller = Controller::design(&params.quad, &params.weights).unwrap();
+    let planner = PlannerKind::Doa.with_defaults();
+    let replan = |now: &Scenario| planner.plan(now, FillPolicy::First);
+    let first = planner.plan(&scenario, FillPolicy::First).unwrap();
+    let (trace, plans) = fly(&scenario, first, &replan, &params, &controller).unwrap();
+    assert!(trace.settled);
+    assert!(trace.end_time() < 20.0, "settled at {}", trace.end_time());
+    assert_eq!(plans.len(), 1);
+}
+
+#[test]
 fn events_are_validated_with_the_key_named() {
     let builtin = &regroup_core::BUILTINS[0]; // swarm 1 case 1: drones 1 and 5 failed
     let bad = |time: f64, drones: Vec<i64>| {

@@ -396,7 +396,8 @@ fn fly_plans(
     let mut plans = vec![plan];
     let mut finished: Vec<DroneTrace> = Vec::new();
     let mut failed_so_far: Vec<usize> = scenario.failed().to_vec();
-    // Each event at the first sample at or after its time.
+    // Each event at the first sample at or after its time. Events after the time limit cannot
+    // happen in this run, and must not keep it from settling.
     let events: Vec<(usize, &regroup_core::FailureEvent)> = scenario
         .events()
         .iter()
@@ -406,6 +407,7 @@ fn fly_plans(
                 e,
             )
         })
+        .filter(|&(at, _)| at < max_samples)
         .collect();
     let mut next_event = 0;
 
