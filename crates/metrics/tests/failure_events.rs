@@ -103,6 +103,11 @@ fn an_event_after_the_time_limit_does_not_keep_the_swarm_from_settling() {
     assert!(trace.settled);
     assert!(trace.end_time() < 20.0, "settled at {}", trace.end_time());
     assert_eq!(plans.len(), 1);
+
+    // `simulate` has no planner to replan with, so it refuses a schedule rather than ignore it.
+    let plan = planner.plan(&scenario, FillPolicy::First).unwrap();
+    let err = regroup_sim::simulate(&scenario, &plan, &params).unwrap_err();
+    assert!(err.to_string().contains("failure.events"), "{err}");
 }
 
 #[test]

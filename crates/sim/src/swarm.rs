@@ -1,11 +1,13 @@
 //! The swarm simulation: every survivor's nonlinear model, tracked by the LQR-I, from hover at
 //! its start to its target slot.
 //!
-//! Stages of [`simulate`], in order: design the controller (once), build each drone's hover
-//! equilibrium and reference, then repeat until every drone is settled or the time limit:
-//! advance every drone one sample interval (in parallel, one drone per task: drones do not
-//! interact, so the result is the same whatever the number of threads), record a sample, test
-//! settling. Each step is classical RK4 with the control held constant over the step.
+//! Stages of [`simulate`] and [`fly`], in order: design the controller (once), put the drones
+//! into blocks of [`LANES`] ([`crate::lanes`]), then repeat until every drone is settled or the
+//! time limit: fly every block half a second of samples (in parallel, one block per task: drones
+//! do not interact, so the result is the same whatever the number of threads), then look at the
+//! samples in order for divergence and settling. At a failure event the failed drones leave,
+//! the rest are replanned and regrouped into blocks, and the next phase begins. Each step is
+//! classical RK4 with the control held constant over the step.
 
 use rayon::prelude::*;
 use regroup_core::{Point, Scenario};
@@ -176,7 +178,9 @@ const CHUNK_SECONDS: f64 = 0.5;
 /// Flies `plan` for `scenario`: every survivor from where it is (hovering) to its slot.
 ///
 /// Failed drones are removed at t = 0 (the paper: they disappear from the swarm). Survivors that
-/// keep their slot hover and are simulated too, as they count in every pair distance.
+/// keep their slot hover and are simulated too, as they count in every pair distance. A scenario
+/// with failures during the flight needs a planner to replan with: use [`fly`]; here it is an
+/// error ([`SimError::InvalidParameter`]).
 pub fn simulate(scenario: &Scenario, plan: &Plan, params: &SimParams) -> Result<Trace, SimError> {
     let controller = Controller::design(&params.quad, &params.weights)?;
     simulate_with(scenario, plan, params, &controller)
