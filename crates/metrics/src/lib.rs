@@ -105,38 +105,6 @@ pub fn pair_min_distances_within(trace: &Trace, horizon: f64) -> Vec<PairDistanc
     out
 }
 
-/// D_C for every pair of survivors if the plan were flown as synchronized straight lines (every
-/// drone from its position to its slot at constant speed over the same interval, drones that
-/// stay hovering), by the exact closest approach of two linear motions. By ascending (p, q);
-/// `time_s` is the fraction of the move, in [0, 1].
-pub fn planned_pair_distances(scenario: &regroup_core::Scenario, plan: &Plan) -> Vec<PairDistance> {
-    let ends: Vec<(usize, regroup_core::Point, regroup_core::Point)> = plan
-        .assignment
-        .iter()
-        .map(|t| {
-            (
-                t.drone,
-                scenario.positions()[t.drone],
-                scenario.formation().slots()[t.slot],
-            )
-        })
-        .collect();
-    let mut out = Vec::new();
-    for (i, a) in ends.iter().enumerate() {
-        for b in &ends[i + 1..] {
-            let approach = closest_approach(&a.1, &a.2, &b.1, &b.2);
-            out.push(PairDistance {
-                p: a.0.min(b.0),
-                q: a.0.max(b.0),
-                distance: approach.distance,
-                time_s: approach.fraction,
-            });
-        }
-    }
-    out.sort_by_key(|d| (d.p, d.q));
-    out
-}
-
 /// The pairs of moving drones whose straight paths cross or touch, as (p, q) with p < q,
 /// 0-based. The paper claims that distance- or time-optimal paths never cross.
 ///

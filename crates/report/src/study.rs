@@ -3,7 +3,7 @@
 
 use rayon::prelude::*;
 use regroup_core::{Scenario, ScenarioError, number};
-use regroup_metrics::{Indices, Metrics, crossing_paths, evaluate, planned_pair_distances};
+use regroup_metrics::{Indices, Metrics, crossing_paths, evaluate};
 use regroup_plan::{FillPolicy, Plan, PlanError, Planner, PlannerKind, Tps};
 use regroup_sim::{SimError, SimParams, Trace, simulate};
 use serde::Serialize;
@@ -230,16 +230,21 @@ fn tps_verdict(scenario: &Scenario, lambda: f64) -> Result<Option<String>, PlanE
     if !plan.valid() {
         return Ok(Some(plan.problems.join("; ")));
     }
-    let pairs = planned_pair_distances(scenario, &plan);
+    // The plan's own separation check has the closest pair under synchronized straight moves;
+    // Table 7 asks for 2 r_d, without the flight margin.
     let required = scenario.min_separation();
-    Ok(pairs.iter().find(|p| p.distance <= required).map(|p| {
-        format!(
-            "drones {} and {} come within {:.3} m (2 r_d = {required} m)",
-            number(p.p),
-            number(p.q),
-            p.distance
-        )
-    }))
+    Ok(plan
+        .separation
+        .worst
+        .filter(|w| w.distance <= required)
+        .map(|w| {
+            format!(
+                "drones {} and {} come within {:.3} m (2 r_d = {required} m)",
+                number(w.first),
+                number(w.second),
+                w.distance
+            )
+        }))
 }
 
 /// The Table 7 search: lambda on a geometric sweep from 1e-3 to 1e6 (plus 0), and the first
@@ -309,7 +314,6 @@ struct PaperCase<'a> {
 
 fn method_study(
     kind: PlannerKind,
-    scenario: &Scenario,
     plan: &Plan,
     trace: &Trace,
     metrics: &Metrics,
@@ -344,7 +348,6 @@ fn method_study(
             }
         })
         .collect();
-    let planned = regroup_metrics::min_separation(&planned_pair_distances(scenario, plan));
     MethodStudy {
         planner: plan.planner,
         from_paper: kind.is_from_paper(),
@@ -360,7 +363,7 @@ fn method_study(
         distance_flown: metrics.distance_flown,
         min_separation: metrics.min_separation.map(|p| p.distance),
         min_separation_pair: metrics.min_separation.map(|p| [number(p.p), number(p.q)]),
-        planned_min_separation: planned.map(|p| p.distance),
+        planned_min_separation: plan.separation.worst.map(|w| w.distance),
         certified: plan.separation.certified,
         certificate_pair: plan
             .separation
@@ -420,14 +423,7 @@ fn case_study(
             swarm,
             case,
         };
-        methods.push(method_study(
-            kind,
-            &scenario,
-            &plan,
-            &trace,
-            &metrics,
-            &paper_case,
-        ));
+        methods.push(method_study(kind, &plan, &trace, &metrics, &paper_case));
         if kind.is_from_paper() {
             paper_metrics.push(metrics);
         }
