@@ -501,13 +501,13 @@ fn simulate_json_has_the_documented_metrics_and_a_csv_trace() {
 
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
-    assert_eq!(lines.next(), Some("t,drone,x,y,z,vx,vy,vz,power"));
+    assert_eq!(lines.next(), Some("t,drone,slot,x,y,z,vx,vy,vz,power"));
     let rows: Vec<Vec<f64>> = lines
         .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
         .collect();
     assert!(
         rows.iter()
-            .all(|r| r.len() == 9 && r.iter().all(|v| v.is_finite()))
+            .all(|r| r.len() == 10 && r.iter().all(|v| v.is_finite()))
     );
     // Three drones per sample, 100 Hz, up to the settling time.
     let settle = m["settle_time_s"].as_f64().unwrap();
@@ -652,6 +652,49 @@ fn simulate_replans_after_a_failure_during_the_flight() {
     let (one, two) = (run("1"), run("2"));
     assert!(one.status.success(), "{}", stderr(&one));
     assert_eq!(one.stdout, two.stdout, "same bytes with 1 and 2 threads");
+
+    // The trace: drone 2's rows stop at 2 s; the slots flown to change there.
+    let csv = path.with_file_name("event.csv");
+    let traced = regroup(&[
+        "simulate",
+        path.to_str().unwrap(),
+        "--reference",
+        "synchronized",
+        "--trace",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(traced.status.success(), "{}", stderr(&traced));
+    let rows: Vec<Vec<f64>> = std::fs::read_to_string(&csv)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    // Drone and slot numbers are whole numbers in the CSV.
+    let whole = |v: f64| v.round() as u64;
+    let last_of_2 = rows
+        .iter()
+        .filter(|r| whole(r[1]) == 2)
+        .map(|r| r[0])
+        .fold(0.0, f64::max);
+    assert!(
+        (last_of_2 - 2.0).abs() < 1e-9,
+        "drone 2 last at {last_of_2} s"
+    );
+    let slot_at = |drone: u64, t: f64| {
+        rows.iter()
+            .find(|r| whole(r[1]) == drone && (r[0] - t).abs() < 1e-9)
+            .map(|r| whole(r[2]))
+            .unwrap()
+    };
+    // Before the failure four survivors fill slots 1-4; after it three fill 1-3, so someone
+    // headed for slot 4 is sent elsewhere.
+    let before: Vec<u64> = [2, 4, 5, 7].iter().map(|&d| slot_at(d, 1.0)).collect();
+    let after: Vec<u64> = [4, 5, 7].iter().map(|&d| slot_at(d, 3.0)).collect();
+    assert!(
+        before.contains(&4) && !after.contains(&4),
+        "{before:?} {after:?}"
+    );
     assert!(stderr(&one).contains("t = 2 s: drone(s) 2 failed; replanned with capt"));
     let json: serde_json::Value = serde_json::from_slice(&one.stdout).unwrap();
     let replans = json["replans"].as_array().unwrap();

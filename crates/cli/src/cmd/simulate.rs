@@ -53,7 +53,8 @@ pub struct Args {
     /// up to 200 survivors, 10 m beyond, where the full list has n^2 / 2 entries).
     #[arg(long, value_name = "METRES")]
     pairs_within: Option<f64>,
-    /// Write every drone's samples to this CSV file: t,drone,x,y,z,vx,vy,vz,power.
+    /// Write every drone's samples to this CSV file: t,drone,slot,x,y,z,vx,vy,vz,power (slot:
+    /// the one it is flying to, which changes when a failure during the flight is replanned).
     #[arg(long, value_name = "FILE.csv")]
     trace: Option<PathBuf>,
     /// Print JSON on stdout instead of text.
@@ -283,7 +284,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
 
 /// One row per drone per sample; refuses a non-finite number rather than write it.
 fn write_trace_csv(trace: &Trace, out: &mut dyn Write) -> anyhow::Result<()> {
-    writeln!(out, "t,drone,x,y,z,vx,vy,vz,power")?;
+    writeln!(out, "t,drone,slot,x,y,z,vx,vy,vz,power")?;
     for (k, t) in trace.times.iter().enumerate() {
         for d in &trace.drones {
             // A drone that failed during the flight has no rows after it left.
@@ -292,6 +293,20 @@ fn write_trace_csv(trace: &Trace, out: &mut dyn Write) -> anyhow::Result<()> {
             else {
                 continue;
             };
+            // The slot of the latest phase begun by now that the drone flies in.
+            let slot = trace
+                .phases
+                .iter()
+                .rev()
+                .filter(|phase| phase.start_s <= *t)
+                .find_map(|phase| {
+                    phase
+                        .legs
+                        .binary_search_by_key(&d.drone, |leg| leg.drone)
+                        .ok()
+                        .map(|i| phase.legs[i].slot)
+                })
+                .unwrap_or(d.slot);
             let values = [*t, p.x, p.y, p.z, v.x, v.y, v.z, *power];
             if let Some(bad) = values.iter().find(|x| !x.is_finite()) {
                 anyhow::bail!(
@@ -301,9 +316,10 @@ fn write_trace_csv(trace: &Trace, out: &mut dyn Write) -> anyhow::Result<()> {
             }
             writeln!(
                 out,
-                "{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{},{},{},{}",
                 values[0],
                 number(d.drone),
+                number(slot),
                 values[1],
                 values[2],
                 values[3],
