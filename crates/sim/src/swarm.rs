@@ -103,8 +103,6 @@ pub enum SimError {
 struct BlockRun {
     block: Block,
     traces: Vec<DroneTrace>,
-    /// Whether every drone of the block was settled at the last sample.
-    settled: bool,
     /// Per sample of the current chunk: whether every drone of the block was settled.
     settled_in_chunk: Vec<bool>,
     /// The chunk's first sample (index within the chunk) at which a state was not finite, and
@@ -113,17 +111,18 @@ struct BlockRun {
 }
 
 impl BlockRun {
-    /// Appends the block's current sample to each drone's trace and tests settling.
-    fn record(&mut self, c: &StepConstants, params: &SimParams) {
+    /// Appends the block's current sample to each drone's trace; returns whether every drone
+    /// of the block is settled.
+    fn record(&mut self, c: &StepConstants, params: &SimParams) -> bool {
         let b = &self.block;
         let thrusts = b.thrusts(c);
         let power = b.power(c);
-        self.settled = true;
+        let mut settled = true;
         for (l, trace) in self.traces.iter_mut().enumerate() {
             let state = State::from_fn(|s, _| b.x[s][l]);
             let position = Point::new(state[idx::X], state[idx::Y], state[idx::Z]);
             let velocity = world_velocity(&state);
-            self.settled &= (position - trace.target).norm() <= params.settle_distance_m
+            settled &= (position - trace.target).norm() <= params.settle_distance_m
                 && velocity.norm() <= params.settle_speed_m_s;
             trace.position.push(position);
             trace.velocity.push(velocity);
@@ -131,6 +130,7 @@ impl BlockRun {
             trace.power.push(power[l]);
             trace.energy.push(b.energy[l]);
         }
+        settled
     }
 
     /// Flies `samples` sample intervals from sample number `first_sample`, recording each.
@@ -156,8 +156,8 @@ impl BlockRun {
                 self.diverged = Some((k, lane));
                 return;
             }
-            self.record(c, params);
-            self.settled_in_chunk.push(self.settled);
+            let settled = self.record(c, params);
+            self.settled_in_chunk.push(settled);
         }
     }
 }
@@ -324,7 +324,6 @@ fn blocks_of(drones: Vec<(DroneTrace, LaneState)>) -> Vec<BlockRun> {
         runs.push(BlockRun {
             block: Block::from_states(&states),
             traces,
-            settled: false,
             settled_in_chunk: Vec::new(),
             diverged: None,
         });

@@ -148,7 +148,7 @@ pub fn plan_for(
     planner: &PlannerChoice,
     scenario: &regroup_core::Scenario,
     args: &PlannerArgs,
-) -> anyhow::Result<(Plan, Option<String>)> {
+) -> Result<(Plan, Option<String>), regroup_plan::PlanError> {
     let fill = args.fill.into();
     let plan = planner.plan(scenario, fill)?;
     if !args.safe {

@@ -6,7 +6,6 @@ use std::process::ExitCode;
 
 use regroup_core::number;
 use regroup_metrics::Metrics;
-use regroup_plan::Planner;
 use regroup_sim::{ReferenceKind, SimError, SimParams, Trace, fly_with_progress};
 use serde::Serialize;
 
@@ -167,20 +166,9 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     };
     let controller = regroup_sim::Controller::design(&params.quad, &params.weights)
         .map_err(|e| crate::InputOr::classify(SimError::from(e)))?;
-    let fill = args.planner.fill.into();
-    let safe = args.planner.safe;
-    let replan = |now: &regroup_core::Scenario| {
-        let plan = planner.plan(now, fill)?;
-        if safe {
-            let repaired = regroup_plan::make_safe(now, fill, plan)?;
-            if let Some(change) = &repaired.change {
-                eprintln!("regroup: --safe, after a failure: {change}");
-            }
-            Ok(repaired.plan)
-        } else {
-            Ok(plan)
-        }
-    };
+    // Replans after a failure during the flight go through the same planner and `--safe`.
+    let replan =
+        |now: &regroup_core::Scenario| plan_for(&planner, now, &args.planner).map(|(plan, _)| plan);
     // A progress bar in simulated seconds, for long flights; indicatif draws nothing when
     // stderr is not a terminal. Its length is the first plan's reference duration plus ten
     // seconds of settling, a guess that is stretched if the flight runs longer.
