@@ -36,6 +36,7 @@ pub mod matching;
 pub mod min_max;
 pub mod min_total;
 pub mod plan;
+mod price_tree;
 pub mod problem;
 pub mod safe;
 pub mod sparse;

@@ -14,12 +14,40 @@ where
     N: Fn(usize) -> I,
     I: Iterator<Item = usize>,
 {
+    maximum_matching_from(rows, columns, neighbours, None).0
+}
+
+/// [`maximum_matching`] started from `initial` (`column_of[row]`, `usize::MAX` for a free row):
+/// its pairs that are still neighbours are kept, so only the rows that lost theirs are augmented.
+/// Returns the size and the matching.
+pub fn maximum_matching_from<N, I>(
+    rows: usize,
+    columns: usize,
+    neighbours: N,
+    initial: Option<&[usize]>,
+) -> (usize, Vec<usize>)
+where
+    N: Fn(usize) -> I,
+    I: Iterator<Item = usize>,
+{
     let mut column_of = vec![NONE; rows];
     let mut row_of = vec![NONE; columns];
     let mut size = 0;
 
+    if let Some(initial) = initial {
+        for (r, &c) in initial.iter().enumerate().take(rows) {
+            if c != NONE && c < columns && row_of[c] == NONE && neighbours(r).any(|n| n == c) {
+                column_of[r] = c;
+                row_of[c] = r;
+                size += 1;
+            }
+        }
+    }
     // A greedy start: most rows are matched before the first phase.
     for (r, column) in column_of.iter_mut().enumerate() {
+        if *column != NONE {
+            continue;
+        }
         if let Some(c) = neighbours(r).find(|&c| row_of[c] == NONE) {
             *column = c;
             row_of[c] = r;
@@ -60,7 +88,7 @@ where
             }
         }
         if !reaches_free_column {
-            return size;
+            return (size, column_of);
         }
 
         // Augmentation along the layers.
@@ -103,28 +131,38 @@ where
 /// The smallest value `t` among `candidates` such that every row can be matched to a distinct
 /// column using only pairs with `cost(row, column) <= t`, or `None` if even the largest candidate
 /// does not allow it. `adjacency[row]` lists the columns a row may take at the largest
-/// candidate, with their costs; `candidates` must be sorted ascending. Binary search, one
-/// matching each.
+/// candidate, with their costs; `candidates` must be sorted ascending.
+///
+/// Binary search, one matching each; each starts from the last perfect matching found (at a
+/// larger threshold), so only the rows whose pair is now too long are augmented again, which
+/// near the bottleneck is a handful.
 pub fn bottleneck_threshold(
     rows: usize,
     columns: usize,
     candidates: &[f64],
     adjacency: &[Vec<(usize, f64)>],
 ) -> Option<f64> {
-    let feasible = |t: f64| {
-        maximum_matching(rows, columns, |r| {
-            adjacency[r].iter().filter(move |e| e.1 <= t).map(|e| e.0)
-        }) == rows
+    let matching_within = |t: f64, initial: Option<&[usize]>| {
+        maximum_matching_from(
+            rows,
+            columns,
+            |r| adjacency[r].iter().filter(move |e| e.1 <= t).map(|e| e.0),
+            initial,
+        )
     };
-    if candidates.is_empty() || !feasible(candidates[candidates.len() - 1]) {
+    let (size, mut perfect) = matching_within(*candidates.last()?, None);
+    if size < rows {
         return None;
     }
-    // Invariant: candidates[high] is feasible; everything below `low` is not.
+    // Invariant: candidates[high] is feasible, with `perfect` a perfect matching within it;
+    // everything below `low` is not.
     let (mut low, mut high) = (0, candidates.len() - 1);
     while low < high {
         let middle = low + (high - low) / 2;
-        if feasible(candidates[middle]) {
+        let (size, matching) = matching_within(candidates[middle], Some(&perfect));
+        if size == rows {
             high = middle;
+            perfect = matching;
         } else {
             low = middle + 1;
         }
@@ -174,13 +212,37 @@ mod tests {
                 for p in [15, 30, 60] {
                     let allowed: Vec<bool> = (0..rows * columns).map(|_| coin(p)).collect();
                     let allowed = &allowed;
+                    let neighbours = |r| (0..columns).filter(move |&c| allowed[r * columns + c]);
+                    let expected = brute_force_matching(rows, columns, allowed);
                     assert_eq!(
-                        maximum_matching(rows, columns, |r| {
-                            (0..columns).filter(move |&c| allowed[r * columns + c])
-                        }),
-                        brute_force_matching(rows, columns, allowed),
+                        maximum_matching(rows, columns, neighbours),
+                        expected,
                         "{rows}x{columns} p={p}"
                     );
+                    // Warm starts: an arbitrary assignment (pairs not allowed, repeated columns
+                    // and free rows among them) must be repaired to a maximum matching.
+                    let initial: Vec<usize> = (0..rows)
+                        .map(|r| {
+                            if coin(20) {
+                                NONE
+                            } else {
+                                (r * 3 + p as usize) % columns
+                            }
+                        })
+                        .collect();
+                    let (size, matching) =
+                        maximum_matching_from(rows, columns, neighbours, Some(&initial));
+                    assert_eq!(size, expected, "warm {rows}x{columns} p={p}");
+                    let used: Vec<usize> =
+                        matching.iter().copied().filter(|&c| c != NONE).collect();
+                    assert_eq!(used.len(), size);
+                    let mut distinct = used.clone();
+                    distinct.sort_unstable();
+                    distinct.dedup();
+                    assert_eq!(distinct.len(), size, "a column used twice");
+                    for (r, &c) in matching.iter().enumerate() {
+                        assert!(c == NONE || allowed[r * columns + c], "a pair not allowed");
+                    }
                 }
             }
         }

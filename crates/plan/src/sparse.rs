@@ -6,16 +6,19 @@
 //! (a k-d tree, kiddo) as candidate pairs; (2) solve on those by shortest augmenting paths, a
 //! Dijkstra with a binary heap per row, touching only the columns it reaches; (3) certify: the
 //! final dual prices `u`, `v` prove the assignment optimal over *all* pairs if every reduced cost
-//! `c(i, j) - u_i - v_j` is non-negative. Pairs outside a row's candidates cost at least its
-//! k-th nearest, so a row whose `c_k(i) - u_i - max v` is non-negative is certified as a whole;
-//! for the others the pairs that could violate it are found with a radius query, and any
-//! violating pair is added to the candidates and the problem solved again. (4) When a row cannot
+//! `c(i, j) - u_i - v_j` is non-negative. A k-d tree over the slots that keeps the largest price
+//! of each region finds, for each row, every pair below `-tolerance` without visiting the
+//! regions that cannot hold one (`cost(box distance) - max price` is already too high); any such
+//! pair is added to the candidates and the problem solved again. (4) When a row cannot
 //! be matched within its candidates, `k` doubles.
 
 use std::cmp::{Ordering, Reverse};
 use std::collections::BinaryHeap;
 
+use rayon::prelude::*;
 use regroup_core::Point;
+
+use crate::price_tree::PriceTree;
 
 const NONE: usize = usize::MAX;
 
@@ -34,7 +37,8 @@ pub struct SparseAssignment {
     pub candidates_per_row: usize,
     /// Rounds of solving (1 when the first candidate set sufficed).
     pub rounds: usize,
-    /// The most negative reduced cost over all pairs at the end (>= -tolerance: certified).
+    /// The most negative reduced cost among the pairs the certificate examined, at most 0 (every
+    /// pair it skipped has at least `-tolerance`); at least `-tolerance` once certified.
     pub worst_reduced_cost: f64,
 }
 
@@ -208,6 +212,7 @@ pub fn solve_nearest(
     let tree = kiddo::ImmutableKdTree::<f64, 3>::new_from_slice(&entries)
         .map_err(|e| format!("the k-d tree of slots could not be built: {e:?}"))?;
     let cost = |r: usize, c: usize| cost_of((targets[c] - starts[r]).norm());
+    let mut prices = PriceTree::new(targets);
 
     let mut k = k.clamp(1, columns);
     let mut extra: Vec<Vec<usize>> = vec![Vec::new(); rows];
@@ -232,19 +237,6 @@ pub fn solve_nearest(
                 list.into_iter().map(|c| (c, cost(r, c))).collect()
             })
             .collect();
-        // The k-th nearest cost of each row: every pair outside its candidates costs at least
-        // this (its extra pairs are the ones added by earlier rounds, inside anyway).
-        let kth: Vec<f64> = adjacency
-            .iter()
-            .enumerate()
-            .map(|(r, list)| {
-                list.iter()
-                    .filter(|(c, _)| !extra[r].contains(c))
-                    .map(|e| e.1)
-                    .fold(0.0, f64::max)
-            })
-            .collect();
-
         let Some((column_of, u, v)) = solve_graph(rows, columns, &adjacency, warm.take()) else {
             if k == columns {
                 return Err("no complete assignment exists".into());
@@ -253,36 +245,28 @@ pub fn solve_nearest(
             continue;
         };
 
-        // The certificate over all pairs.
-        let v_max = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        // The certificate over all pairs: a search of the column tree bounded by the prices
+        // near each row (see `price_tree`). Candidates' own reduced costs are non-negative by
+        // construction, so every pair it finds below -tolerance is a new one.
+        prices.set_prices(&v);
+        let found: Vec<(f64, Vec<usize>)> = (0..rows)
+            .into_par_iter()
+            .map(|r| {
+                let mut violating = Vec::new();
+                let smallest = prices.below(starts[r], u[r], -tolerance, &cost_of, |c, _| {
+                    if !adjacency[r].iter().any(|e| e.0 == c) {
+                        violating.push(c);
+                    }
+                });
+                (smallest, violating)
+            })
+            .collect();
         let mut worst = 0.0_f64;
         let mut violated = false;
-        for r in 0..rows {
-            if k == columns || kth[r] - u[r] - v_max >= -tolerance {
-                // Candidates' own reduced costs are non-negative by construction.
-                continue;
-            }
-            // Pairs that could have a negative reduced cost: cost(d) < u_r + v_max.
-            let bound = u[r] + v_max;
-            let mut radius = 1.0;
-            while cost_of(radius) < bound {
-                radius *= 2.0;
-            }
-            let p = starts[r];
-            for item in tree
-                .query(&[p.x, p.y, p.z])
-                .within::<kiddo::SquaredEuclidean<f64>>(radius * radius)
-                .unsorted()
-                .execute()
-            {
-                let c = item.item as usize;
-                let reduced = cost(r, c) - u[r] - v[c];
-                worst = worst.min(reduced);
-                if reduced < -tolerance && !adjacency[r].iter().any(|e| e.0 == c) {
-                    extra[r].push(c);
-                    violated = true;
-                }
-            }
+        for (r, (smallest, violating)) in found.into_iter().enumerate() {
+            worst = worst.min(smallest);
+            violated |= !violating.is_empty();
+            extra[r].extend(violating);
         }
         if violated {
             // Square problems resume from this round's prices and matching (see `solve_graph`).
@@ -359,6 +343,7 @@ mod tests {
 
     #[test]
     fn sparse_equals_dense_and_is_certified() {
+        let mut pairs_added = false;
         for (seed, n, m, k) in [
             (1, 200, 200, 4),
             (2, 300, 300, 2),
@@ -380,12 +365,34 @@ mod tests {
                     dense.total
                 );
                 assert!(sparse.worst_reduced_cost >= -1e-9);
+                // The certificate, checked by brute force over every pair: dual feasibility,
+                // tight matched pairs, non-positive column prices, zero on unused columns.
+                let (u, v) = (&sparse.row_price, &sparse.column_price);
+                for r in 0..n {
+                    for c in 0..m {
+                        let reduced = cost_of((targets[c] - starts[r]).norm()) - u[r] - v[c];
+                        assert!(reduced >= -1e-9, "seed {seed}: pair {r}, {c}: {reduced}");
+                        if sparse.column_of[r] == c {
+                            assert!(reduced.abs() <= 1e-9);
+                        }
+                    }
+                }
+                for (c, &price) in v.iter().enumerate() {
+                    assert!(price <= 0.0);
+                    if !sparse.column_of.contains(&c) {
+                        assert!(price.abs() <= 0.0, "unused column {c} has price {price}");
+                    }
+                }
+                let doublings = (sparse.candidates_per_row / k).trailing_zeros() as usize;
+                pairs_added |= sparse.rounds > 1 + doublings;
                 let mut used = sparse.column_of.clone();
                 used.sort_unstable();
                 used.dedup();
                 assert_eq!(used.len(), n);
             }
         }
+        // Some case needed pairs from the certificate (more rounds at the same k).
+        assert!(pairs_added);
     }
 
     #[test]

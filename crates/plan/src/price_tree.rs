@@ -1,0 +1,225 @@
+//! The search behind the sparse solver's certificate: for one row, every column whose reduced
+//! cost `cost(d(row, column)) - u_row - v_column` is below a threshold, over *all* columns.
+//!
+//! A k-d tree over the columns whose nodes keep their bounding box and the largest column price
+//! inside. A node cannot hold a pair below the threshold when `cost(box distance) - max price`
+//! is not below it (the cost grows with the distance), so whole regions are skipped. This is the
+//! per-region bound: a row is compared with the prices near it, not with the largest price
+//! anywhere, which for distance costs is hundreds of metres too loose (the prices of a
+//! kilometre-wide problem span that much).
+
+use regroup_core::Point;
+
+/// Columns per leaf.
+const LEAF: usize = 8;
+
+#[derive(Debug, Clone)]
+struct Node {
+    low: [f64; 3],
+    high: [f64; 3],
+    /// The columns of this node are `order[start..end]`.
+    start: usize,
+    end: usize,
+    /// Children (both or neither).
+    children: Option<(usize, usize)>,
+}
+
+/// A k-d tree over column positions with the largest price per node.
+#[derive(Debug, Clone)]
+pub(crate) struct PriceTree {
+    nodes: Vec<Node>,
+    /// Column indices in tree order.
+    order: Vec<usize>,
+    /// Positions in tree order.
+    points: Vec<[f64; 3]>,
+    /// Prices in tree order (set by [`PriceTree::set_prices`]).
+    prices: Vec<f64>,
+    /// The largest price of each node.
+    max_price: Vec<f64>,
+}
+
+impl PriceTree {
+    /// The tree over `columns` (prices all zero until [`PriceTree::set_prices`]).
+    pub(crate) fn new(columns: &[Point]) -> Self {
+        let mut order: Vec<usize> = (0..columns.len()).collect();
+        let mut nodes = Vec::with_capacity(2 * columns.len() / LEAF + 1);
+        let position = |c: usize| [columns[c].x, columns[c].y, columns[c].z];
+        build(&mut nodes, &mut order, 0, columns.len(), &position);
+        let points = order.iter().map(|&c| position(c)).collect();
+        let max_price = vec![0.0; nodes.len()];
+        PriceTree {
+            nodes,
+            prices: vec![0.0; order.len()],
+            order,
+            points,
+            max_price,
+        }
+    }
+
+    /// Takes the column prices `price[column]` and updates every node's maximum.
+    pub(crate) fn set_prices(&mut self, price: &[f64]) {
+        for (slot, &c) in self.prices.iter_mut().zip(&self.order) {
+            *slot = price[c];
+        }
+        // Children come after their parent in `nodes`, so a reverse pass sees them first.
+        for i in (0..self.nodes.len()).rev() {
+            self.max_price[i] = match self.nodes[i].children {
+                Some((a, b)) => self.max_price[a].max(self.max_price[b]),
+                None => self.prices[self.nodes[i].start..self.nodes[i].end]
+                    .iter()
+                    .copied()
+                    .fold(f64::NEG_INFINITY, f64::max),
+            };
+        }
+    }
+
+    /// Calls `found(column, reduced cost)` for every column whose reduced cost
+    /// `cost_of(|column - from|) - row_price - price(column)` is below `threshold`, and returns
+    /// the smallest reduced cost among the pairs it examined (`+inf` if none). Every pair it did
+    /// not examine has a reduced cost of at least `threshold`. `cost_of` must not decrease with
+    /// the distance.
+    pub(crate) fn below(
+        &self,
+        from: Point,
+        row_price: f64,
+        threshold: f64,
+        cost_of: &impl Fn(f64) -> f64,
+        mut found: impl FnMut(usize, f64),
+    ) -> f64 {
+        let p = [from.x, from.y, from.z];
+        let mut smallest = f64::INFINITY;
+        let mut stack = vec![0usize];
+        while let Some(i) = stack.pop() {
+            let node = &self.nodes[i];
+            let mut gap2 = 0.0;
+            for ((&x, &low), &high) in p.iter().zip(&node.low).zip(&node.high) {
+                let gap = (low - x).max(x - high);
+                if gap > 0.0 {
+                    gap2 += gap * gap;
+                }
+            }
+            // The box distance is at most every member's distance (the same rounded operations
+            // on smaller magnitudes), so this bound is sound.
+            if cost_of(gap2.sqrt()) - row_price - self.max_price[i] >= threshold {
+                continue;
+            }
+            match node.children {
+                Some((a, b)) => {
+                    stack.push(a);
+                    stack.push(b);
+                }
+                None => {
+                    for t in node.start..node.end {
+                        let q = self.points[t];
+                        let d = Point::new(q[0] - p[0], q[1] - p[1], q[2] - p[2]).norm();
+                        let reduced = cost_of(d) - row_price - self.prices[t];
+                        smallest = smallest.min(reduced);
+                        if reduced < threshold {
+                            found(self.order[t], reduced);
+                        }
+                    }
+                }
+            }
+        }
+        smallest
+    }
+}
+
+/// Builds the subtree of `order[start..end]`, pushing its nodes (parent before children).
+fn build(
+    nodes: &mut Vec<Node>,
+    order: &mut [usize],
+    start: usize,
+    end: usize,
+    position: &impl Fn(usize) -> [f64; 3],
+) -> usize {
+    let mut low = [f64::INFINITY; 3];
+    let mut high = [f64::NEG_INFINITY; 3];
+    for &c in &order[start..end] {
+        let q = position(c);
+        for axis in 0..3 {
+            low[axis] = low[axis].min(q[axis]);
+            high[axis] = high[axis].max(q[axis]);
+        }
+    }
+    let index = nodes.len();
+    nodes.push(Node {
+        low,
+        high,
+        start,
+        end,
+        children: None,
+    });
+    if end - start > LEAF {
+        let axis = (0..3)
+            .max_by(|&a, &b| (high[a] - low[a]).total_cmp(&(high[b] - low[b])))
+            .unwrap_or(0);
+        let middle = start + (end - start) / 2;
+        order[start..end].select_nth_unstable_by(middle - start, |&a, &b| {
+            position(a)[axis]
+                .total_cmp(&position(b)[axis])
+                .then(a.cmp(&b))
+        });
+        let left = build(nodes, order, start, middle, position);
+        let right = build(nodes, order, middle, end, position);
+        nodes[index].children = Some((left, right));
+    }
+    index
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scatter(n: usize, side: f64, mut state: u64) -> Vec<Point> {
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 * side
+        };
+        (0..n)
+            .map(|_| Point::new(next(), next(), next() * 0.1))
+            .collect()
+    }
+
+    /// Against brute force: the same columns below the threshold, for random prices, rows and
+    /// both cost functions.
+    #[test]
+    fn finds_exactly_the_pairs_brute_force_finds() {
+        let columns = scatter(500, 100.0, 3);
+        let rows = scatter(60, 100.0, 4);
+        let mut tree = PriceTree::new(&columns);
+        let mut state = 9u64;
+        let prices: Vec<f64> = (0..columns.len())
+            .map(|_| {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                -((state >> 11) as f64 / (1u64 << 53) as f64) * 60.0
+            })
+            .collect();
+        tree.set_prices(&prices);
+        let (mut some, mut all) = (0, 0);
+        for squared in [false, true] {
+            let cost_of = |d: f64| if squared { d * d } else { d };
+            for (r, &p) in rows.iter().enumerate() {
+                let row_price = (r as f64) - 30.0;
+                let threshold = if r % 2 == 0 { 0.0 } else { 5.0 };
+                let mut got = Vec::new();
+                tree.below(p, row_price, threshold, &cost_of, |c, _| got.push(c));
+                got.sort_unstable();
+                let expected: Vec<usize> = (0..columns.len())
+                    .filter(|&c| {
+                        cost_of((columns[c] - p).norm()) - row_price - prices[c] < threshold
+                    })
+                    .collect();
+                assert_eq!(got, expected, "row {r}, squared {squared}");
+                some += got.len();
+                all += columns.len();
+            }
+        }
+        // Neither nothing nor everything below the thresholds: the pruning was put to work.
+        assert!(some > 0 && some < all / 4, "{some} of {all}");
+    }
+}
