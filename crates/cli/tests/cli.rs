@@ -629,6 +629,56 @@ fn bench_reports_every_planner_and_size() {
     assert_eq!(output.status.code(), Some(2));
 }
 
+/// `bench --scenario` times given scenarios: min-total's D_T on paper-s1-c1 against brute force
+/// over every assignment of its survivors to the first slots, and the search timed apart.
+#[test]
+fn bench_times_given_scenarios() {
+    let output = regroup(&[
+        "bench",
+        "--scenario",
+        "paper-s1-c1",
+        "--planner",
+        "min-total",
+        "--repeat",
+        "1",
+        "--json",
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let rows: Vec<serde_json::Value> = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(rows.len(), 1);
+    assert_eq!(rows[0]["scenario"], "paper-s1-c1");
+    let scenario = regroup_core::load("paper-s1-c1").unwrap();
+    let survivors = scenario.survivors();
+    let slots = &scenario.formation().slots()[..survivors.len()];
+    fn best(drones: &[regroup_core::Point], slots: &[regroup_core::Point], used: u32) -> f64 {
+        let Some((first, rest)) = drones.split_first() else {
+            return 0.0;
+        };
+        (0..slots.len())
+            .filter(|s| used & (1 << s) == 0)
+            .map(|s| (slots[s] - first).norm() + best(rest, slots, used | 1 << s))
+            .fold(f64::INFINITY, f64::min)
+    }
+    let starts: Vec<regroup_core::Point> =
+        survivors.iter().map(|&d| scenario.positions()[d]).collect();
+    let brute = best(&starts, slots, 0);
+    let reported = rows[0]["total_distance"].as_f64().unwrap();
+    assert!(
+        (reported - brute).abs() <= 1e-9 * brute,
+        "{reported} vs {brute}"
+    );
+    let search = rows[0]["median_solve_time_s"].as_f64().unwrap();
+    let whole = rows[0]["median_time_s"].as_f64().unwrap();
+    assert!(search > 0.0 && whole > 0.0);
+    let output = regroup(&["bench", "--scenario", "no-such-scenario"]);
+    assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
+    assert!(
+        stderr(&output).contains("no-such-scenario"),
+        "{}",
+        stderr(&output)
+    );
+}
+
 /// A built-in case with a failure during the flight appended.
 fn with_event(builtin: &str, time: f64, drone: usize) -> (tempfile::TempDir, PathBuf) {
     let text = regroup_core::find_builtin(builtin).unwrap().toml;

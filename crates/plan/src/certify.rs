@@ -22,7 +22,7 @@
 //! unsafe plan. It says nothing about the paper's `step` reference, under which drones do not
 //! move in step: fly those through the simulation and read D_C instead.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
 
 use regroup_core::Point;
 use regroup_core::geometry::closest_approach;
@@ -194,7 +194,7 @@ enum Heads {
         extent: [i64; 3],
         first: Vec<u32>,
     },
-    Sparse(HashMap<[i64; 3], u32>),
+    Sparse(FxHashMap<[i64; 3], u32>),
 }
 
 const END: u32 = u32::MAX;
@@ -239,7 +239,8 @@ impl CellGrid {
                 first,
             }
         } else {
-            let mut first = HashMap::with_capacity(points.len());
+            let mut first =
+                FxHashMap::with_capacity_and_hasher(points.len(), rustc_hash::FxBuildHasher);
             for (k, c) in cells.iter().enumerate() {
                 next[k] = first.insert(*c, k as u32).unwrap_or(END);
             }

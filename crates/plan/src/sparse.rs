@@ -215,13 +215,10 @@ pub fn solve_nearest(
     let mut prices = PriceTree::new(targets);
 
     let mut k = k.clamp(1, columns);
-    let mut extra: Vec<Vec<usize>> = vec![Vec::new(); rows];
-    let mut rounds = 0;
-    let mut warm = None;
-    loop {
-        rounds += 1;
+    let nearest = |k: usize| -> Vec<Vec<(usize, f64)>> {
         let nonzero = std::num::NonZero::new(k).expect("k >= 1");
-        let adjacency: Vec<Vec<(usize, f64)>> = (0..rows)
+        (0..rows)
+            .into_par_iter()
             .map(|r| {
                 let p = starts[r];
                 let mut list: Vec<usize> = tree
@@ -231,17 +228,31 @@ pub fn solve_nearest(
                     .into_iter()
                     .map(|item| item.item as usize)
                     .collect();
-                list.extend(&extra[r]);
                 list.sort_unstable();
-                list.dedup();
                 list.into_iter().map(|c| (c, cost(r, c))).collect()
             })
-            .collect();
+            .collect()
+    };
+    // Each row's k nearest, then the pairs the certificate added (kept when k doubles).
+    let mut adjacency = nearest(k);
+    let mut extra: Vec<Vec<usize>> = vec![Vec::new(); rows];
+    let mut rounds = 0;
+    let mut warm = None;
+    loop {
+        rounds += 1;
         let Some((column_of, u, v)) = solve_graph(rows, columns, &adjacency, warm.take()) else {
             if k == columns {
                 return Err("no complete assignment exists".into());
             }
             k = (2 * k).min(columns);
+            adjacency = nearest(k);
+            for (r, (list, added)) in adjacency.iter_mut().zip(&extra).enumerate() {
+                for &c in added {
+                    if !list.iter().any(|e| e.0 == c) {
+                        list.push((c, cost(r, c)));
+                    }
+                }
+            }
             continue;
         };
 
@@ -266,6 +277,7 @@ pub fn solve_nearest(
         for (r, (smallest, violating)) in found.into_iter().enumerate() {
             worst = worst.min(smallest);
             violated |= !violating.is_empty();
+            adjacency[r].extend(violating.iter().map(|&c| (c, cost(r, c))));
             extra[r].extend(violating);
         }
         if violated {
@@ -289,11 +301,17 @@ pub fn solve_nearest(
 }
 
 /// Problems with at least this many survivors are solved on the sparse graph; smaller ones by
-/// the dense solver, which is faster there.
-pub const SPARSE_FROM_ROWS: usize = 2_000;
+/// the dense solver, which is faster there (measured on random and jittered-grid instances of
+/// 50 to 5,000 drones: the two meet between 200 and 500).
+pub const SPARSE_FROM_ROWS: usize = 400;
 
-/// Candidates per row to start from.
-const INITIAL_CANDIDATES: usize = 8;
+/// Candidates per row to start from, by the number of rows. On small problems more candidates
+/// cost little and save certificate rounds where the layouts differ (uniform random points: 32
+/// nearest halve the time at 1,000 drones against 8); on large near-regular ones (jittered grids
+/// of 100,000) every extra candidate costs search time and 8 are the fastest.
+fn initial_candidates(rows: usize) -> usize {
+    if rows < 20_000 { 32 } else { 8 }
+}
 
 /// The optimal assignment of `problem` for the cost `cost_of(distance)` (a distance, or its
 /// square): dense for small problems, sparse with its certificate for large ones.
@@ -320,7 +338,7 @@ pub fn assign_by_distance(
         &problem.starts,
         &problem.targets,
         cost_of,
-        INITIAL_CANDIDATES,
+        initial_candidates(problem.rows()),
         1e-9 * scale,
     )
     .map(|a| a.column_of)

@@ -1,10 +1,12 @@
-//! `regroup bench`: time the planners on seeded random instances, on this machine.
+//! `regroup bench`: time the planners on seeded random instances (or given scenarios), on this
+//! machine.
 
 use std::process::ExitCode;
 use std::time::Instant;
 
+use regroup_core::Scenario;
 use regroup_core::generate::random_pairing;
-use regroup_plan::{FillPolicy, Planner, PlannerKind};
+use regroup_plan::{FillPolicy, Planner, PlannerKind, Problem};
 use serde::Serialize;
 
 use super::{print_json, print_text};
@@ -18,9 +20,14 @@ fn parse_planner(name: &str) -> Result<PlannerKind, String> {
 /// Arguments of `regroup bench`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Numbers of drones, comma-separated.
+    /// Numbers of drones, comma-separated: each instance is n drones at random points of a 1 km
+    /// square (a jittered grid) to n other random points.
     #[arg(long, value_delimiter = ',', default_value = "100,1000")]
     n: Vec<usize>,
+    /// Time these scenarios (files or built-in names, comma-separated) instead of generated
+    /// instances.
+    #[arg(long, value_delimiter = ',', conflicts_with = "n")]
+    scenario: Vec<String>,
     /// Planners, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "min-total,min-max,capt", value_parser = parse_planner)]
     planner: Vec<PlannerKind>,
@@ -37,9 +44,14 @@ pub struct Args {
 
 #[derive(Serialize)]
 struct Row {
+    /// The scenario's name.
+    scenario: String,
     n: usize,
     planner: &'static str,
+    /// The whole plan: the search, the plan's totals, validity check and separation certificate.
     median_time_s: f64,
+    /// The planner's search alone (what a bare assignment solver does).
+    median_solve_time_s: f64,
     total_distance: f64,
     max_distance: f64,
     sum_squared_distance: f64,
@@ -50,25 +62,48 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     if args.repeat == 0 || args.n.contains(&0) {
         return Err(UsageError("--repeat and every --n must be at least 1".into()).into());
     }
+    let scenarios: Vec<Scenario> = if args.scenario.is_empty() {
+        args.n
+            .iter()
+            .map(|&n| random_pairing(n, args.seed))
+            .collect::<Result<_, _>>()?
+    } else {
+        args.scenario
+            .iter()
+            .map(|name| regroup_core::load(name))
+            .collect::<Result<_, _>>()?
+    };
+    let median = |mut times: Vec<f64>| {
+        times.sort_by(f64::total_cmp);
+        times[times.len() / 2]
+    };
     let mut rows = Vec::new();
-    for &n in &args.n {
-        let scenario = random_pairing(n, args.seed)?;
+    for scenario in &scenarios {
+        let n = scenario.survivor_count();
         for &kind in &args.planner {
             let planner = kind.with_defaults();
-            let mut times = Vec::new();
+            let (mut times, mut solve_times) = (Vec::new(), Vec::new());
             let mut plan = None;
             for _ in 0..args.repeat {
                 let started = Instant::now();
-                plan = Some(planner.plan(&scenario, FillPolicy::First)?);
+                planner.solve(&Problem::new(scenario, FillPolicy::First))?;
+                solve_times.push(started.elapsed().as_secs_f64());
+                let started = Instant::now();
+                plan = Some(planner.plan(scenario, FillPolicy::First)?);
                 times.push(started.elapsed().as_secs_f64());
             }
-            times.sort_by(f64::total_cmp);
             let plan = plan.expect("at least one run");
-            eprintln!("regroup: n = {n}, {kind}: {:.4} s", times[times.len() / 2]);
+            let (time, solve_time) = (median(times), median(solve_times));
+            eprintln!(
+                "regroup: {}, n = {n}, {kind}: {time:.4} s (search {solve_time:.4} s)",
+                scenario.name()
+            );
             rows.push(Row {
+                scenario: scenario.name().to_owned(),
                 n,
                 planner: kind.name(),
-                median_time_s: times[times.len() / 2],
+                median_time_s: time,
+                median_solve_time_s: solve_time,
                 total_distance: plan.total_distance,
                 max_distance: plan.max_distance,
                 sum_squared_distance: plan.sum_squared_distance,
@@ -79,18 +114,22 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         print_json(&rows)?;
     } else {
         let mut table = Table::new(&[
+            "scenario",
             "n",
             "planner",
             "median time (s)",
+            "search alone (s)",
             "D_T (m)",
             "D_M (m)",
             "sum sq (m^2)",
         ]);
         for r in &rows {
             table.row(vec![
+                r.scenario.clone(),
                 r.n.to_string(),
                 r.planner.to_owned(),
                 format!("{:.6}", r.median_time_s),
+                format!("{:.6}", r.median_solve_time_s),
                 format!("{:.3}", r.total_distance),
                 format!("{:.3}", r.max_distance),
                 format!("{:.1}", r.sum_squared_distance),
