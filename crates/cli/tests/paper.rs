@@ -152,6 +152,12 @@ fn paper_on_swarm_1_writes_a_report_that_a_browser_renders() {
         html.contains("regroup paper --cases paper-s1-c1,paper-s1-c2"),
         "the command"
     );
+    // Swarm 1 case 1 keeps drones 2, 3 and 4, at (-2, 2), (2, 2) and (-4, 4): not on one line,
+    // so the Table 7 finding names it (and only it: case 2 keeps four drones).
+    assert!(
+        html.contains("three survivors not on one line remain (paper-s1-c1, the paper"),
+        "the three-survivor Table 7 finding"
+    );
     // No staging folder left beside the report.
     let leftovers: Vec<_> = std::fs::read_dir(dir.path())
         .unwrap()

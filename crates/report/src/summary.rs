@@ -3,7 +3,7 @@
 
 use serde::Serialize;
 
-use crate::study::{MethodStudy, Study};
+use crate::study::{CaseStudy, MethodStudy, Study};
 
 /// Table 6 prints four decimals: a D_T within half a unit of the last one is reproduced exactly.
 pub const D_T_TOLERANCE: f64 = 0.5e-4;
@@ -296,6 +296,44 @@ pub fn findings(study: &Study) -> Vec<Finding> {
                 })
         })
         .count();
+    // Three survivors not on one line determine a planar affine map exactly: the spline's
+    // bending part is zero, so lambda (which weighs only the bending energy in Eq. 1) cannot
+    // change the fit. (The drones start at their slots.)
+    let affine_exact = |c: &CaseStudy| {
+        let survivors: Vec<[f64; 2]> = (1..=c.drones)
+            .filter(|d| !c.failed.contains(d))
+            .filter_map(|d| c.slots.get(d - 1).copied())
+            .collect();
+        let [a, b, p] = survivors[..] else {
+            return false;
+        };
+        let twice_area = (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+        twice_area.abs() > 1e-9
+    };
+    let three: Vec<String> = study
+        .cases
+        .iter()
+        .filter(|c| affine_exact(c))
+        .filter_map(|c| {
+            Some(format!(
+                "{}, the paper's limit {}",
+                c.name, c.lambda_limit.paper?
+            ))
+        })
+        .collect();
+    let three = if three.is_empty() {
+        String::new()
+    } else {
+        format!(
+            " Where three survivors not on one line remain ({}), an affine map takes them \
+             exactly onto their slots, so a spline fitted to a fixed correspondence has no \
+             bending and Eq. 1's lambda has no effect at any value: a finite limit there means \
+             the paper's lambda also acts elsewhere, through the soft correspondence of its \
+             annealing or on the affine part (as in Chui and Rangarajan's TPS-RPM, whose second \
+             regulariser pulls the affine map towards the identity).",
+            three.join(", ")
+        )
+    };
     out.push(Finding {
         title: format!(
             "Table 7 is not reproduced ({near} of {} limits within a factor of 2)",
@@ -308,7 +346,7 @@ pub fn findings(study: &Study) -> Vec<Finding> {
              in most cases, because the nearly affine map still sends each drone nearest to a \
              distinct slot; in others the plan changes already at tiny lambdas, a sign of how \
              sensitive the annealed correspondence is (the paper: TPS is 'sometimes \
-             unpredictable'). Per case: {}.",
+             unpredictable').{three} Per case: {}.",
             limits.join("; ")
         ),
     });
