@@ -528,6 +528,46 @@ fn simulate_is_byte_identical_with_one_and_two_threads() {
     assert_eq!(one.stdout, two.stdout);
 }
 
+/// The sparse solver (from 400 survivors) and its certificate run their rows in parallel: the
+/// plan must not depend on the thread count.
+#[test]
+fn large_plans_are_identical_with_one_and_two_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("random.toml");
+    let file = file.to_str().unwrap();
+    let output = regroup(&[
+        "generate",
+        "random",
+        "--n",
+        "700",
+        "--spacing",
+        "3",
+        "--fail-fraction",
+        "0.1",
+        "--seed",
+        "5",
+        "-o",
+        file,
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    for planner in ["min-total", "capt", "min-max"] {
+        let run = |threads: &str| {
+            let output = Command::new(env!("CARGO_BIN_EXE_regroup"))
+                .args(["plan", file, "--planner", planner, "--json"])
+                .env("RAYON_NUM_THREADS", threads)
+                .output()
+                .unwrap();
+            assert!(output.status.success(), "{}", stderr(&output));
+            let mut json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+            json.as_object_mut().unwrap().remove("planning_time_s");
+            json
+        };
+        let one = run("1");
+        assert_eq!(one["assignment"].as_array().unwrap().len(), 630);
+        assert_eq!(one, run("2"), "{planner}");
+    }
+}
+
 #[test]
 fn simulate_refusals_exit_2_and_leave_no_file() {
     let dir = tempfile::tempdir().unwrap();
