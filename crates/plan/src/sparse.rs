@@ -233,9 +233,8 @@ pub fn solve_nearest(
             })
             .collect()
     };
-    // Each row's k nearest, then the pairs the certificate added (kept when k doubles).
+    // Each row's k nearest, then the pairs the certificate adds.
     let mut adjacency = nearest(k);
-    let mut extra: Vec<Vec<usize>> = vec![Vec::new(); rows];
     let mut rounds = 0;
     let mut warm = None;
     loop {
@@ -244,15 +243,10 @@ pub fn solve_nearest(
             if k == columns {
                 return Err("no complete assignment exists".into());
             }
+            // Only before the first certificate: once a round is solved, later graphs only
+            // gain pairs. (Were certificate pairs dropped here, it would find them again.)
             k = (2 * k).min(columns);
             adjacency = nearest(k);
-            for (r, (list, added)) in adjacency.iter_mut().zip(&extra).enumerate() {
-                for &c in added {
-                    if !list.iter().any(|e| e.0 == c) {
-                        list.push((c, cost(r, c)));
-                    }
-                }
-            }
             continue;
         };
 
@@ -277,8 +271,7 @@ pub fn solve_nearest(
         for (r, (smallest, violating)) in found.into_iter().enumerate() {
             worst = worst.min(smallest);
             violated |= !violating.is_empty();
-            adjacency[r].extend(violating.iter().map(|&c| (c, cost(r, c))));
-            extra[r].extend(violating);
+            adjacency[r].extend(violating.into_iter().map(|c| (c, cost(r, c))));
         }
         if violated {
             // Square problems resume from this round's prices and matching (see `solve_graph`).
