@@ -327,10 +327,11 @@ pub fn findings(study: &Study) -> Vec<Finding> {
         format!(
             " Where three survivors not on one line remain ({}), an affine map takes them \
              exactly onto their slots, so a spline fitted to a fixed correspondence has no \
-             bending and Eq. 1's lambda has no effect at any value: a finite limit there means \
-             the paper's lambda also acts elsewhere, through the soft correspondence of its \
-             annealing or on the affine part (as in Chui and Rangarajan's TPS-RPM, whose second \
-             regulariser pulls the affine map towards the identity).",
+             bending and Eq. 1's lambda has no effect at any value (in every fit of an annealing \
+             too: each fits three points): a finite limit there means the paper's lambda acts on \
+             something else, on the affine part (as in Chui and Rangarajan's TPS-RPM, whose \
+             second regulariser pulls the affine map towards the identity) or on a spline with \
+             more control points than the survivors.",
             three.join(", ")
         )
     };
