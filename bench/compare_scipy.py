@@ -38,13 +38,33 @@ def jittered(n, rng):
     return np.column_stack([x, y])
 
 
-def regroup_bench(binary, path, repeat):
-    """Per planner: (median search time, median whole-plan time, the plan's totals)."""
-    out = subprocess.run(
-        [binary, "bench", "--scenario", path, "--planner", "min-total,capt,min-max",
-         "--repeat", str(repeat), "--json"],
-        check=True, capture_output=True, text=True,
-    )
+def instance(n, seed, layout):
+    """n slots and n drone positions (metres), seeded by seed + n."""
+    rng = np.random.default_rng(seed + n)
+    if layout == "jittered":
+        return jittered(n, rng), jittered(n, rng)
+    return rng.uniform(0.0, 1000.0, (n, 2)), rng.uniform(0.0, 1000.0, (n, 2))
+
+
+def regroup_bench(binary, slots, starts, repeat, planners="min-total,capt,min-max",
+                  drone_radius=0.01):
+    """Writes the instance as a scenario file and times it with `regroup bench --scenario`.
+    Per planner: the bench row (median search time, median whole-plan time, the plan's totals)."""
+    spec = {
+        "name": f"scipy-compare-{len(starts)}",
+        "formation": {"slots": slots.tolist(), "altitude": 10.0},
+        "failure": {"failed": [], "positions": starts.tolist()},
+        "safety": {"drone_radius": drone_radius},
+    }
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "instance.json")
+        with open(path, "w") as f:
+            json.dump(spec, f)
+        out = subprocess.run(
+            [binary, "bench", "--scenario", path, "--planner", planners,
+             "--repeat", str(repeat), "--json"],
+            check=True, capture_output=True, text=True,
+        )
     return {row["planner"]: row for row in json.loads(out.stdout)}
 
 
@@ -75,22 +95,8 @@ def main():
     print(" | ".join(header), flush=True)
     ok = True
     for n in [int(v) for v in args.n.split(",")]:
-        rng = np.random.default_rng(args.seed + n)
-        if args.layout == "jittered":
-            slots, starts = jittered(n, rng), jittered(n, rng)
-        else:
-            slots, starts = rng.uniform(0.0, 1000.0, (n, 2)), rng.uniform(0.0, 1000.0, (n, 2))
-        spec = {
-            "name": f"scipy-compare-{n}",
-            "formation": {"slots": slots.tolist(), "altitude": 10.0},
-            "failure": {"failed": [], "positions": starts.tolist()},
-            "safety": {"drone_radius": 0.01},
-        }
-        with tempfile.TemporaryDirectory() as tmp:
-            path = os.path.join(tmp, "instance.json")
-            with open(path, "w") as f:
-                json.dump(spec, f)
-            ours = regroup_bench(args.regroup, path, args.repeat)
+        slots, starts = instance(n, args.seed, args.layout)
+        ours = regroup_bench(args.regroup, slots, starts, args.repeat)
         ours_total_s = ours["min-total"]["median_solve_time_s"]
         ours_capt_s = ours["capt"]["median_solve_time_s"]
         ours_max_s = ours["min-max"]["median_solve_time_s"]

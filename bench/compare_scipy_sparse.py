@@ -13,11 +13,8 @@ prints both and the ratio of times.
     bench/.venv/bin/python bench/compare_scipy_sparse.py --n 100000 --k 8
 """
 import argparse
-import json
 import os
-import subprocess
 import sys
-import tempfile
 import time
 
 import numpy as np
@@ -25,7 +22,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import min_weight_full_bipartite_matching
 from scipy.spatial import cKDTree
 
-from compare_scipy import jittered
+from compare_scipy import instance, regroup_bench
 
 
 def main():
@@ -37,28 +34,12 @@ def main():
     parser.add_argument("--regroup", default=os.path.join("target", "release", "regroup"))
     args = parser.parse_args()
     n = args.n
-    rng = np.random.default_rng(args.seed + n)
-    if args.layout == "jittered":
-        slots, starts = jittered(n, rng), jittered(n, rng)
-    else:
-        slots, starts = rng.uniform(0.0, 1000.0, (n, 2)), rng.uniform(0.0, 1000.0, (n, 2))
+    slots, starts = instance(n, args.seed, args.layout)
     print(f"n {n}, layout {args.layout}, scipy k = {args.k}", flush=True)
-    spec = {
-        "name": f"scipy-sparse-compare-{n}",
-        "formation": {"slots": slots.tolist(), "altitude": 10.0},
-        "failure": {"failed": [], "positions": starts.tolist()},
-        "safety": {"drone_radius": 0.001},
-    }
-    with tempfile.TemporaryDirectory() as tmp:
-        path = os.path.join(tmp, "instance.json")
-        with open(path, "w") as f:
-            json.dump(spec, f)
-        out = subprocess.run(
-            [args.regroup, "bench", "--scenario", path, "--planner", "min-total,capt",
-             "--repeat", "1", "--json"],
-            check=True, capture_output=True, text=True,
-        )
-    ours = {row["planner"]: row for row in json.loads(out.stdout)}
+    # Uniform points of 100,000 come within millimetres of each other: a tiny radius keeps the
+    # scenario valid.
+    ours = regroup_bench(args.regroup, slots, starts, 1, planners="min-total,capt",
+                         drone_radius=0.001)
 
     started = time.perf_counter()
     distance, column = cKDTree(slots).query(starts, k=args.k)
