@@ -300,8 +300,8 @@ pub const SPARSE_FROM_ROWS: usize = 400;
 
 /// Candidates per row to start from, by the number of rows. On small problems more candidates
 /// cost little and save certificate rounds where the layouts differ (uniform random points: 32
-/// nearest halve the time at 1,000 drones against 8); on large near-regular ones (jittered grids
-/// of 100,000) every extra candidate costs search time and 8 are the fastest.
+/// nearest take 40 % less time than 8 at 1,000 drones); on large near-regular ones (jittered
+/// grids of 100,000) every extra candidate costs search time and 8 are the fastest.
 fn initial_candidates(rows: usize) -> usize {
     if rows < 20_000 { 32 } else { 8 }
 }
