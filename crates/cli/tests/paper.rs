@@ -158,6 +158,36 @@ fn paper_on_swarm_1_writes_a_report_that_a_browser_renders() {
         html.contains("three survivors not on one line remain (paper-s1-c1, the paper"),
         "the three-survivor Table 7 finding"
     );
+    // Table 7. Swarm 1 case 1's three survivors are mapped exactly by an affine map, which Eq. 1's
+    // lambda does not penalise: TPS cannot fail there at any lambda, since it is valid at 0 (its
+    // D_T is the paper's, checked above for DOA/TOA and equal to them in Table 6). The summary
+    // counts exactly the cases with a failure, and table7.csv leaves their limit empty.
+    let limits: Vec<&serde_json::Value> = results["study"]["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| &c["lambda_limit"])
+        .collect();
+    assert!(limits[0]["first_failure"].is_null(), "{}", limits[0]);
+    let found = limits
+        .iter()
+        .filter(|l| !l["first_failure"].is_null())
+        .count();
+    assert_eq!(
+        results["summary"]["lambda_found"].as_u64(),
+        Some(found as u64)
+    );
+    let table7 = std::fs::read_to_string(out.join("table7.csv")).unwrap();
+    assert!(
+        table7
+            .lines()
+            .any(|l| l.starts_with("1,1,,") && l.ends_with(",,8.8748")),
+        "{table7}"
+    );
+    assert!(
+        html.contains(&format!("a finite TPS lambda limit in {found} of 2")),
+        "the Table 7 summary"
+    );
     // No staging folder left beside the report.
     let leftovers: Vec<_> = std::fs::read_dir(dir.path())
         .unwrap()

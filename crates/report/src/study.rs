@@ -138,7 +138,8 @@ pub struct IndicesRow {
 /// The TPS lambda limit of one case (Table 7).
 #[derive(Debug, Clone, Serialize)]
 pub struct LambdaLimit {
-    /// The largest lambda found for which TPS's plan is valid and collision-free.
+    /// The largest lambda found for which TPS's plan is valid and collision-free: the limit when
+    /// `first_failure` is set, otherwise the end of the sweep (10^6; no limit found).
     pub limit: f64,
     /// The smallest lambda found above it at which it is not (None: none up to the sweep's end).
     pub first_failure: Option<f64>,

@@ -65,8 +65,10 @@ pub struct Summary {
     pub d_c_within_0_05: usize,
     /// ... within 0.15 m.
     pub d_c_within_0_15: usize,
-    /// Cases whose TPS lambda limit was found.
+    /// Cases whose TPS lambda limit was searched (Table 7).
     pub lambda_cases: usize,
+    /// ... of which TPS failed at some lambda of the sweep, so that a finite limit was found.
+    pub lambda_found: usize,
 }
 
 /// The paper's methods of a case, with the case's name.
@@ -125,6 +127,11 @@ pub fn summarise(study: &Study) -> Summary {
         d_c_within_0_05: d_c.1,
         d_c_within_0_15: d_c.2,
         lambda_cases: study.cases.len(),
+        lambda_found: study
+            .cases
+            .iter()
+            .filter(|c| c.lambda_limit.first_failure.is_some())
+            .count(),
     }
 }
 
@@ -280,6 +287,7 @@ pub fn findings(study: &Study) -> Vec<Finding> {
         .filter_map(|c| {
             let paper = c.lambda_limit.paper?;
             let ours = match c.lambda_limit.first_failure {
+                Some(_) if c.lambda_limit.limit < 1e-3 => format!("{:.3e}", c.lambda_limit.limit),
                 Some(_) => format!("{:.4}", c.lambda_limit.limit),
                 None => format!("none up to {:.0e}", c.lambda_limit.limit),
             };

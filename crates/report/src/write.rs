@@ -243,7 +243,12 @@ fn write_tables(study: &Study, dir: &Path) -> Result<(), ReportError> {
         table7.push(vec![
             c.swarm.to_string(),
             c.case.to_string(),
-            number(c.lambda_limit.limit, "lambda limit")?,
+            // Empty when TPS never failed: the sweep's end is not a limit.
+            optional(
+                c.lambda_limit.first_failure.map(|_| c.lambda_limit.limit),
+                "lambda limit",
+            )?,
+            number(c.lambda_limit.limit, "largest valid lambda")?,
             optional(c.lambda_limit.first_failure, "first failure")?,
             optional(c.lambda_limit.paper, "paper lambda limit")?,
         ]);
@@ -290,6 +295,7 @@ fn write_tables(study: &Study, dir: &Path) -> Result<(), ReportError> {
             "swarm",
             "case",
             "lambda_limit",
+            "valid_up_to",
             "first_failure",
             "paper_lambda_limit",
         ],

@@ -92,7 +92,8 @@ pub fn run_paper(args: &Args) -> anyhow::Result<ExitCode> {
     }
     eprintln!(
         "D_T: {}/{} DOA/TOA values of Table 6 reproduced exactly, TPS {}/{}; KE median error {:.2} %, \
-         E median error {:.2} % ({} predictions); D_C {}/{} within 0.05 m, {}/{} within 0.15 m.",
+         E median error {:.2} % ({} predictions); D_C {}/{} within 0.05 m, {}/{} within 0.15 m; \
+         Table 7: a finite TPS lambda limit in {} of {} cases (the paper: all).",
         summary.d_t_searches_reproduced,
         summary.d_t_searches_total,
         summary.d_t_tps_reproduced,
@@ -104,6 +105,8 @@ pub fn run_paper(args: &Args) -> anyhow::Result<ExitCode> {
         summary.d_c_total,
         summary.d_c_within_0_15,
         summary.d_c_total,
+        summary.lambda_found,
+        summary.lambda_cases,
     );
     eprintln!(
         "report written to {} in {:.1} s; open {}",
