@@ -178,7 +178,11 @@ pub fn stiff_tps_figure(
             .iter()
             .map(|&[d, s]| vec![case.slots[d - 1], case.slots[s - 1]])
             .collect();
-        let title = format!("{}: TPS with lambda = {lambda:.4} (invalid)", case.name);
+        let title = format!(
+            "{}: TPS with lambda = {} (invalid)",
+            case.name,
+            crate::summary::format_lambda(lambda)
+        );
         let (upper, lower) = root.split_vertically(660);
         formation_panel(&upper, &title, case, assignment, &moves, true)?;
         lower

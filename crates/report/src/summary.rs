@@ -21,6 +21,16 @@ pub struct ErrorStats {
     pub worst_entry: String,
 }
 
+/// A lambda for the report's text: four decimals, or three significant digits in scientific
+/// notation below 10^-3 (Table 7's smallest limits are ~1e-6, which four decimals show as 0).
+pub(crate) fn format_lambda(lambda: f64) -> String {
+    if lambda > 0.0 && lambda < 1e-3 {
+        format!("{lambda:.3e}")
+    } else {
+        format!("{lambda:.4}")
+    }
+}
+
 fn error_stats(entries: &[(String, f64, f64)]) -> ErrorStats {
     let mut errors: Vec<(f64, &str)> = entries
         .iter()
@@ -287,8 +297,7 @@ pub fn findings(study: &Study) -> Vec<Finding> {
         .filter_map(|c| {
             let paper = c.lambda_limit.paper?;
             let ours = match c.lambda_limit.first_failure {
-                Some(_) if c.lambda_limit.limit < 1e-3 => format!("{:.3e}", c.lambda_limit.limit),
-                Some(_) => format!("{:.4}", c.lambda_limit.limit),
+                Some(_) => format_lambda(c.lambda_limit.limit),
                 None => format!("none up to {:.0e}", c.lambda_limit.limit),
             };
             Some(format!("{} ours {ours}, the paper's {paper}", c.name))

@@ -10,7 +10,7 @@ use serde::Serialize;
 
 use crate::figures::{FigureError, formation_figure, indices_figure, stiff_tps_figure};
 use crate::study::{PaperRow, Study};
-use crate::summary::{D_T_TOLERANCE, Finding, Summary, findings, summarise};
+use crate::summary::{D_T_TOLERANCE, Finding, Summary, findings, format_lambda, summarise};
 
 /// Why the report could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -371,9 +371,11 @@ pub fn write_report(study: &Study, dt_ms: f64, out: &Path) -> Result<Summary, Re
             stiff = Some((
                 svg,
                 format!(
-                    "{}: TPS at lambda = {lambda:.4}, just above the limit {:.4}: {why}. Planned \
-                     straight moves dashed (an invalid plan is not flown).",
-                    c.name, c.lambda_limit.limit
+                    "{}: TPS at lambda = {}, just above the limit {}: {why}. Planned straight \
+                     moves dashed (an invalid plan is not flown).",
+                    c.name,
+                    format_lambda(lambda),
+                    format_lambda(c.lambda_limit.limit)
                 ),
             ));
         }
