@@ -390,15 +390,13 @@ mod tests {
         assert!(close(closest_approach(&a, &a, &b, &b).distance, 5.0));
     }
 
-    /// Deterministic pseudo-random points for the grid test: a 64-bit linear congruential
-    /// generator, so the test needs no dependency and fails the same way every time.
-    fn scatter(n: usize, box_side: f64, mut state: u64) -> Vec<Point> {
-        let mut next = move || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64 * box_side - box_side / 2.0
-        };
+    /// Seeded random points in a cube of side `box_side` centred on the origin, for the grid
+    /// test (the same points, and the same failure if any, on every run).
+    fn scatter(n: usize, box_side: f64, seed: u64) -> Vec<Point> {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        let half = box_side / 2.0;
+        let mut next = move || rng.random_range(-half..half);
         (0..n).map(|_| p(next(), next(), next())).collect()
     }
 

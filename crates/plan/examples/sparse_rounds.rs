@@ -5,16 +5,21 @@
 
 use std::time::Instant;
 
+use rand::{RngExt, SeedableRng};
 use regroup_core::Point;
 
-fn scatter(n: usize, side: f64, mut state: u64) -> Vec<Point> {
-    let mut next = move || {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (state >> 11) as f64 / (1u64 << 53) as f64 * side
-    };
-    (0..n).map(|_| Point::new(next(), next(), 10.0)).collect()
+/// `n` seeded random points of a `side`-metre square at 10 m.
+fn scatter(n: usize, side: f64, seed: u64) -> Vec<Point> {
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    (0..n)
+        .map(|_| {
+            Point::new(
+                rng.random_range(0.0..side),
+                rng.random_range(0.0..side),
+                10.0,
+            )
+        })
+        .collect()
 }
 
 fn main() {

@@ -293,6 +293,7 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::{RngExt, SeedableRng};
 
     fn brute_force(rows: usize, columns: usize, cost: &[f64]) -> f64 {
         fn go(
@@ -339,14 +340,9 @@ mod tests {
 
     #[test]
     fn small_matrices_against_brute_force() {
-        let mut state = 12345_u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            // Few distinct values, so ties are common.
-            ((state >> 33) % 7) as f64
-        };
+        let mut rng = rand::rngs::StdRng::seed_from_u64(12345);
+        // Few distinct values, so ties are common.
+        let mut next = || f64::from(rng.random_range(0..7u8));
         for rows in 1..=6 {
             for columns in rows..=7 {
                 for _ in 0..20 {
@@ -376,14 +372,9 @@ mod tests {
 
     #[test]
     fn the_two_thread_scan_gives_the_sequential_answer_exactly() {
-        let mut state = 7_u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            // Coarse values: many exact ties, the hard case for a split scan.
-            ((state >> 40) % 50) as f64
-        };
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        // Coarse values: many exact ties, the hard case for a split scan.
+        let mut next = || f64::from(rng.random_range(0..50u8));
         for (rows, columns) in [(200, 200), (150, 260)] {
             let cost: Vec<f64> = (0..rows * columns).map(|_| next()).collect();
             let f = |r: usize, c: usize| cost[r * columns + c];

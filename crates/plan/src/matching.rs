@@ -173,6 +173,7 @@ pub fn bottleneck_threshold(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::{RngExt, SeedableRng};
 
     fn brute_force_matching(rows: usize, columns: usize, allowed: &[bool]) -> usize {
         fn go(
@@ -200,13 +201,8 @@ mod tests {
 
     #[test]
     fn matching_size_against_brute_force() {
-        let mut state = 99_u64;
-        let mut coin = |p: u64| {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 33) % 100 < p
-        };
+        let mut rng = rand::rngs::StdRng::seed_from_u64(99);
+        let mut coin = |p: u64| rng.random_range(0..100u64) < p;
         for rows in 1..=7 {
             for columns in 1..=7 {
                 for p in [15, 30, 60] {

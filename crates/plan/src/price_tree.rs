@@ -171,15 +171,19 @@ fn build(
 mod tests {
     use super::*;
 
-    fn scatter(n: usize, side: f64, mut state: u64) -> Vec<Point> {
-        let mut next = move || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64 * side
-        };
+    use rand::{RngExt, SeedableRng};
+
+    /// `n` seeded random points of a `side`-metre square, a tenth of `side` deep.
+    fn scatter(n: usize, side: f64, seed: u64) -> Vec<Point> {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
         (0..n)
-            .map(|_| Point::new(next(), next(), next() * 0.1))
+            .map(|_| {
+                Point::new(
+                    rng.random_range(0.0..side),
+                    rng.random_range(0.0..side),
+                    rng.random_range(0.0..0.1 * side),
+                )
+            })
             .collect()
     }
 
@@ -190,14 +194,9 @@ mod tests {
         let columns = scatter(500, 100.0, 3);
         let rows = scatter(60, 100.0, 4);
         let mut tree = PriceTree::new(&columns);
-        let mut state = 9u64;
+        let mut rng = rand::rngs::StdRng::seed_from_u64(9);
         let prices: Vec<f64> = (0..columns.len())
-            .map(|_| {
-                state = state
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                -((state >> 11) as f64 / (1u64 << 53) as f64) * 60.0
-            })
+            .map(|_| -rng.random_range(0.0..60.0))
             .collect();
         tree.set_prices(&prices);
         let (mut some, mut all) = (0, 0);
