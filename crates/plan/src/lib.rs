@@ -40,6 +40,8 @@ mod price_tree;
 pub mod problem;
 pub mod safe;
 pub mod sparse;
+#[cfg(test)]
+mod test_points;
 pub mod tps;
 
 use regroup_core::Scenario;

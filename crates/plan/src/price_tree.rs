@@ -173,26 +173,14 @@ mod tests {
 
     use rand::{RngExt, SeedableRng};
 
-    /// `n` seeded random points of a `side`-metre square, a tenth of `side` deep.
-    fn scatter(n: usize, side: f64, seed: u64) -> Vec<Point> {
-        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-        (0..n)
-            .map(|_| {
-                Point::new(
-                    rng.random_range(0.0..side),
-                    rng.random_range(0.0..side),
-                    rng.random_range(0.0..0.1 * side),
-                )
-            })
-            .collect()
-    }
+    use crate::test_points::scatter;
 
     /// Against brute force: the same columns below the threshold, for random prices, rows and
     /// both cost functions.
     #[test]
     fn finds_exactly_the_pairs_brute_force_finds() {
-        let columns = scatter(500, 100.0, 3);
-        let rows = scatter(60, 100.0, 4);
+        let columns = scatter(500, 100.0, 10.0, 3);
+        let rows = scatter(60, 100.0, 10.0, 4);
         let mut tree = PriceTree::new(&columns);
         let mut rng = rand::rngs::StdRng::seed_from_u64(9);
         let prices: Vec<f64> = (0..columns.len())

@@ -341,21 +341,7 @@ pub fn assign_by_distance(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::{RngExt, SeedableRng};
-
-    /// `n` seeded random points of a `side`-metre square at 10 m.
-    fn scatter(n: usize, side: f64, seed: u64) -> Vec<Point> {
-        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-        (0..n)
-            .map(|_| {
-                Point::new(
-                    rng.random_range(0.0..side),
-                    rng.random_range(0.0..side),
-                    10.0,
-                )
-            })
-            .collect()
-    }
+    use crate::test_points::scatter;
 
     #[test]
     fn sparse_equals_dense_and_is_certified() {
@@ -366,8 +352,8 @@ mod tests {
             (3, 150, 230, 3),
             (4, 100, 100, 1),
         ] {
-            let starts = scatter(n, 100.0, seed);
-            let targets = scatter(m, 100.0, seed + 100);
+            let starts = scatter(n, 100.0, 0.0, seed);
+            let targets = scatter(m, 100.0, 0.0, seed + 100);
             for squared in [false, true] {
                 let cost_of = |d: f64| if squared { d * d } else { d };
                 let sparse = solve_nearest(&starts, &targets, cost_of, k, 1e-9).unwrap();
