@@ -44,10 +44,11 @@ fn main() {
         )
         .unwrap();
         println!(
-            "{name}: {:.3} s, rounds {}, k {}, worst reduced cost {:.3e}, total {:.3}",
+            "{name}: {:.3} s, rounds {}, k {}, capped rows {}, worst reduced cost {:.3e}, total {:.3}",
             started.elapsed().as_secs_f64(),
             a.rounds,
             a.candidates_per_row,
+            a.capped_rows,
             a.worst_reduced_cost,
             a.total
         );

@@ -40,6 +40,9 @@ pub struct SparseAssignment {
     /// The most negative reduced cost among the pairs the certificate examined, at most 0 (every
     /// pair it skipped has at least `-tolerance`); at least `-tolerance` once certified.
     pub worst_reduced_cost: f64,
+    /// How often a certificate round found more violating pairs for a row than it adds at once
+    /// (8, the most violated), summed over rounds and rows.
+    pub capped_rows: usize,
 }
 
 /// A heap entry ordered by distance, then column (so ties pop deterministically).
@@ -206,6 +209,7 @@ pub fn solve_nearest(
             candidates_per_row: 0,
             rounds: 0,
             worst_reduced_cost: 0.0,
+            capped_rows: 0,
         });
     }
     let entries: Vec<[f64; 3]> = targets.iter().map(|p| [p.x, p.y, p.z]).collect();
@@ -236,6 +240,7 @@ pub fn solve_nearest(
     // Each row's k nearest, then the pairs the certificate adds.
     let mut adjacency = nearest(k);
     let mut rounds = 0;
+    let mut capped_rows = 0;
     let mut warm = None;
     loop {
         rounds += 1;
@@ -254,22 +259,36 @@ pub fn solve_nearest(
         // near each row (see `price_tree`). Candidates' own reduced costs are non-negative by
         // construction, so every pair it finds below -tolerance is a new one.
         prices.set_prices(&v);
-        let found: Vec<(f64, Vec<usize>)> = (0..rows)
+        let found: Vec<(f64, bool, Vec<usize>)> = (0..rows)
             .into_par_iter()
             .map(|r| {
-                let mut violating = Vec::new();
-                let smallest = prices.below(starts[r], u[r], -tolerance, &cost_of, |c, _| {
+                let mut violating: Vec<(f64, usize)> = Vec::new();
+                let smallest = prices.below(starts[r], u[r], -tolerance, &cost_of, |c, reduced| {
                     if !adjacency[r].iter().any(|e| e.0 == c) {
-                        violating.push(c);
+                        violating.push((reduced, c));
                     }
                 });
-                (smallest, violating)
+                // Only the most violated pairs of each row enter the graph: early prices can
+                // leave hundreds per row below zero (linear costs on uniform points), and
+                // the next round's prices clear most of them anyway. The certificate is
+                // unchanged: the loop ends only when no pair at all is below -tolerance.
+                let capped = violating.len() > ADDED_PER_ROW;
+                if capped {
+                    violating.select_nth_unstable_by(ADDED_PER_ROW, |a, b| {
+                        a.0.total_cmp(&b.0).then(a.1.cmp(&b.1))
+                    });
+                    violating.truncate(ADDED_PER_ROW);
+                }
+                violating.sort_unstable_by_key(|&(_, c)| c);
+                let columns: Vec<usize> = violating.into_iter().map(|(_, c)| c).collect();
+                (smallest, capped, columns)
             })
             .collect();
         let mut worst = 0.0_f64;
         let mut violated = false;
-        for (r, (smallest, violating)) in found.into_iter().enumerate() {
+        for (r, (smallest, capped, violating)) in found.into_iter().enumerate() {
             worst = worst.min(smallest);
+            capped_rows += usize::from(capped);
             violated |= !violating.is_empty();
             adjacency[r].extend(violating.into_iter().map(|c| (c, cost(r, c))));
         }
@@ -288,10 +307,14 @@ pub fn solve_nearest(
                 candidates_per_row: k,
                 rounds,
                 worst_reduced_cost: worst,
+                capped_rows,
             });
         }
     }
 }
+
+/// Most pairs one certificate round adds to a row's candidates (the most violated ones).
+const ADDED_PER_ROW: usize = 8;
 
 /// Problems with at least this many survivors are solved on the sparse graph; smaller ones by
 /// the dense solver, which is faster there (measured on random and jittered-grid instances of
@@ -345,12 +368,15 @@ mod tests {
 
     #[test]
     fn sparse_equals_dense_and_is_certified() {
-        let mut pairs_added = false;
+        let (mut pairs_added, mut capped) = (false, false);
         for (seed, n, m, k) in [
             (1, 200, 200, 4),
             (2, 300, 300, 2),
             (3, 150, 230, 3),
             (4, 100, 100, 1),
+            // Uniform points, linear costs, 2 candidates: the first prices leave dozens of
+            // violating pairs on many rows, of which only the most violated are added.
+            (5, 1500, 1500, 2),
         ] {
             let starts = scatter(n, 100.0, 0.0, seed);
             let targets = scatter(m, 100.0, 0.0, seed + 100);
@@ -387,14 +413,16 @@ mod tests {
                 }
                 let doublings = (sparse.candidates_per_row / k).trailing_zeros() as usize;
                 pairs_added |= sparse.rounds > 1 + doublings;
+                capped |= sparse.capped_rows > 0;
                 let mut used = sparse.column_of.clone();
                 used.sort_unstable();
                 used.dedup();
                 assert_eq!(used.len(), n);
             }
         }
-        // Some case needed pairs from the certificate (more rounds at the same k).
-        assert!(pairs_added);
+        // Some case needed pairs from the certificate (more rounds at the same k), and some
+        // round found more for a row than it adds at once.
+        assert!(pairs_added && capped);
     }
 
     #[test]
