@@ -8,8 +8,9 @@
 //! final dual prices `u`, `v` prove the assignment optimal over *all* pairs if every reduced cost
 //! `c(i, j) - u_i - v_j` is non-negative. A k-d tree over the slots that keeps the largest price
 //! of each region finds, for each row, every pair below `-tolerance` without visiting the
-//! regions that cannot hold one (`cost(box distance) - max price` is already too high); any such
-//! pair is added to the candidates and the problem solved again. (4) When a row cannot
+//! regions that cannot hold one (`cost(box distance) - max price` is already too high); the most
+//! violated such pairs (at most 8 per row and round) are added to the candidates and the problem
+//! solved again, until none is left. (4) When a row cannot
 //! be matched within its candidates, `k` doubles.
 
 use std::cmp::{Ordering, Reverse};
