@@ -10,8 +10,8 @@
 //! of each region finds, for each row, every pair below `-tolerance` without visiting the
 //! regions that cannot hold one (`cost(box distance) - max price` is already too high); the most
 //! violated such pairs (at most 8 per row and round) are added to the candidates and the problem
-//! solved again, until none is left. (4) When a row cannot
-//! be matched within its candidates, `k` doubles.
+//! solved again, until none is left. (4) When a row cannot be matched within its candidates, `k`
+//! doubles.
 
 use std::cmp::{Ordering, Reverse};
 use std::collections::BinaryHeap;
