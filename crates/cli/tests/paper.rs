@@ -162,13 +162,14 @@ fn paper_on_swarm_1_writes_a_report_that_a_browser_renders() {
     // lambda does not penalise: TPS cannot fail there at any lambda, since it is valid at 0 (its
     // D_T is the paper's, checked above for DOA/TOA and equal to them in Table 6). The summary
     // counts exactly the cases with a failure, and table7.csv leaves their limit empty.
-    let limits: Vec<&serde_json::Value> = results["study"]["cases"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|c| &c["lambda_limit"])
-        .collect();
-    assert!(limits[0]["first_failure"].is_null(), "{}", limits[0]);
+    let cases = results["study"]["cases"].as_array().unwrap();
+    let limits: Vec<&serde_json::Value> = cases.iter().map(|c| &c["lambda_limit"]).collect();
+    let s1c1 = cases.iter().find(|c| c["name"] == "paper-s1-c1").unwrap();
+    assert!(
+        s1c1["lambda_limit"]["first_failure"].is_null(),
+        "{}",
+        s1c1["lambda_limit"]
+    );
     let found = limits
         .iter()
         .filter(|l| !l["first_failure"].is_null())

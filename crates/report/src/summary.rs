@@ -387,3 +387,18 @@ pub fn findings(study: &Study) -> Vec<Finding> {
     });
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::format_lambda;
+
+    #[test]
+    fn lambdas_keep_their_digits_when_small() {
+        // Table 7's smallest limits (~1e-6) must not print as 0.0000.
+        assert_eq!(format_lambda(1.5124082565307619e-6), "1.512e-6");
+        assert_eq!(format_lambda(9.410400390625e-4), "9.410e-4");
+        assert_eq!(format_lambda(176.75317225216662), "176.7532");
+        assert_eq!(format_lambda(0.001), "0.0010");
+        assert_eq!(format_lambda(0.0), "0.0000");
+    }
+}
