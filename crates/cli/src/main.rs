@@ -80,12 +80,12 @@ enum Command {
 pub struct InputOr;
 
 impl InputOr {
-    /// Simulation errors about parameters or an invalid plan are the user's to fix.
+    /// Simulation errors about parameters are the user's to fix.
     pub fn classify(error: regroup_sim::SimError) -> anyhow::Error {
-        match error {
-            regroup_sim::SimError::InvalidParameter { .. }
-            | regroup_sim::SimError::InvalidPlan { .. } => UsageError(error.to_string()).into(),
-            other => other.into(),
+        if error.is_input_error() {
+            UsageError(error.to_string()).into()
+        } else {
+            error.into()
         }
     }
 }
@@ -138,6 +138,8 @@ fn exit_code_for(error: &anyhow::Error) -> ExitCode {
             )
             || e.downcast_ref::<regroup_plan::PlanError>()
                 .is_some_and(regroup_plan::PlanError::is_input_error)
+            || e.downcast_ref::<regroup_mission::MissionError>()
+                .is_some_and(regroup_mission::MissionError::is_input_error)
     };
     if error.chain().any(is_input) {
         ExitCode::from(2)

@@ -14,8 +14,9 @@
 use rayon::prelude::*;
 use regroup_core::Scenario;
 use regroup_metrics::{evaluate, max_tracking_error};
+use regroup_mission::simulate_with;
 use regroup_plan::{FillPolicy, Plan, Planner, PlannerKind};
-use regroup_sim::{Controller, ReferenceKind, SimParams, simulate_with};
+use regroup_sim::{Controller, ReferenceKind, SimParams};
 
 #[derive(Default, Clone, Copy)]
 struct Tally {

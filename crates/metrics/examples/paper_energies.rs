@@ -3,8 +3,9 @@
 //!
 //! Run: `cargo run --release -p regroup-metrics --example paper_energies`
 
+use regroup_mission::simulate;
 use regroup_plan::{FillPolicy, Planner, PlannerKind};
-use regroup_sim::{SimParams, simulate};
+use regroup_sim::SimParams;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let tables: serde_json::Value =

@@ -8,8 +8,9 @@
 //! `cargo run --release -p regroup-metrics --example flight_margin -- 100000` (BENCHMARKS.md).
 
 use regroup_metrics::{evaluate, max_tracking_error};
+use regroup_mission::simulate_with;
 use regroup_plan::{FillPolicy, Planner, PlannerKind};
-use regroup_sim::{Controller, ReferenceKind, SimParams, simulate_with};
+use regroup_sim::{Controller, ReferenceKind, SimParams};
 
 /// Trials per planner: 2,000 flights in all, some three minutes on CI's two cores with the
 /// optimised simulator (Cargo.toml's dev profile overrides).

@@ -2,8 +2,9 @@
 //! the KE and E of the paper's Table 6 (`data/paper_tables.json`). k_P is calibrated on swarm 1
 //! case 1 DOA alone, so the other 23 DOA/TOA energies are predictions.
 
+use regroup_mission::simulate;
 use regroup_plan::{FillPolicy, Planner, PlannerKind};
-use regroup_sim::{SimParams, simulate};
+use regroup_sim::SimParams;
 
 #[test]
 fn doa_and_toa_kinetic_energy_and_energy_within_5_percent_of_table_6() {

@@ -10,8 +10,9 @@ use std::time::Instant;
 use plotters::prelude::*;
 use regroup_core::Scenario;
 use regroup_core::generate::{GenerateOptions, Shape, generate, random_pairing};
+use regroup_mission::simulate;
 use regroup_plan::{FillPolicy, Plan, Planner, PlannerKind, Target};
-use regroup_sim::{SimParams, simulate};
+use regroup_sim::SimParams;
 
 fn median_time(mut f: impl FnMut(), repeat: usize) -> f64 {
     let mut times: Vec<f64> = (0..repeat)

@@ -4,8 +4,9 @@
 use rayon::prelude::*;
 use regroup_core::{Scenario, ScenarioError, number};
 use regroup_metrics::{Indices, Metrics, crossing_paths, evaluate};
+use regroup_mission::{MissionError, simulate};
 use regroup_plan::{FillPolicy, Plan, PlanError, Planner, PlannerKind, Tps};
-use regroup_sim::{SimError, SimParams, Trace, simulate};
+use regroup_sim::{SimParams, Trace};
 use serde::Serialize;
 
 use crate::paper_data::PaperTables;
@@ -32,8 +33,8 @@ pub enum StudyError {
         case: String,
         /// The planner.
         planner: &'static str,
-        /// What the simulator said.
-        source: SimError,
+        /// What the simulator (or the plan check before it) said.
+        source: MissionError,
     },
     /// A case name that is not one of the paper's (`paper-sS-cC`).
     #[error("{0} is not one of the paper's cases (paper-s1-c1 ... paper-s6-c2)")]

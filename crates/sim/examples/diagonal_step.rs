@@ -4,22 +4,22 @@
 //!
 //! Run: `cargo run --release -p regroup-sim --example diagonal_step`
 
-use regroup_core::{Scenario, ScenarioSpec};
-use regroup_plan::{FillPolicy, Planner, PlannerKind};
-use regroup_sim::{Controller, LqrWeights, QuadParams, SimParams, simulate};
+use regroup_core::Point;
+use regroup_sim::{Controller, Leg, LqrWeights, QuadParams, SimParams, simulate};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let spec = ScenarioSpec::from_slots(vec![vec![0.0, 0.0], vec![2.0, 2.0]], vec![1], None);
-    let scenario = Scenario::from_spec(spec, "example", "diagonal")?;
-    let plan = PlannerKind::MinTotal
-        .with_defaults()
-        .plan(&scenario, FillPolicy::First)?;
+    let leg = Leg {
+        drone: 1,
+        slot: 0,
+        from: Point::new(2.0, 2.0, 10.0),
+        to: Point::new(0.0, 0.0, 10.0),
+    };
     let controller = Controller::design(&QuadParams::default(), &LqrWeights::default())?;
     println!(
         "Riccati residual {:.3e}, slowest closed-loop pole {:.4} 1/s",
         controller.care.residual, controller.care.max_closed_loop_real
     );
-    let trace = simulate(&scenario, &plan, &SimParams::default())?;
+    let trace = simulate(&[leg], &SimParams::default())?;
     let d = &trace.drones[0];
     let ke = d
         .velocity

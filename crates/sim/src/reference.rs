@@ -55,6 +55,20 @@ impl Timing {
         Timing { kind, duration }
     }
 
+    /// The timing of `kind` for the moves of `legs` (its duration set by the longest).
+    pub fn for_legs(kind: ReferenceKind, legs: &[crate::Leg]) -> Self {
+        let longest = legs
+            .iter()
+            .map(|l| (l.to - l.from).norm())
+            .fold(0.0_f64, f64::max);
+        Timing::new(kind, longest)
+    }
+
+    /// The kind of reference.
+    pub fn kind(&self) -> ReferenceKind {
+        self.kind
+    }
+
     /// The fraction of the way along its segment that every reference is at time `t`, in [0, 1].
     pub fn progress(&self, t: f64) -> f64 {
         match self.kind {

@@ -1,17 +1,13 @@
-//! The swarm simulation: every survivor's nonlinear model, tracked by the LQR-I, from hover at
+//! The swarm simulation: every drone's nonlinear model, tracked by the LQR-I, from hover at
 //! its start to its target slot.
 //!
-//! Stages of [`simulate`] and [`fly`], in order: design the controller (once), put the drones
-//! into blocks of [`LANES`] ([`crate::lanes`]), then repeat until every drone is settled or the
-//! time limit: fly every block half a second of samples (in parallel, one block per task: drones
-//! do not interact, so the result is the same whatever the number of threads), then look at the
-//! samples in order for divergence and settling. At a failure event the failed drones leave,
-//! the rest are replanned and regrouped into blocks, and the next phase begins. Each step is
-//! classical RK4 with the control held constant over the step.
+//! [`simulate`] flies legs (from, to) until the swarm settles. [`Flight`] is the same flight as
+//! a stage that a caller steps: run to a time, look at every drone, remove drones, give the rest
+//! new legs on a new timing, finish. Deciding when and how (failures, replanning) is the mission
+//! layer's (`regroup-mission`); the simulator knows nothing of plans.
 
 use rayon::prelude::*;
-use regroup_core::{Point, Scenario};
-use regroup_plan::Plan;
+use regroup_core::Point;
 
 use crate::care::CareError;
 use crate::control::Controller;
@@ -73,22 +69,15 @@ pub enum SimError {
     /// The controller design failed.
     #[error("the LQR design failed: {0}")]
     Control(#[from] CareError),
-    /// The plan is not valid, so it cannot be flown.
-    #[error("the {planner} plan is not valid and cannot be flown: {problems}")]
-    InvalidPlan {
-        /// The planner.
-        planner: &'static str,
-        /// The plan's problems.
-        problems: String,
+    /// A drone to remove is not flying.
+    #[error("drone {drone} is not flying")]
+    NotFlying {
+        /// The drone, 1-based.
+        drone: usize,
     },
-    /// Replanning after a failure during the flight failed.
-    #[error("replanning after the failure at t = {time_s} s failed: {reason}")]
-    Replan {
-        /// When, s.
-        time_s: f64,
-        /// The planner's error.
-        reason: String,
-    },
+    /// The flight has ended (settled, at its time limit, or diverged): it cannot fly on.
+    #[error("the flight is over")]
+    Over,
     /// The state left the finite numbers (the model diverged).
     #[error("drone {drone} diverged at t = {time_s} s")]
     Diverged {
@@ -97,6 +86,13 @@ pub enum SimError {
         /// When, s.
         time_s: f64,
     },
+}
+
+impl SimError {
+    /// Whether the error is about what the caller asked for (a parameter out of range).
+    pub fn is_input_error(&self) -> bool {
+        matches!(self, SimError::InvalidParameter { .. })
+    }
 }
 
 /// A block of drones and their samples.
@@ -175,67 +171,366 @@ struct Chunk {
 /// extra samples are dropped; the result is the same for any chunk length).
 const CHUNK_SECONDS: f64 = 0.5;
 
-/// Flies `plan` for `scenario`: every survivor from where it is (hovering) to its slot.
+/// Flies every drone of `legs` from where it hovers (`from`) to its slot (`to`) under
+/// `params.reference`, until the swarm has settled or the time limit: the fast path, with no
+/// failures during the flight (those are the mission layer's: `regroup-mission` drives a
+/// [`Flight`] step by step).
 ///
-/// Failed drones are removed at t = 0 (the paper: they disappear from the swarm). Survivors that
-/// keep their slot hover and are simulated too, as they count in every pair distance. A scenario
-/// with failures during the flight needs a planner to replan with: use [`fly`]; here it is an
-/// error ([`SimError::InvalidParameter`]).
-pub fn simulate(scenario: &Scenario, plan: &Plan, params: &SimParams) -> Result<Trace, SimError> {
+/// Drones that keep their slot (`from == to`) hover and are simulated too, as they count in
+/// every pair distance.
+pub fn simulate(legs: &[Leg], params: &SimParams) -> Result<Trace, SimError> {
     let controller = Controller::design(&params.quad, &params.weights)?;
-    simulate_with(scenario, plan, params, &controller)
+    simulate_with(legs, params, &controller)
 }
 
 /// [`simulate`] with a controller designed beforehand (for `params.quad` and `params.weights`),
 /// for callers that fly many plans and design once.
 pub fn simulate_with(
-    scenario: &Scenario,
-    plan: &Plan,
+    legs: &[Leg],
     params: &SimParams,
     controller: &Controller,
 ) -> Result<Trace, SimError> {
-    let (trace, _) = fly_plans(scenario, plan.clone(), None, params, controller, &|_| {})?;
-    Ok(trace)
+    let timing = Timing::for_legs(params.reference, legs);
+    let mut flight = Flight::new(legs.to_vec(), timing, params, controller)?;
+    flight.run_until_settled(&|_| {})?;
+    Ok(flight.finish())
 }
 
-/// A function that plans a scenario, for replanning after failures during the flight.
-pub type Replanner<'a> = &'a (dyn Fn(&Scenario) -> Result<Plan, regroup_plan::PlanError> + Sync);
+/// How far a call to [`Flight::run_until`] or [`Flight::run_until_settled`] got.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FlightStatus {
+    /// The time asked for was reached (the first sample at or after it).
+    Reached,
+    /// Every drone settled at its target, at this time, s; the flight is over.
+    Settled(f64),
+    /// The time limit ([`SimParams::time_limit_s`]) came first; the flight is over.
+    TimeLimit,
+}
 
-/// Flies `scenario` from its first plan `plan`, and after each of the scenario's failure events
-/// ([`Scenario::events`]) removes the failed drones and replans the rest with `replan`, from where
-/// they are and as they are moving (state, integrators and energy carry over; each reference
-/// starts again at the drone's current position, on a timing for the new plan's longest move).
+/// One flying drone as it is now.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DroneSnapshot {
+    /// The drone (0-based).
+    pub drone: usize,
+    /// World position, m.
+    pub position: Point,
+    /// World velocity, m/s.
+    pub velocity: Point,
+}
+
+/// A swarm flight that the caller steps: the physics stage under a mission.
 ///
-/// An event takes effect at the first sample at or after its time (samples are
-/// `1 / sample_rate_hz` apart): the failed drones' traces end there, they are gone from the
-/// swarm (the paper's "disappear"), and the remaining drones fill the slots the fill policy
-/// asks for. The swarm is not declared settled while an event is still to come. Returns the
-/// trace and every plan flown, the first included.
-pub fn fly(
-    scenario: &Scenario,
-    plan: Plan,
-    replan: Replanner<'_>,
-    params: &SimParams,
-    controller: &Controller,
-) -> Result<(Trace, Vec<Plan>), SimError> {
-    fly_plans(scenario, plan, Some(replan), params, controller, &|_| {})
+/// Stages, in order: [`Flight::new`] puts the drones into blocks of [`LANES`] hovering at their
+/// legs' starts, each with its reference from `from` to `to` on one [`Timing`]; then any
+/// sequence of [`Flight::run_until`] (fly to a time), [`Flight::snapshot`] (every flying drone's
+/// state), [`Flight::remove`] (drones leave: their traces end) and [`Flight::retarget`] (new
+/// legs from where the drones are, on a new timing: a new [`Phase`]); then
+/// [`Flight::run_until_settled`] and [`Flight::finish`], which returns the [`Trace`].
+///
+/// Flying is done in chunks of half a second of samples, every block in parallel (one block per
+/// task: drones do not interact, so the result is the same whatever the number of threads),
+/// then the samples are looked at in order for divergence and settling. Each step is classical
+/// RK4 with the control held constant over the step. A drone keeps its state, integrators and
+/// energy across [`Flight::remove`] and [`Flight::retarget`].
+pub struct Flight {
+    params: SimParams,
+    constants: StepConstants,
+    steps_per_sample: usize,
+    max_samples: usize,
+    chunk_samples: usize,
+    runs: Vec<BlockRun>,
+    /// Traces of the drones that left.
+    finished: Vec<DroneTrace>,
+    phases: Vec<Phase>,
+    /// Drones removed since the last phase began: they are recorded in the next one.
+    removed: Vec<usize>,
+    times: Vec<f64>,
+    /// Sample intervals flown.
+    done: usize,
+    settle_time: Option<f64>,
+    over: bool,
 }
 
-/// [`fly`], calling `progress(t)` with the simulated time (s) every half second of flight, for
-/// a progress display on long runs.
-pub fn fly_with_progress(
-    scenario: &Scenario,
-    plan: Plan,
-    replan: Replanner<'_>,
-    params: &SimParams,
-    controller: &Controller,
-    progress: &dyn Fn(f64),
-) -> Result<(Trace, Vec<Plan>), SimError> {
-    fly_plans(scenario, plan, Some(replan), params, controller, progress)
+impl Flight {
+    /// A flight of the drones of `legs` (any order, each drone once), each hovering at its
+    /// leg's start, with references from `from` to `to` on `timing`; sample 0 is recorded.
+    pub fn new(
+        mut legs: Vec<Leg>,
+        timing: Timing,
+        params: &SimParams,
+        controller: &Controller,
+    ) -> Result<Flight, SimError> {
+        check(params)?;
+        check_legs(&mut legs)?;
+        let steps_per_sample = (1.0 / (params.sample_rate_hz * params.dt)).round() as usize;
+        let constants = StepConstants::new(&params.quad, controller, params.dt);
+        let mut runs = blocks_of(legs.iter().map(lane_of).collect());
+        for run in &mut runs {
+            run.block.refresh_control(&constants);
+            run.record(&constants, params);
+        }
+        Ok(Flight {
+            params: *params,
+            constants,
+            steps_per_sample,
+            max_samples: (params.time_limit_s * params.sample_rate_hz).ceil() as usize,
+            chunk_samples: ((CHUNK_SECONDS * params.sample_rate_hz).ceil() as usize).max(1),
+            runs,
+            finished: Vec::new(),
+            phases: vec![Phase {
+                start_s: 0.0,
+                failed: Vec::new(),
+                timing,
+                legs,
+            }],
+            removed: Vec::new(),
+            times: vec![0.0],
+            done: 0,
+            settle_time: None,
+            over: false,
+        })
+    }
+
+    /// The time of sample `k`, s.
+    fn sample_time(&self, k: usize) -> f64 {
+        (k * self.steps_per_sample) as f64 * self.params.dt
+    }
+
+    /// The first sample at or after `t_s` (and after the first).
+    fn sample_at_or_after(&self, t_s: f64) -> usize {
+        (t_s * self.params.sample_rate_hz - 1e-9).ceil().max(1.0) as usize
+    }
+
+    /// The time flown so far, s (the time of the latest sample).
+    pub fn time_s(&self) -> f64 {
+        self.sample_time(self.done)
+    }
+
+    /// Whether time `t_s` comes before the time limit, so that [`Flight::run_until`] can
+    /// reach it (at the first sample at or after it).
+    pub fn reaches(&self, t_s: f64) -> bool {
+        self.sample_at_or_after(t_s) < self.max_samples
+    }
+
+    /// The phase in force: its start, s, and timing.
+    fn phase(&self) -> &Phase {
+        self.phases.last().expect("a flight has its first phase")
+    }
+
+    /// Flies until the first sample at or after `t_s`, without stopping when the swarm
+    /// settles; `progress(t)` is called with the time flown after each chunk.
+    pub fn run_until(
+        &mut self,
+        t_s: f64,
+        progress: &dyn Fn(f64),
+    ) -> Result<FlightStatus, SimError> {
+        let target = self.sample_at_or_after(t_s);
+        self.fly(target.min(self.max_samples), false, progress)?;
+        Ok(if self.done >= self.max_samples {
+            self.over = true;
+            FlightStatus::TimeLimit
+        } else {
+            FlightStatus::Reached
+        })
+    }
+
+    /// Flies until every drone has settled at its target, after the reference has arrived, or
+    /// until the time limit. Either ends the flight: only [`Flight::finish`] is left.
+    pub fn run_until_settled(&mut self, progress: &dyn Fn(f64)) -> Result<FlightStatus, SimError> {
+        self.fly(self.max_samples, true, progress)?;
+        self.over = true;
+        Ok(match self.settle_time {
+            Some(t) => FlightStatus::Settled(t),
+            None => FlightStatus::TimeLimit,
+        })
+    }
+
+    /// Flies from sample `self.done` to `until` (exclusive of nothing: `done` becomes `until`),
+    /// stopping early at the first settled sample when `may_settle`.
+    fn fly(
+        &mut self,
+        until: usize,
+        may_settle: bool,
+        on_progress: &dyn Fn(f64),
+    ) -> Result<(), SimError> {
+        if self.over {
+            return Err(SimError::Over);
+        }
+        let phase = self.phase();
+        let (timing, phase_start) = (phase.timing, phase.start_s);
+        while self.done < until && self.settle_time.is_none() {
+            let chunk = Chunk {
+                first_sample: self.done,
+                samples: self.chunk_samples.min(until - self.done),
+                steps_per_sample: self.steps_per_sample,
+            };
+            let progress = |t: f64| timing.progress(t - phase_start);
+            let (constants, params) = (&self.constants, &self.params);
+            self.runs
+                .par_iter_mut()
+                .for_each(|run| run.fly(constants, params, chunk, progress));
+            // The earliest divergence, and among those at one sample the lowest drone.
+            if let Some((k, drone)) = self
+                .runs
+                .iter()
+                .filter_map(|run| run.diverged.map(|(k, lane)| (k, run.traces[lane].drone)))
+                .min()
+            {
+                self.over = true;
+                return Err(SimError::Diverged {
+                    drone: drone + 1,
+                    time_s: self.sample_time(self.done + k + 1),
+                });
+            }
+            for k in 0..chunk.samples {
+                let t = self.sample_time(self.done + k + 1);
+                self.times.push(t);
+                if may_settle
+                    && t >= phase_start + timing.duration
+                    && self.runs.iter().all(|run| run.settled_in_chunk[k])
+                {
+                    self.settle_time = Some(t);
+                    // Samples flown past the moment of settling are dropped.
+                    let keep = self.done + k + 2;
+                    for trace in self.runs.iter_mut().flat_map(|run| &mut run.traces) {
+                        trace.position.truncate(keep);
+                        trace.velocity.truncate(keep);
+                        trace.thrusts.truncate(keep);
+                        trace.power.truncate(keep);
+                        trace.energy.truncate(keep);
+                    }
+                    break;
+                }
+            }
+            self.done += chunk.samples;
+            on_progress(self.sample_time(self.done));
+        }
+        Ok(())
+    }
+
+    /// Every flying drone's position and velocity now, by ascending drone.
+    pub fn snapshot(&self) -> Vec<DroneSnapshot> {
+        let mut drones: Vec<DroneSnapshot> = self
+            .runs
+            .iter()
+            .flat_map(|run| {
+                run.traces.iter().enumerate().map(|(l, trace)| {
+                    let state = run.block.state(l);
+                    let x = State::from_fn(|s, _| state.x[s]);
+                    DroneSnapshot {
+                        drone: trace.drone,
+                        position: Point::new(x[idx::X], x[idx::Y], x[idx::Z]),
+                        velocity: world_velocity(&x),
+                    }
+                })
+            })
+            .collect();
+        drones.sort_by_key(|d| d.drone);
+        drones
+    }
+
+    /// Every flying drone with its state, by ascending drone (the blocks are taken apart).
+    fn take_lanes(&mut self) -> Vec<(DroneTrace, LaneState)> {
+        let mut flying: Vec<(DroneTrace, LaneState)> = Vec::new();
+        for run in self.runs.drain(..) {
+            for (l, trace) in run.traces.into_iter().enumerate() {
+                flying.push((trace, run.block.state(l)));
+            }
+        }
+        flying.sort_by_key(|(trace, _)| trace.drone);
+        flying
+    }
+
+    /// Drones `drones` (0-based) leave the flight now: their traces end at the current sample
+    /// and they are recorded as failed in the next phase. A drone that is not flying is an
+    /// error, and nothing is removed.
+    pub fn remove(&mut self, drones: &[usize]) -> Result<(), SimError> {
+        let flying = self.snapshot();
+        if let Some(&drone) = drones
+            .iter()
+            .find(|&&d| flying.binary_search_by_key(&d, |s| s.drone).is_err())
+        {
+            return Err(SimError::NotFlying { drone: drone + 1 });
+        }
+        let mut kept = Vec::new();
+        for (trace, state) in self.take_lanes() {
+            if drones.contains(&trace.drone) {
+                self.finished.push(trace);
+            } else {
+                kept.push((trace, state));
+            }
+        }
+        self.removed.extend(drones);
+        self.runs = blocks_of(kept);
+        Ok(())
+    }
+
+    /// From now on, every flying drone follows its leg of `legs` (one per flying drone, each
+    /// leg starting where its drone's reference is to start, normally its position now) on
+    /// `timing`, with time measured from now: a new phase. The drones keep their state,
+    /// integrators and energy; the controller stays linearised about each drone's first hover.
+    pub fn retarget(&mut self, mut legs: Vec<Leg>, timing: Timing) -> Result<(), SimError> {
+        if self.over {
+            return Err(SimError::Over);
+        }
+        check_legs(&mut legs)?;
+        let flying = self.snapshot();
+        if !legs
+            .iter()
+            .map(|l| l.drone)
+            .eq(flying.iter().map(|d| d.drone))
+        {
+            return Err(SimError::InvalidParameter {
+                parameter: "legs",
+                reason: format!(
+                    "need one leg for each of the {} flying drones, got {} legs",
+                    flying.len(),
+                    legs.len()
+                ),
+            });
+        }
+        let mut lanes = self.take_lanes();
+        for ((trace, state), leg) in lanes.iter_mut().zip(&legs) {
+            trace.slot = leg.slot;
+            trace.target = leg.to;
+            state.from = [leg.from.x, leg.from.y, leg.from.z];
+            state.to = [leg.to.x, leg.to.y, leg.to.z];
+        }
+        self.runs = blocks_of(lanes);
+        let mut failed = std::mem::take(&mut self.removed);
+        failed.sort_unstable();
+        self.phases.push(Phase {
+            start_s: self.time_s(),
+            failed,
+            timing,
+            legs,
+        });
+        Ok(())
+    }
+
+    /// The trace of the whole flight: every drone that flew, by ascending drone.
+    pub fn finish(self) -> Trace {
+        let mut drones: Vec<DroneTrace> = self
+            .runs
+            .into_iter()
+            .flat_map(|run| run.traces)
+            .chain(self.finished)
+            .collect();
+        drones.sort_by_key(|d| d.drone);
+        Trace {
+            times: self.times,
+            drones,
+            dt: self.params.dt,
+            mass: self.params.quad.mass,
+            settled: self.settle_time.is_some(),
+            settle_time_s: self.settle_time,
+            phases: self.phases,
+        }
+    }
 }
 
-/// Checks the parameters and the plan before anything is flown.
-fn check(params: &SimParams, plan: &Plan) -> Result<(), SimError> {
+/// Checks the parameters before anything is flown.
+fn check(params: &SimParams) -> Result<(), SimError> {
     let invalid = |parameter, reason: String| SimError::InvalidParameter { parameter, reason };
     if !(params.dt > 0.0 && params.dt <= 0.005) {
         return Err(invalid(
@@ -267,51 +562,63 @@ fn check(params: &SimParams, plan: &Plan) -> Result<(), SimError> {
             ));
         }
     }
-    if !plan.valid() {
-        return Err(SimError::InvalidPlan {
-            planner: plan.planner,
-            problems: plan.problems.join("; "),
-        });
-    }
-
     Ok(())
 }
 
-fn lanes_from_plan(scenario: &Scenario, plan: &Plan) -> Vec<(DroneTrace, LaneState)> {
-    let xyz = |p: &Point| [p.x, p.y, p.z];
-    plan.assignment
+/// Sorts `legs` by drone and checks that no drone has two and that every point is finite.
+fn check_legs(legs: &mut [Leg]) -> Result<(), SimError> {
+    legs.sort_by_key(|l| l.drone);
+    let invalid = |reason: String| SimError::InvalidParameter {
+        parameter: "legs",
+        reason,
+    };
+    if let Some(pair) = legs.windows(2).find(|w| w[0].drone == w[1].drone) {
+        return Err(invalid(format!(
+            "drone {} has more than one leg",
+            pair[0].drone + 1
+        )));
+    }
+    if let Some(leg) = legs
         .iter()
-        .map(|t| {
-            let start = scenario.positions()[t.drone];
-            let target = scenario.formation().slots()[t.slot];
-            let mut x = [0.0; 12];
-            x[idx::X] = start.x;
-            x[idx::Y] = start.y;
-            x[idx::Z] = start.z;
-            (
-                DroneTrace {
-                    drone: t.drone,
-                    slot: t.slot,
-                    start,
-                    target,
-                    position: Vec::new(),
-                    velocity: Vec::new(),
-                    thrusts: Vec::new(),
-                    power: Vec::new(),
-                    energy: Vec::new(),
-                },
-                LaneState {
-                    x,
-                    integral: [0.0; 3],
-                    hover: xyz(&start),
-                    from: xyz(&start),
-                    to: xyz(&target),
-                    u: [0.0; 4],
-                    energy: 0.0,
-                },
-            )
-        })
-        .collect()
+        .find(|l| !(l.from.iter().chain(l.to.iter()).all(|v| v.is_finite())))
+    {
+        return Err(invalid(format!(
+            "drone {}'s leg has a non-finite point",
+            leg.drone + 1
+        )));
+    }
+    Ok(())
+}
+
+/// A drone hovering at its leg's start, with its reference from there to the leg's end.
+fn lane_of(leg: &Leg) -> (DroneTrace, LaneState) {
+    let xyz = |p: &Point| [p.x, p.y, p.z];
+    let mut x = [0.0; 12];
+    x[idx::X] = leg.from.x;
+    x[idx::Y] = leg.from.y;
+    x[idx::Z] = leg.from.z;
+    (
+        DroneTrace {
+            drone: leg.drone,
+            slot: leg.slot,
+            start: leg.from,
+            target: leg.to,
+            position: Vec::new(),
+            velocity: Vec::new(),
+            thrusts: Vec::new(),
+            power: Vec::new(),
+            energy: Vec::new(),
+        },
+        LaneState {
+            x,
+            integral: [0.0; 3],
+            hover: xyz(&leg.from),
+            from: xyz(&leg.from),
+            to: xyz(&leg.to),
+            u: [0.0; 4],
+            energy: 0.0,
+        },
+    )
 }
 
 /// Blocks of up to [`LANES`] drones, in the order given.
@@ -329,212 +636,4 @@ fn blocks_of(drones: Vec<(DroneTrace, LaneState)>) -> Vec<BlockRun> {
         });
     }
     runs
-}
-
-fn phase_of(
-    scenario: &Scenario,
-    plan: &Plan,
-    start_s: f64,
-    failed: Vec<usize>,
-    timing: Timing,
-) -> Phase {
-    Phase {
-        start_s,
-        failed,
-        timing,
-        legs: plan
-            .assignment
-            .iter()
-            .map(|t| Leg {
-                drone: t.drone,
-                slot: t.slot,
-                from: scenario.positions()[t.drone],
-                to: scenario.formation().slots()[t.slot],
-            })
-            .collect(),
-    }
-}
-
-fn fly_plans(
-    scenario: &Scenario,
-    plan: Plan,
-    replan: Option<Replanner<'_>>,
-    params: &SimParams,
-    controller: &Controller,
-    on_progress: &dyn Fn(f64),
-) -> Result<(Trace, Vec<Plan>), SimError> {
-    if replan.is_none() && !scenario.events().is_empty() {
-        return Err(SimError::InvalidParameter {
-            parameter: "scenario",
-            reason: format!(
-                "{} has failures during the flight ([[failure.events]]); flying it needs a \
-                 planner to replan with",
-                scenario.name()
-            ),
-        });
-    }
-    check(params, &plan)?;
-    let steps_per_sample = (1.0 / (params.sample_rate_hz * params.dt)).round() as usize;
-    let quad = params.quad;
-    let dt = params.dt;
-    let sample_time = |k: usize| (k * steps_per_sample) as f64 * dt;
-    let constants = StepConstants::new(&quad, controller, dt);
-    let max_samples = (params.time_limit_s * params.sample_rate_hz).ceil() as usize;
-    let chunk_samples = ((CHUNK_SECONDS * params.sample_rate_hz).ceil() as usize).max(1);
-
-    let mut timing = Timing::new(params.reference, plan.max_distance);
-    let mut phase_start = 0.0;
-    let mut phases = vec![phase_of(
-        scenario,
-        &plan,
-        0.0,
-        scenario.failed().to_vec(),
-        timing,
-    )];
-    let mut runs = blocks_of(lanes_from_plan(scenario, &plan));
-    for run in &mut runs {
-        run.block.refresh_control(&constants);
-        run.record(&constants, params);
-    }
-    let mut plans = vec![plan];
-    let mut finished: Vec<DroneTrace> = Vec::new();
-    let mut failed_so_far: Vec<usize> = scenario.failed().to_vec();
-    // Each event at the first sample at or after its time. Events after the time limit cannot
-    // happen in this run, and must not keep it from settling.
-    let events: Vec<(usize, &regroup_core::FailureEvent)> = scenario
-        .events()
-        .iter()
-        .map(|e| {
-            (
-                (e.time_s * params.sample_rate_hz - 1e-9).ceil().max(1.0) as usize,
-                e,
-            )
-        })
-        .filter(|&(at, _)| at < max_samples)
-        .collect();
-    let mut next_event = 0;
-
-    let mut times = vec![0.0];
-    let mut settle_time = None;
-    let mut done = 0;
-    while done < max_samples && settle_time.is_none() {
-        if let Some(&(at, event)) = events.get(next_event).filter(|(at, _)| *at == done) {
-            next_event += 1;
-            let t = sample_time(at);
-            // Everyone, as they are now; the failed leave.
-            let mut flying: Vec<(DroneTrace, LaneState)> = Vec::new();
-            for run in runs.drain(..) {
-                for (l, trace) in run.traces.into_iter().enumerate() {
-                    if event.drones.binary_search(&trace.drone).is_ok() {
-                        finished.push(trace);
-                    } else {
-                        flying.push((trace, run.block.state(l)));
-                    }
-                }
-            }
-            failed_so_far.extend(&event.drones);
-            let mut positions = scenario.positions().to_vec();
-            for (trace, state) in &flying {
-                positions[trace.drone] =
-                    Point::new(state.x[idx::X], state.x[idx::Y], state.x[idx::Z]);
-            }
-            let now = scenario.mid_flight(&failed_so_far, positions);
-            let replan = replan.expect("checked above: events need a replanner");
-            let new_plan = replan(&now).map_err(|e| SimError::Replan {
-                time_s: t,
-                reason: e.to_string(),
-            })?;
-            if !new_plan.valid() {
-                return Err(SimError::InvalidPlan {
-                    planner: new_plan.planner,
-                    problems: format!(
-                        "after the failure at t = {t} s: {}",
-                        new_plan.problems.join("; ")
-                    ),
-                });
-            }
-            flying.sort_by_key(|(trace, _)| trace.drone);
-            for (trace, state) in &mut flying {
-                let slot = new_plan
-                    .slot_of(trace.drone)
-                    .expect("the valid new plan assigns every flying drone");
-                let target = scenario.formation().slots()[slot];
-                trace.slot = slot;
-                trace.target = target;
-                state.from = [state.x[idx::X], state.x[idx::Y], state.x[idx::Z]];
-                state.to = [target.x, target.y, target.z];
-            }
-            timing = Timing::new(params.reference, new_plan.max_distance);
-            phase_start = t;
-            let mut failed_now = event.drones.clone();
-            failed_now.sort_unstable();
-            phases.push(phase_of(&now, &new_plan, t, failed_now, timing));
-            plans.push(new_plan);
-            runs = blocks_of(flying);
-        }
-        let until = events
-            .get(next_event)
-            .map_or(max_samples, |(at, _)| (*at).min(max_samples));
-        let chunk = Chunk {
-            first_sample: done,
-            samples: chunk_samples.min(until - done),
-            steps_per_sample,
-        };
-        let progress = |t: f64| timing.progress(t - phase_start);
-        runs.par_iter_mut()
-            .for_each(|run| run.fly(&constants, params, chunk, progress));
-        // The earliest divergence, and among those at one sample the lowest drone.
-        if let Some((k, drone)) = runs
-            .iter()
-            .filter_map(|run| run.diverged.map(|(k, lane)| (k, run.traces[lane].drone)))
-            .min()
-        {
-            return Err(SimError::Diverged {
-                drone: drone + 1,
-                time_s: sample_time(done + k + 1),
-            });
-        }
-        let may_settle = next_event == events.len();
-        for k in 0..chunk.samples {
-            let t = sample_time(done + k + 1);
-            times.push(t);
-            if may_settle
-                && t >= phase_start + timing.duration
-                && runs.iter().all(|run| run.settled_in_chunk[k])
-            {
-                settle_time = Some(t);
-                // Samples flown past the moment of settling are dropped.
-                let keep = done + k + 2;
-                for trace in runs.iter_mut().flat_map(|run| &mut run.traces) {
-                    trace.position.truncate(keep);
-                    trace.velocity.truncate(keep);
-                    trace.thrusts.truncate(keep);
-                    trace.power.truncate(keep);
-                    trace.energy.truncate(keep);
-                }
-                break;
-            }
-        }
-        done += chunk.samples;
-        on_progress(sample_time(done));
-    }
-
-    let mut drones: Vec<DroneTrace> = runs
-        .into_iter()
-        .flat_map(|run| run.traces)
-        .chain(finished)
-        .collect();
-    drones.sort_by_key(|d| d.drone);
-    Ok((
-        Trace {
-            times,
-            drones,
-            dt,
-            mass: quad.mass,
-            settled: settle_time.is_some(),
-            settle_time_s: settle_time,
-            phases,
-        },
-        plans,
-    ))
 }

@@ -1,14 +1,20 @@
 //! Flights through the nonlinear model with the LQR-I, against closed-form and published values.
 
-use regroup_core::{Scenario, ScenarioSpec};
-use regroup_plan::{FillPolicy, Planner, PlannerKind};
-use regroup_sim::{ReferenceKind, SimParams, simulate};
+//! The simulator takes legs, not plans (it knows no planner): the flights that start from a
+//! plan are in `crates/mission/tests/flight.rs`.
 
-/// Two slots 2 sqrt 2 m apart on the diagonal; drone 1 fails, so drone 2 steps diagonally from
-/// (2, 2) to (0, 0).
-fn diagonal_step() -> Scenario {
-    let spec = ScenarioSpec::from_slots(vec![vec![0.0, 0.0], vec![2.0, 2.0]], vec![1], None);
-    Scenario::from_spec(spec, "test", "diagonal").unwrap()
+use regroup_core::Point;
+use regroup_sim::{Leg, SimParams, simulate};
+
+/// Drone 2 of two slots 2 sqrt 2 m apart on the diagonal steps from (2, 2) to slot 1 at (0, 0)
+/// (the case where drone 1 failed), at the default altitude of 10 m.
+fn diagonal_step() -> Leg {
+    Leg {
+        drone: 1,
+        slot: 0,
+        from: Point::new(2.0, 2.0, 10.0),
+        to: Point::new(0.0, 0.0, 10.0),
+    }
 }
 
 fn path_length(points: &[regroup_core::Point]) -> f64 {
@@ -18,27 +24,24 @@ fn path_length(points: &[regroup_core::Point]) -> f64 {
 #[test]
 fn hover_is_an_equilibrium_for_60_seconds() {
     let scenario = regroup_core::load("paper-s1-c1").unwrap();
-    // A plan in which nobody moves: no failure among slots 1..N is needed for that, so use a
-    // scenario with the last drone failed and min-total, which keeps everybody.
-    let slots = scenario
-        .formation()
-        .slots()
+    // Legs in which nobody moves: drones 1 to 4 of swarm 1 hover on their own slots.
+    let legs: Vec<Leg> = scenario.formation().slots()[..4]
         .iter()
-        .map(|p| vec![p.x, p.y, p.z])
+        .enumerate()
+        .map(|(k, &p)| Leg {
+            drone: k,
+            slot: k,
+            from: p,
+            to: p,
+        })
         .collect();
-    let spec = ScenarioSpec::from_slots(slots, vec![5], None);
-    let hovering = Scenario::from_spec(spec, "test", "hover").unwrap();
-    let plan = PlannerKind::MinTotal
-        .with_defaults()
-        .plan(&hovering, FillPolicy::First)
-        .unwrap();
-    assert!(plan.moves.is_empty());
     let params = SimParams {
         time_limit_s: 60.0,
         settle_distance_m: -1.0, // never settled: fly the whole minute
         ..SimParams::default()
     };
-    let trace = simulate(&hovering, &plan, &params).unwrap();
+    let trace = simulate(&legs, &params).unwrap();
+    assert_eq!(trace.drones.len(), 4);
     assert!((trace.end_time() - 60.0).abs() < 1e-9);
     for d in &trace.drones {
         let worst = d
@@ -52,13 +55,9 @@ fn hover_is_an_equilibrium_for_60_seconds() {
 
 #[test]
 fn diagonal_step_matches_the_paper_reading() {
-    let scenario = diagonal_step();
-    let plan = PlannerKind::MinTotal
-        .with_defaults()
-        .plan(&scenario, FillPolicy::First)
-        .unwrap();
-    assert!((plan.total_distance - 8.0_f64.sqrt()).abs() < 1e-12);
-    let trace = simulate(&scenario, &plan, &SimParams::default()).unwrap();
+    let leg = diagonal_step();
+    assert!(((leg.to - leg.from).norm() - 8.0_f64.sqrt()).abs() < 1e-12);
+    let trace = simulate(&[leg], &SimParams::default()).unwrap();
     let d = &trace.drones[0];
     let ke = d
         .velocity
@@ -80,38 +79,109 @@ fn diagonal_step_matches_the_paper_reading() {
     assert!(beyond < 0.01, "overshoot {beyond} m");
 }
 
-#[test]
-fn synchronized_reference_also_settles() {
-    let scenario = regroup_core::load("paper-s1-c2").unwrap();
-    let plan = PlannerKind::Capt
-        .with_defaults()
-        .plan(&scenario, FillPolicy::First)
-        .unwrap();
-    let params = SimParams {
-        reference: ReferenceKind::synchronized(),
-        ..SimParams::default()
-    };
-    let trace = simulate(&scenario, &plan, &params).unwrap();
-    assert!(trace.settled);
-    for d in &trace.drones {
-        let end = d.position.last().unwrap();
-        assert!((end - d.target).norm() <= 0.01);
-    }
+/// Drones on a 4 m grid, each displaced 1 m east of its slot (the throughput bench's swarm).
+fn displaced_grid(n: usize) -> Vec<Leg> {
+    let side = (n as f64).sqrt().ceil() as usize;
+    (0..n)
+        .map(|k| {
+            let to = Point::new(4.0 * (k % side) as f64, 4.0 * (k / side) as f64, 10.0);
+            Leg {
+                drone: k,
+                slot: k,
+                from: to + Point::new(1.0, 0.0, 0.0),
+                to,
+            }
+        })
+        .collect()
 }
 
 #[test]
 fn results_do_not_depend_on_the_thread_count() {
-    let scenario = regroup_core::load("paper-s6-c2").unwrap();
-    let plan = PlannerKind::Toa
-        .with_defaults()
-        .plan(&scenario, FillPolicy::First)
-        .unwrap();
+    let legs = displaced_grid(37);
     let run = |threads| {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .unwrap()
-            .install(|| simulate(&scenario, &plan, &SimParams::default()).unwrap())
+            .install(|| simulate(&legs, &SimParams::default()).unwrap())
     };
     assert_eq!(run(1), run(2));
+}
+
+/// A flight stepped in pieces (run to 0.37 s, to 1.2 s, then until settled) is the flight flown
+/// in one go, sample for sample: chunking and stepping do not change the physics.
+#[test]
+fn a_stepped_flight_is_the_flight_flown_at_once() {
+    use regroup_sim::{Controller, Flight, FlightStatus, Timing};
+    let legs = displaced_grid(11);
+    let params = SimParams::default();
+    let controller = Controller::design(&params.quad, &params.weights).unwrap();
+    let whole = simulate(&legs, &params).unwrap();
+    let timing = Timing::for_legs(params.reference, &legs);
+    let mut flight = Flight::new(legs, timing, &params, &controller).unwrap();
+    assert_eq!(
+        flight.run_until(0.37, &|_| {}).unwrap(),
+        FlightStatus::Reached
+    );
+    assert!((flight.time_s() - 0.37).abs() < 1e-9);
+    assert_eq!(
+        flight.run_until(1.2, &|_| {}).unwrap(),
+        FlightStatus::Reached
+    );
+    let settled = flight.run_until_settled(&|_| {}).unwrap();
+    assert_eq!(settled, FlightStatus::Settled(whole.settle_time_s.unwrap()));
+    assert_eq!(flight.finish(), whole);
+}
+
+/// Removing a drone ends its trace at that sample; retargeting the rest starts a new phase
+/// from where they are, and a drone that is not flying cannot be removed.
+#[test]
+fn remove_and_retarget_start_a_new_phase() {
+    use regroup_sim::{Controller, Flight, SimError, Timing};
+    let legs = displaced_grid(4);
+    let params = SimParams::default();
+    let controller = Controller::design(&params.quad, &params.weights).unwrap();
+    let timing = Timing::for_legs(params.reference, &legs);
+    let mut flight = Flight::new(legs.clone(), timing, &params, &controller).unwrap();
+    flight.run_until(1.0, &|_| {}).unwrap();
+    flight.remove(&[2]).unwrap();
+    assert!(matches!(
+        flight.remove(&[2]),
+        Err(SimError::NotFlying { drone: 3 })
+    ));
+    let now = flight.snapshot();
+    assert_eq!(now.iter().map(|d| d.drone).collect::<Vec<_>>(), [0, 1, 3]);
+    // Everyone left to slot 1's neighbour of its own: drone 4 to slot 3 (the failed drone's).
+    let new_legs: Vec<Leg> = now
+        .iter()
+        .map(|d| {
+            let slot = if d.drone == 3 { 2 } else { d.drone };
+            Leg {
+                drone: d.drone,
+                slot,
+                from: d.position,
+                to: legs[slot].to,
+            }
+        })
+        .collect();
+    // Too few legs is refused.
+    assert!(matches!(
+        flight.retarget(new_legs[..2].to_vec(), timing),
+        Err(SimError::InvalidParameter {
+            parameter: "legs",
+            ..
+        })
+    ));
+    flight.retarget(new_legs, timing).unwrap();
+    flight.run_until_settled(&|_| {}).unwrap();
+    let trace = flight.finish();
+    assert_eq!(trace.phases.len(), 2);
+    assert_eq!(trace.phases[1].failed, vec![2]);
+    assert!((trace.phases[1].start_s - 1.0).abs() < 1e-9);
+    let gone = &trace.drones[2];
+    assert_eq!(gone.position.len(), 101, "0 to 1 s at 100 Hz");
+    let moved = &trace.drones[3];
+    assert_eq!(moved.slot, 2);
+    assert!((moved.position.last().unwrap() - legs[2].to).norm() <= 0.01);
+    assert!(trace.settled);
 }

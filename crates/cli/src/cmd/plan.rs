@@ -4,7 +4,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use regroup_core::{Point, number};
-use regroup_plan::{ChainSearch, FillPolicy, Plan, Planner, PlannerChoice, PlannerKind, Tps};
+use regroup_plan::{ChainSearch, FillPolicy, Plan, PlannerChoice, PlannerKind, Tps};
 use serde::Serialize;
 
 use super::{print_json, print_text};
@@ -129,7 +129,12 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let scenario = regroup_core::load(name)?;
     let planner = choose(&args.planner)?;
     let started = Instant::now();
-    let (plan, change) = plan_for(&planner, &scenario, &args.planner)?;
+    // The reference does not matter for planning alone.
+    let supervisor = supervisor(planner, &args.planner, regroup_sim::ReferenceKind::Step);
+    let (plan, change) = supervisor.plan(&scenario)?;
+    if let Some(change) = &change {
+        eprintln!("regroup: --safe: {change}");
+    }
     let seconds = started.elapsed().as_secs_f64();
     if args.json {
         let mut json = PlanJson::new(&plan, scenario.name(), seconds);
@@ -142,23 +147,17 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Plans `scenario` with `planner`, and with `--safe` makes the plan pass the separation check
-/// (telling the user on stderr what was changed). Returns the plan and the change.
-pub fn plan_for(
-    planner: &PlannerChoice,
-    scenario: &regroup_core::Scenario,
+/// The mission's policy for `planner` with the fill policy and `--safe` of `args`.
+pub fn supervisor(
+    planner: PlannerChoice,
     args: &PlannerArgs,
-) -> Result<(Plan, Option<String>), regroup_plan::PlanError> {
-    let fill = args.fill.into();
-    let plan = planner.plan(scenario, fill)?;
-    if !args.safe {
-        return Ok((plan, None));
+    reference: regroup_sim::ReferenceKind,
+) -> regroup_mission::Supervisor {
+    regroup_mission::Supervisor {
+        fill: args.fill.into(),
+        safe: args.safe,
+        ..regroup_mission::Supervisor::new(planner, reference)
     }
-    let safe = regroup_plan::make_safe(scenario, fill, plan)?;
-    if let Some(change) = &safe.change {
-        eprintln!("regroup: --safe: {change}");
-    }
-    Ok((safe.plan, safe.change))
 }
 
 /// Tells the user, on stderr, that a plan failed the validity check.

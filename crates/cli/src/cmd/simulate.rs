@@ -6,10 +6,11 @@ use std::process::ExitCode;
 
 use regroup_core::number;
 use regroup_metrics::Metrics;
-use regroup_sim::{ReferenceKind, SimError, SimParams, Trace, fly_with_progress};
+use regroup_mission::SimWorld;
+use regroup_sim::{ReferenceKind, SimError, SimParams, Trace};
 use serde::Serialize;
 
-use super::plan::{PlannerArgs, SeparationJson, TargetJson, choose, plan_for, warn_if_invalid};
+use super::plan::{PlannerArgs, SeparationJson, TargetJson, choose, supervisor, warn_if_invalid};
 use super::{print_json, print_text, write_atomically};
 use crate::UsageError;
 use crate::table::Table;
@@ -150,8 +151,6 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         (None, true) => Reference::Synchronized,
         (None, false) => Reference::Step,
     };
-    let (plan, _) = plan_for(&planner, &scenario, &args.planner)?;
-    warn_if_invalid(&plan);
     let params = SimParams {
         reference: match reference {
             Reference::Step => ReferenceKind::Step,
@@ -166,14 +165,13 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     };
     let controller = regroup_sim::Controller::design(&params.quad, &params.weights)
         .map_err(|e| crate::InputOr::classify(SimError::from(e)))?;
-    // Replans after a failure during the flight go through the same planner and `--safe`.
-    let replan =
-        |now: &regroup_core::Scenario| plan_for(&planner, now, &args.planner).map(|(plan, _)| plan);
+    // The mission layer plans at t = 0 and replans after every failure during the flight,
+    // with the same planner, fill policy and `--safe`.
+    let supervisor = supervisor(planner, &args.planner, params.reference);
     // A progress bar in simulated seconds, for long flights; indicatif draws nothing when
-    // stderr is not a terminal. Its length is the first plan's reference duration plus ten
-    // seconds of settling, a guess that is stretched if the flight runs longer.
-    let expected = regroup_sim::Timing::new(params.reference, plan.max_distance).duration + 10.0;
-    let bar = indicatif::ProgressBar::new((expected * 10.0).ceil() as u64);
+    // stderr is not a terminal. Its length is a guess of 20 s that is stretched if the flight
+    // runs longer.
+    let bar = indicatif::ProgressBar::new(200);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
             "{elapsed_precise} [{bar:40}] t = {msg} s simulated",
@@ -181,7 +179,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         .expect("a valid template")
         .progress_chars("=> "),
     );
-    let flown = fly_with_progress(&scenario, plan, &replan, &params, &controller, &|t| {
+    let mut world = SimWorld::new(&scenario, &params, &controller).with_progress(|t| {
         let tenths = (t * 10.0).round() as u64;
         if tenths > bar.length().unwrap_or(0) {
             bar.set_length(tenths);
@@ -189,14 +187,23 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         bar.set_position(tenths);
         bar.set_message(format!("{t:.1}"));
     });
+    let flown = supervisor.run(&scenario, &mut world);
     bar.finish_and_clear();
-    let (trace, plans) = flown.map_err(crate::InputOr::classify)?;
-    let plan = &plans[0];
-    for (phase, replanned) in trace.phases.iter().zip(&plans).skip(1) {
+    let log = flown?;
+    let trace = world.finish()?;
+    for decision in &log.decisions {
+        if let Some(change) = &decision.repair {
+            eprintln!("regroup: --safe: {change}");
+        }
+    }
+    let plan = &log.decisions[0].plan;
+    for decision in log.decisions.iter().skip(1) {
+        let replanned = &decision.plan;
+        let failed: Vec<usize> = decision.failed.iter().map(|d| d.drone).collect();
         eprintln!(
             "regroup: t = {} s: drone(s) {} failed; replanned with {}: {} drones to slots {}",
-            phase.start_s,
-            super::number_list(&phase.failed),
+            decision.time_s,
+            super::number_list(&failed),
             replanned.planner,
             replanned.assignment.len(),
             super::number_list(
@@ -243,17 +250,16 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             reference: params.reference.name(),
             assignment: TargetJson::all(plan),
             separation: SeparationJson::of(plan),
-            replans: trace
-                .phases
+            replans: log
+                .decisions
                 .iter()
-                .zip(&plans)
                 .skip(1)
-                .map(|(phase, p)| ReplanJson {
-                    time_s: phase.start_s,
-                    failed: phase.failed.iter().map(|&d| number(d)).collect(),
-                    planner: p.planner,
-                    assignment: TargetJson::all(p),
-                    separation: SeparationJson::of(p),
+                .map(|d| ReplanJson {
+                    time_s: d.time_s,
+                    failed: d.failed.iter().map(|f| number(f.drone)).collect(),
+                    planner: d.plan.planner,
+                    assignment: TargetJson::all(&d.plan),
+                    separation: SeparationJson::of(&d.plan),
                 })
                 .collect(),
             metrics: MetricsJson::new(&metrics),

@@ -4,8 +4,24 @@
 
 use regroup_core::{Format, Scenario, ScenarioSpec, spec::FailureEventSpec};
 use regroup_metrics::evaluate;
+use regroup_mission::{MissionError, SimWorld, Supervisor};
+use regroup_plan::Plan;
 use regroup_plan::{FillPolicy, Planner, PlannerKind};
-use regroup_sim::{Controller, ReferenceKind, SimParams, fly};
+use regroup_sim::{Controller, ReferenceKind, SimParams, Trace};
+
+/// Flies `scenario` with `kind`'s planner under the supervisor: the trace and every plan flown.
+fn fly(
+    scenario: &Scenario,
+    kind: PlannerKind,
+    params: &SimParams,
+    controller: &Controller,
+) -> Result<(Trace, Vec<Plan>), MissionError> {
+    let supervisor = Supervisor::new(kind.with_defaults(), params.reference);
+    let mut world = SimWorld::new(scenario, params, controller);
+    let log = supervisor.run(scenario, &mut world)?;
+    let plans = log.decisions.into_iter().map(|d| d.plan).collect();
+    Ok((world.finish()?, plans))
+}
 
 /// The paper case `builtin` with its first survivor failing at 2 s as well.
 fn with_second_failure(builtin: &regroup_core::Builtin) -> Scenario {
@@ -35,11 +51,8 @@ fn a_second_failure_at_two_seconds_is_replanned_with_every_planner() {
                 ..SimParams::default()
             };
             let controller = Controller::design(&params.quad, &params.weights).unwrap();
-            let planner = kind.with_defaults();
-            let replan = |now: &Scenario| planner.plan(now, FillPolicy::First);
-            let first = planner.plan(&scenario, FillPolicy::First).unwrap();
             let what = format!("{} {}", builtin.name, kind.name());
-            let (trace, plans) = fly(&scenario, first, &replan, &params, &controller)
+            let (trace, plans) = fly(&scenario, kind, &params, &controller)
                 .unwrap_or_else(|e| panic!("{what}: {e}"));
 
             assert_eq!(plans.len(), 2, "{what}: one replan");
@@ -96,17 +109,21 @@ fn an_event_after_the_time_limit_does_not_keep_the_swarm_from_settling() {
     let scenario = Scenario::from_spec(spec, "test", builtin.name).unwrap();
     let params = SimParams::default(); // 120 s limit
     let controller = Controller::design(&params.quad, &params.weights).unwrap();
-    let planner = PlannerKind::Doa.with_defaults();
-    let replan = |now: &Scenario| planner.plan(now, FillPolicy::First);
-    let first = planner.plan(&scenario, FillPolicy::First).unwrap();
-    let (trace, plans) = fly(&scenario, first, &replan, &params, &controller).unwrap();
+    let (trace, plans) = fly(&scenario, PlannerKind::Doa, &params, &controller).unwrap();
     assert!(trace.settled);
     assert!(trace.end_time() < 20.0, "settled at {}", trace.end_time());
     assert_eq!(plans.len(), 1);
 
     // `simulate` has no planner to replan with, so it refuses a schedule rather than ignore it.
-    let plan = planner.plan(&scenario, FillPolicy::First).unwrap();
-    let err = regroup_sim::simulate(&scenario, &plan, &params).unwrap_err();
+    let plan = PlannerKind::Doa
+        .with_defaults()
+        .plan(&scenario, FillPolicy::First)
+        .unwrap();
+    let err = regroup_mission::simulate(&scenario, &plan, &params).unwrap_err();
+    assert!(
+        matches!(err, MissionError::EventsNeedASupervisor { .. }),
+        "{err}"
+    );
     assert!(err.to_string().contains("failure.events"), "{err}");
 }
 

@@ -1,0 +1,78 @@
+//! The mission's error type: the cause is kept (`#[source]`), so a caller can tell bad input
+//! from a failure in the same way at t = 0 and at a replan.
+
+use regroup_plan::PlanError;
+use regroup_sim::SimError;
+
+/// Why a mission stopped.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum MissionError {
+    /// The first plan, at t = 0, could not be made.
+    #[error(transparent)]
+    Plan(PlanError),
+    /// A replan after failures during the flight could not be made.
+    #[error("replanning after the failure at t = {time_s} s failed")]
+    Replan {
+        /// When, s.
+        time_s: f64,
+        /// The planner's error.
+        #[source]
+        source: PlanError,
+    },
+    /// The planner's plan is not valid, so it cannot be flown.
+    #[error(
+        "the {planner} plan is not valid and cannot be flown: {}{problems}",
+        .time_s.map(|t| format!("after the failure at t = {t} s: ")).unwrap_or_default()
+    )]
+    InvalidPlan {
+        /// The planner.
+        planner: &'static str,
+        /// When the plan was made, s: `None` for the first plan.
+        time_s: Option<f64>,
+        /// The plan's problems, joined.
+        problems: String,
+    },
+    /// The world (the simulator) failed.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// The world reported a drone the scenario does not have.
+    #[error("the world reported drone {drone}, but the scenario has {drones} drones")]
+    UnknownDrone {
+        /// The drone, 1-based.
+        drone: usize,
+        /// How many drones the scenario has.
+        drones: usize,
+    },
+    /// A scenario with failures during the flight was flown without a supervisor.
+    #[error(
+        "{scenario} has failures during the flight ([[failure.events]]); flying it needs a \
+         planner to replan with"
+    )]
+    EventsNeedASupervisor {
+        /// The scenario's name.
+        scenario: String,
+    },
+}
+
+impl MissionError {
+    /// Whether the error is about what the user asked for (a parameter, a plan that is not
+    /// valid, a planner's input error) rather than a failure inside regroup: the same answer for
+    /// the same cause at t = 0 and at a replan.
+    pub fn is_input_error(&self) -> bool {
+        match self {
+            MissionError::Plan(e) | MissionError::Replan { source: e, .. } => e.is_input_error(),
+            MissionError::InvalidPlan { .. } | MissionError::EventsNeedASupervisor { .. } => true,
+            MissionError::Sim(e) => e.is_input_error(),
+            MissionError::UnknownDrone { .. } => false,
+        }
+    }
+
+    /// The planner's error, wherever in the mission it happened.
+    pub fn plan_error(&self) -> Option<&PlanError> {
+        match self {
+            MissionError::Plan(e) | MissionError::Replan { source: e, .. } => Some(e),
+            _ => None,
+        }
+    }
+}

@@ -1,0 +1,90 @@
+//! The mission layer of regroup: the loop a real swarm runs after drones fail.
+//!
+//! observe the world -> detect failures -> replan from the current state (same planner and fill
+//! policy) -> make the plan safe where asked (`--safe`) -> give each drone its reference -> record.
+//!
+//! The loop ([`Supervisor::run`]) works over a small trait, [`World`]: what a mission needs from
+//! the world it flies in (the time, each flying drone's state, removing failed drones, new
+//! references, advancing or waiting). [`SimWorld`] is the simulated world over `regroup-sim`'s
+//! stepped [`Flight`](regroup_sim::Flight); a live bridge over MAVLink is another `World`, in
+//! which time passes on its own and failures are detected (a lost heartbeat) and reported by
+//! [`World::advance`]. The scenario's scripted `[[failure.events]]` are one more source of
+//! failures, handled by the supervisor for any world.
+//!
+//! ```
+//! use regroup_mission::{SimWorld, Supervisor};
+//! use regroup_plan::PlannerKind;
+//! use regroup_sim::{Controller, SimParams};
+//!
+//! let scenario = regroup_core::load("paper-s1-c2")?;
+//! let params = SimParams::default();
+//! let controller = Controller::design(&params.quad, &params.weights)?;
+//! let supervisor = Supervisor::new(PlannerKind::Doa.with_defaults(), params.reference);
+//! let mut world = SimWorld::new(&scenario, &params, &controller);
+//! let log = supervisor.run(&scenario, &mut world)?;
+//! let trace = world.finish()?;
+//! assert!(trace.settled);
+//! assert!((log.decisions[0].plan.total_distance - 6.3246).abs() < 1e-4); // Table 6
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+#![deny(missing_docs)]
+#![forbid(unsafe_code)]
+
+pub mod error;
+pub mod supervisor;
+pub mod world;
+
+pub use error::MissionError;
+pub use supervisor::{Decision, Detection, FailureCause, MissionEnd, MissionLog, Supervisor};
+pub use world::{Advance, SimWorld, Until, World};
+
+use regroup_core::Scenario;
+use regroup_plan::Plan;
+use regroup_sim::{Leg, SimParams, Trace};
+
+/// The legs of `plan` for `scenario`: every assigned drone from where it is to its slot.
+pub fn legs_of(scenario: &Scenario, plan: &Plan) -> Vec<Leg> {
+    plan.assignment
+        .iter()
+        .map(|t| Leg {
+            drone: t.drone,
+            slot: t.slot,
+            from: scenario.positions()[t.drone],
+            to: scenario.formation().slots()[t.slot],
+        })
+        .collect()
+}
+
+/// Flies `plan` for `scenario` (no failures during the flight: the fast path), after checking
+/// that the plan is valid and that the scenario has no `[[failure.events]]` (which need a
+/// [`Supervisor`] to replan).
+pub fn simulate(
+    scenario: &Scenario,
+    plan: &Plan,
+    params: &SimParams,
+) -> Result<Trace, MissionError> {
+    let controller = regroup_sim::Controller::design(&params.quad, &params.weights)
+        .map_err(regroup_sim::SimError::from)?;
+    simulate_with(scenario, plan, params, &controller)
+}
+
+/// [`simulate`] with a controller designed beforehand.
+pub fn simulate_with(
+    scenario: &Scenario,
+    plan: &Plan,
+    params: &SimParams,
+    controller: &regroup_sim::Controller,
+) -> Result<Trace, MissionError> {
+    if !scenario.events().is_empty() {
+        return Err(MissionError::EventsNeedASupervisor {
+            scenario: scenario.name().to_owned(),
+        });
+    }
+    supervisor::check_valid(plan, None)?;
+    Ok(regroup_sim::simulate_with(
+        &legs_of(scenario, plan),
+        params,
+        controller,
+    )?)
+}

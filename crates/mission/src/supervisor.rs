@@ -1,0 +1,259 @@
+//! The supervisor: the mission's loop, and what it records.
+
+use std::time::Instant;
+
+use regroup_core::{FailureEvent, Point, Scenario};
+use regroup_plan::{FillPolicy, Plan, PlanError, Planner, PlannerChoice};
+use regroup_sim::{ReferenceKind, Timing};
+
+use crate::error::MissionError;
+use crate::legs_of;
+use crate::world::{Advance, Until, World};
+
+/// Why a drone was declared failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum FailureCause {
+    /// A scripted failure: the scenario's `[[failure.events]]`.
+    Scripted,
+    /// No heartbeat for longer than the timeout (a live world).
+    HeartbeatTimeout,
+    /// The vehicle reported a critical, emergency or termination status (a live world).
+    Status,
+    /// No position for longer than the timeout (a live world).
+    PositionTimeout,
+}
+
+impl FailureCause {
+    /// The name used in logs.
+    pub fn name(self) -> &'static str {
+        match self {
+            FailureCause::Scripted => "scripted",
+            FailureCause::HeartbeatTimeout => "heartbeat_timeout",
+            FailureCause::Status => "status",
+            FailureCause::PositionTimeout => "position_timeout",
+        }
+    }
+}
+
+/// A drone declared failed, and why.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Detection {
+    /// The drone (0-based).
+    pub drone: usize,
+    /// Why.
+    pub cause: FailureCause,
+}
+
+/// One decision of the supervisor: the plan made at t = 0, or a replan after failures.
+#[derive(Debug, Clone)]
+pub struct Decision {
+    /// When, s since the mission began (0 for the first plan).
+    pub time_s: f64,
+    /// The drones that had just failed, by ascending drone (empty for the first plan: the
+    /// scenario's own failed drones are not flying).
+    pub failed: Vec<Detection>,
+    /// The plan flown from then on (valid, and certified when the supervisor is `safe`).
+    pub plan: Plan,
+    /// With `safe`: what was changed to get a certified plan (`None` when the planner's plan
+    /// was certified as it was, or without `safe`).
+    pub repair: Option<String>,
+    /// Wall-clock time of planning and making safe, s.
+    pub planning_time_s: f64,
+}
+
+/// How a mission ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MissionEnd {
+    /// Every drone arrived and settled, at this time, s.
+    Arrived(f64),
+    /// The world ended first (a simulation's time limit).
+    Ended,
+}
+
+/// What a mission did: every decision in order, and how it ended.
+#[derive(Debug, Clone)]
+pub struct MissionLog {
+    /// The first plan, then one per replan.
+    pub decisions: Vec<Decision>,
+    /// How it ended.
+    pub end: MissionEnd,
+    /// Scripted failures that come after the world's end, and so never happened.
+    pub unreached_events: Vec<FailureEvent>,
+}
+
+/// The mission's policy: which planner and fill policy every plan and replan uses, whether
+/// plans must be certified, and how the references move.
+#[derive(Debug, Clone)]
+pub struct Supervisor {
+    /// The planner, with its parameters.
+    pub planner: PlannerChoice,
+    /// The slots to fill. Default: [`FillPolicy::First`] (the paper's).
+    pub fill: FillPolicy,
+    /// Whether every plan must pass the separation check (`--safe`,
+    /// [`regroup_plan::make_safe`]). Default: false.
+    pub safe: bool,
+    /// How the references move between slots.
+    pub reference: ReferenceKind,
+}
+
+impl Supervisor {
+    /// `planner` filling slots 1..N, plans not made safe, references of `reference`.
+    pub fn new(planner: PlannerChoice, reference: ReferenceKind) -> Self {
+        Supervisor {
+            planner,
+            fill: FillPolicy::First,
+            safe: false,
+            reference,
+        }
+    }
+
+    /// Plans `scenario` (as it is now) and, when `safe`, makes the plan pass the separation
+    /// check. Returns the plan and what was changed.
+    pub fn plan(&self, scenario: &Scenario) -> Result<(Plan, Option<String>), PlanError> {
+        let plan = self.planner.plan(scenario, self.fill)?;
+        if !self.safe {
+            return Ok((plan, None));
+        }
+        let safe = regroup_plan::make_safe(scenario, self.fill, plan)?;
+        Ok((safe.plan, safe.change))
+    }
+
+    /// Runs the mission for `scenario` in `world`: the first plan at t = 0, then until every
+    /// drone has arrived or the world ends, a replan from the survivors' current state after
+    /// every failure (the scenario's scripted events, and whatever the world detects).
+    pub fn run<W: World>(
+        &self,
+        scenario: &Scenario,
+        world: &mut W,
+    ) -> Result<MissionLog, MissionError> {
+        let (events, unreached_events): (Vec<FailureEvent>, Vec<FailureEvent>) = scenario
+            .events()
+            .iter()
+            .cloned()
+            .partition(|e| world.reaches(e.time_s));
+        let first = self.decide(scenario, 0.0, Vec::new())?;
+        world
+            .command(legs_of(scenario, &first.plan), self.timing(&first.plan))
+            .map_err(Into::into)?;
+        let mut log = MissionLog {
+            decisions: vec![first],
+            end: MissionEnd::Ended,
+            unreached_events,
+        };
+        let mut failed_so_far: Vec<usize> = scenario.failed().to_vec();
+        let mut next_event = 0;
+        loop {
+            let until = events
+                .get(next_event)
+                .map_or(Until::Arrived, |e| Until::Time(e.time_s));
+            let detected = match world.advance(until).map_err(Into::into)? {
+                Advance::Reached => {
+                    let event = &events[next_event];
+                    next_event += 1;
+                    event
+                        .drones
+                        .iter()
+                        .map(|&drone| Detection {
+                            drone,
+                            cause: FailureCause::Scripted,
+                        })
+                        .collect()
+                }
+                Advance::Detected(detected) => detected,
+                Advance::Arrived(t) => {
+                    log.end = MissionEnd::Arrived(t);
+                    break;
+                }
+                Advance::Ended => break,
+            };
+            let decision = self.replan(scenario, world, &mut failed_so_far, detected)?;
+            log.decisions.push(decision);
+        }
+        Ok(log)
+    }
+
+    /// After `detected` failed: removes them, replans the rest from where they are, and
+    /// commands the new legs.
+    fn replan<W: World>(
+        &self,
+        scenario: &Scenario,
+        world: &mut W,
+        failed_so_far: &mut Vec<usize>,
+        mut detected: Vec<Detection>,
+    ) -> Result<Decision, MissionError> {
+        detected.sort_unstable();
+        detected.dedup_by_key(|d| d.drone);
+        let drones: Vec<usize> = detected.iter().map(|d| d.drone).collect();
+        let count = scenario.drone_count();
+        if let Some(&drone) = drones.iter().find(|&&d| d >= count) {
+            return Err(MissionError::UnknownDrone {
+                drone: drone + 1,
+                drones: count,
+            });
+        }
+        world.remove(&drones).map_err(Into::into)?;
+        failed_so_far.extend(&drones);
+        let time_s = world.now_s();
+        let mut positions: Vec<Point> = scenario.positions().to_vec();
+        for d in world.drones() {
+            let Some(p) = positions.get_mut(d.drone) else {
+                return Err(MissionError::UnknownDrone {
+                    drone: d.drone + 1,
+                    drones: count,
+                });
+            };
+            *p = d.position;
+        }
+        let now = scenario.mid_flight(failed_so_far, positions);
+        let decision = self.decide(&now, time_s, detected)?;
+        world
+            .command(legs_of(&now, &decision.plan), self.timing(&decision.plan))
+            .map_err(Into::into)?;
+        Ok(decision)
+    }
+
+    /// Plans `scenario` at `time_s`, makes the plan safe if asked, and checks that it can be
+    /// flown.
+    fn decide(
+        &self,
+        scenario: &Scenario,
+        time_s: f64,
+        failed: Vec<Detection>,
+    ) -> Result<Decision, MissionError> {
+        let started = Instant::now();
+        let first = failed.is_empty() && time_s <= 0.0;
+        let (plan, repair) = self.plan(scenario).map_err(|source| {
+            if first {
+                MissionError::Plan(source)
+            } else {
+                MissionError::Replan { time_s, source }
+            }
+        })?;
+        check_valid(&plan, (!first).then_some(time_s))?;
+        Ok(Decision {
+            time_s,
+            failed,
+            plan,
+            repair,
+            planning_time_s: started.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// The timing of the references for `plan`: one shared profile set by its longest move.
+    fn timing(&self, plan: &Plan) -> Timing {
+        Timing::new(self.reference, plan.max_distance)
+    }
+}
+
+/// An error unless `plan` passed the shared validity check (`time_s`: when a replan was made).
+pub(crate) fn check_valid(plan: &Plan, time_s: Option<f64>) -> Result<(), MissionError> {
+    if plan.valid() {
+        Ok(())
+    } else {
+        Err(MissionError::InvalidPlan {
+            planner: plan.planner,
+            time_s,
+            problems: plan.problems.join("; "),
+        })
+    }
+}
