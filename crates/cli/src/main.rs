@@ -18,7 +18,7 @@ Examples:
   regroup show paper-s5-c2          a built-in case: formation, failed and surviving drones
   regroup show my-swarm.toml --json a scenario file of your own, as JSON
   regroup plan paper-s1-c2 --planner doa   the paper's distance-optimal plan
-  regroup plan --list               the six planners";
+  regroup plan --list               every planner, one line each";
 
 const EXIT_CODES: &str = "\
 Exit codes: 0 success, 2 bad input (unreadable or invalid scenario, bad arguments),
@@ -34,7 +34,7 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Reproduce the paper: all twelve cases, six planners, flown and measured, beside the
+    /// Reproduce the paper: all twelve cases, every planner, flown and measured, beside the
     /// paper's Tables 3-7 and Figures 5-9, written as an HTML report with JSON and CSV.
     #[command(
         after_help = "Examples:\n  regroup paper\n  regroup paper --out /tmp/report --cases paper-s1-c1,paper-s1-c2\n  \
@@ -50,7 +50,7 @@ enum Command {
                       SCENARIO is a built-in name (see `regroup scenarios`) or a .toml or .json file."
     )]
     Show(cmd::show::Args),
-    /// Decide which surviving drone takes which slot, with one of six planners.
+    /// Decide which surviving drone takes which slot, with one of the planners (`regroup plan --list`).
     #[command(after_help = "Examples:\n  regroup plan paper-s1-c2 --planner doa\n  \
                       regroup plan paper-s6-c2 --planner min-max --fill best --json\n  \
                       regroup plan paper-s3-c2 --planner tps --lambda 1000\n  regroup plan --list")]

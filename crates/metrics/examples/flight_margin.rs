@@ -94,7 +94,7 @@ fn main() {
             fly(&scenario, &plan, &params, &controller)
         })
         .reduce(Tally::default, Tally::merge);
-    report("paper cases, six planners", paper);
+    report("paper cases, every planner", paper);
 
     let started = std::time::Instant::now();
     let trials = (0..count)

@@ -50,7 +50,13 @@ fn certified_plans_keep_their_distance_in_flight() {
                         .min_separation
                         .map_or(f64::INFINITY, |p| p.distance);
                     let error = max_tracking_error(&trace).map_or(0.0, |e| e.error);
-                    (seed, plan.planner, plan.separation.certified, flown, error)
+                    (
+                        seed,
+                        plan.planner.name(),
+                        plan.separation.certified,
+                        flown,
+                        error,
+                    )
                 })
             })
             .collect()

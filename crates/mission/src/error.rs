@@ -27,7 +27,7 @@ pub enum MissionError {
     )]
     InvalidPlan {
         /// The planner.
-        planner: &'static str,
+        planner: regroup_plan::PlannerKind,
         /// When the plan was made, s: `None` for the first plan.
         time_s: Option<f64>,
         /// The plan's problems, joined.

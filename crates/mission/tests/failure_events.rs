@@ -40,7 +40,7 @@ fn a_second_failure_at_two_seconds_is_replanned_with_every_planner() {
     for builtin in regroup_core::BUILTINS {
         let scenario = with_second_failure(builtin);
         let victim = scenario.events()[0].drones[0];
-        for kind in PlannerKind::ALL {
+        for &kind in PlannerKind::ALL {
             let certified_combination = kind == PlannerKind::Capt;
             let params = SimParams {
                 reference: if certified_combination {

@@ -56,21 +56,20 @@ impl CaptCertificate {
 }
 
 impl Planner for Capt {
-    fn name(&self) -> &'static str {
-        "capt"
+    fn kind(&self) -> crate::PlannerKind {
+        crate::PlannerKind::Capt
     }
 
     fn solve(&self, problem: &Problem<'_>) -> Result<Solution, PlanError> {
         let column_of = crate::sparse::assign_by_distance(problem, |d| d * d, "capt")?;
         let goals: Vec<_> = column_of.iter().map(|&c| problem.targets[c]).collect();
         Ok(Solution {
-            capt: Some(CaptCertificate::new(
+            diagnostics: crate::Diagnostics::Capt(CaptCertificate::new(
                 &problem.starts,
                 &goals,
                 problem.scenario.drone_radius(),
             )),
             column_of,
-            explored_nodes: None,
         })
     }
 }

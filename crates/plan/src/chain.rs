@@ -133,10 +133,10 @@ struct Applied {
 }
 
 impl Planner for ChainSearch {
-    fn name(&self) -> &'static str {
+    fn kind(&self) -> crate::PlannerKind {
         match self.objective {
-            Objective::Distance => "doa",
-            Objective::Time => "toa",
+            Objective::Distance => crate::PlannerKind::Doa,
+            Objective::Time => crate::PlannerKind::Toa,
         }
     }
 
@@ -315,8 +315,9 @@ impl Planner for ChainSearch {
             .collect();
         Ok(Solution {
             column_of,
-            capt: None,
-            explored_nodes: Some(explored),
+            diagnostics: crate::Diagnostics::Search {
+                explored_nodes: explored,
+            },
         })
     }
 }

@@ -52,7 +52,7 @@ pub use chain::{ChainSearch, Objective};
 pub use error::PlanError;
 pub use min_max::MinMax;
 pub use min_total::MinTotal;
-pub use plan::{Move, Plan, Solution, Target};
+pub use plan::{Diagnostics, Move, Plan, Solution, Target};
 pub use problem::{FillPolicy, Problem};
 pub use safe::{SafePlan, make_safe};
 pub use tps::Tps;
@@ -62,8 +62,13 @@ pub use tps::Tps;
 /// Implementors write [`Planner::solve`]; the shared [`Planner::plan`] does the rest, so every
 /// planner's output is measured and checked the same way.
 pub trait Planner {
+    /// Which planner this is (its name, as on the command line, is `kind().name()`).
+    fn kind(&self) -> PlannerKind;
+
     /// The planner's name, as on the command line.
-    fn name(&self) -> &'static str;
+    fn name(&self) -> &'static str {
+        self.kind().name()
+    }
 
     /// The planner's parameters and their values, to record in the plan.
     fn parameters(&self) -> Vec<(&'static str, f64)> {
@@ -91,97 +96,108 @@ pub trait Planner {
         let solution = self.solve(&problem)?;
         Ok(plan::build(
             &problem,
-            self.name(),
+            self.kind(),
             self.parameters(),
             solution,
         ))
     }
 }
 
-/// The planners regroup has, by name.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum PlannerKind {
-    /// The paper's thin-plate spline.
-    Tps,
-    /// The paper's distance-optimal search (Algorithm 1).
-    Doa,
-    /// The paper's time-optimal search (Algorithm 2).
-    Toa,
-    /// Exact minimum total distance.
-    MinTotal,
-    /// Exact lexicographic bottleneck.
-    MinMax,
-    /// Exact minimum sum of squares with CAPT's certificate.
-    Capt,
+/// The planner registry: the one table a new planner is added to. Each row gives the
+/// variant, the planner's type and default value, its command-line name, whether it is one of
+/// the paper's three, and a one-line summary; [`PlannerKind`], [`PlannerChoice`] and everything
+/// that lists planners (the CLI's `--planner` and `plan --list`, the report's panels) derive
+/// from it.
+macro_rules! planners {
+    ($($(#[$doc:meta])* $kind:ident($ty:ty) = $default:expr, $name:literal, paper: $paper:literal,
+       $summary:literal;)+) => {
+        /// The planners regroup has, by name.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+        pub enum PlannerKind {
+            $($(#[$doc])* $kind,)+
+        }
+
+        impl PlannerKind {
+            /// Every planner, in the registry's order (the paper's first).
+            pub const ALL: &'static [PlannerKind] = &[$(PlannerKind::$kind),+];
+
+            /// The name used on the command line and in output.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(PlannerKind::$kind => $name,)+
+                }
+            }
+
+            /// One line on what it does.
+            pub fn summary(self) -> &'static str {
+                match self {
+                    $(PlannerKind::$kind => $summary,)+
+                }
+            }
+
+            /// Whether it is one of the paper's three.
+            pub fn is_from_paper(self) -> bool {
+                match self {
+                    $(PlannerKind::$kind => $paper,)+
+                }
+            }
+
+            /// This planner with its default parameters.
+            pub fn with_defaults(self) -> PlannerChoice {
+                match self {
+                    $(PlannerKind::$kind => PlannerChoice::$kind($default),)+
+                }
+            }
+        }
+
+        /// A planner with its parameters, chosen at run time.
+        #[derive(Debug, Clone, PartialEq)]
+        pub enum PlannerChoice {
+            $($(#[$doc])* $kind($ty),)+
+        }
+
+        impl PlannerChoice {
+            /// Which planner this is.
+            pub fn kind(&self) -> PlannerKind {
+                match self {
+                    $(PlannerChoice::$kind(_) => PlannerKind::$kind,)+
+                }
+            }
+
+            fn inner(&self) -> &dyn Planner {
+                match self {
+                    $(PlannerChoice::$kind(p) => p,)+
+                }
+            }
+        }
+    };
+}
+
+planners! {
+    /// The paper's thin-plate spline ([`Tps`]).
+    Tps(Tps) = Tps::default(), "tps", paper: true,
+        "the paper's thin-plate-spline registration (Sec. IV.A), regularised by lambda";
+    /// The paper's distance-optimal search, Algorithm 1 ([`ChainSearch`], [`Objective::Distance`]).
+    Doa(ChainSearch) = ChainSearch::doa(), "doa", paper: true,
+        "the paper's distance-optimal chain search (Algorithm 1): least D_T, exponential";
+    /// The paper's time-optimal search, Algorithm 2 ([`ChainSearch`], [`Objective::Time`]).
+    Toa(ChainSearch) = ChainSearch::toa(), "toa", paper: true,
+        "the paper's time-optimal chain search (Algorithm 2): least D_M, exponential";
+    /// Exact minimum total distance ([`MinTotal`]).
+    MinTotal(MinTotal) = MinTotal, "min-total", paper: false,
+        "exact least total distance D_T (linear sum assignment), polynomial";
+    /// Exact lexicographic bottleneck ([`MinMax`]).
+    MinMax(MinMax) = MinMax, "min-max", paper: false,
+        "exact least longest move D_M, then least sum of squares (bottleneck), polynomial";
+    /// Exact minimum sum of squares with CAPT's certificate ([`Capt`]).
+    Capt(Capt) = Capt, "capt", paper: false,
+        "exact least sum of squared distances, with CAPT's no-collision certificate";
 }
 
 impl PlannerKind {
-    /// Every planner, the paper's first.
-    pub const ALL: [PlannerKind; 6] = [
-        PlannerKind::Tps,
-        PlannerKind::Doa,
-        PlannerKind::Toa,
-        PlannerKind::MinTotal,
-        PlannerKind::MinMax,
-        PlannerKind::Capt,
-    ];
-
-    /// The name used on the command line and in output.
-    pub fn name(self) -> &'static str {
-        match self {
-            PlannerKind::Tps => "tps",
-            PlannerKind::Doa => "doa",
-            PlannerKind::Toa => "toa",
-            PlannerKind::MinTotal => "min-total",
-            PlannerKind::MinMax => "min-max",
-            PlannerKind::Capt => "capt",
-        }
-    }
-
     /// The planner called `name`, if any.
     pub fn from_name(name: &str) -> Option<PlannerKind> {
-        PlannerKind::ALL.into_iter().find(|k| k.name() == name)
-    }
-
-    /// One line on what it does.
-    pub fn summary(self) -> &'static str {
-        match self {
-            PlannerKind::Tps => {
-                "the paper's thin-plate-spline registration (Sec. IV.A), regularised by lambda"
-            }
-            PlannerKind::Doa => {
-                "the paper's distance-optimal chain search (Algorithm 1): least D_T, exponential"
-            }
-            PlannerKind::Toa => {
-                "the paper's time-optimal chain search (Algorithm 2): least D_M, exponential"
-            }
-            PlannerKind::MinTotal => {
-                "exact least total distance D_T (linear sum assignment), polynomial"
-            }
-            PlannerKind::MinMax => {
-                "exact least longest move D_M, then least sum of squares (bottleneck), polynomial"
-            }
-            PlannerKind::Capt => {
-                "exact least sum of squared distances, with CAPT's no-collision certificate"
-            }
-        }
-    }
-
-    /// Whether it is one of the paper's three.
-    pub fn is_from_paper(self) -> bool {
-        matches!(self, PlannerKind::Tps | PlannerKind::Doa | PlannerKind::Toa)
-    }
-
-    /// This planner with its default parameters.
-    pub fn with_defaults(self) -> PlannerChoice {
-        match self {
-            PlannerKind::Tps => PlannerChoice::Tps(Tps::default()),
-            PlannerKind::Doa => PlannerChoice::Doa(ChainSearch::doa()),
-            PlannerKind::Toa => PlannerChoice::Toa(ChainSearch::toa()),
-            PlannerKind::MinTotal => PlannerChoice::MinTotal(MinTotal),
-            PlannerKind::MinMax => PlannerChoice::MinMax(MinMax),
-            PlannerKind::Capt => PlannerChoice::Capt(Capt),
-        }
+        PlannerKind::ALL.iter().copied().find(|k| k.name() == name)
     }
 }
 
@@ -191,50 +207,9 @@ impl std::fmt::Display for PlannerKind {
     }
 }
 
-/// A planner with its parameters, chosen at run time.
-#[derive(Debug, Clone, PartialEq)]
-pub enum PlannerChoice {
-    /// See [`Tps`].
-    Tps(Tps),
-    /// See [`ChainSearch`] with [`Objective::Distance`].
-    Doa(ChainSearch),
-    /// See [`ChainSearch`] with [`Objective::Time`].
-    Toa(ChainSearch),
-    /// See [`MinTotal`].
-    MinTotal(MinTotal),
-    /// See [`MinMax`].
-    MinMax(MinMax),
-    /// See [`Capt`].
-    Capt(Capt),
-}
-
-impl PlannerChoice {
-    /// Which planner this is.
-    pub fn kind(&self) -> PlannerKind {
-        match self {
-            PlannerChoice::Tps(_) => PlannerKind::Tps,
-            PlannerChoice::Doa(_) => PlannerKind::Doa,
-            PlannerChoice::Toa(_) => PlannerKind::Toa,
-            PlannerChoice::MinTotal(_) => PlannerKind::MinTotal,
-            PlannerChoice::MinMax(_) => PlannerKind::MinMax,
-            PlannerChoice::Capt(_) => PlannerKind::Capt,
-        }
-    }
-
-    fn inner(&self) -> &dyn Planner {
-        match self {
-            PlannerChoice::Tps(p) => p,
-            PlannerChoice::Doa(p) | PlannerChoice::Toa(p) => p,
-            PlannerChoice::MinTotal(p) => p,
-            PlannerChoice::MinMax(p) => p,
-            PlannerChoice::Capt(p) => p,
-        }
-    }
-}
-
 impl Planner for PlannerChoice {
-    fn name(&self) -> &'static str {
-        self.inner().name()
+    fn kind(&self) -> PlannerKind {
+        PlannerChoice::kind(self)
     }
 
     fn parameters(&self) -> Vec<(&'static str, f64)> {
@@ -247,5 +222,34 @@ impl Planner for PlannerChoice {
 
     fn solve(&self, problem: &Problem<'_>) -> Result<Solution, PlanError> {
         self.inner().solve(problem)
+    }
+}
+
+#[cfg(test)]
+mod registry_tests {
+    use super::*;
+
+    /// Every planner of the registry has its own name, found again by `from_name`, and its
+    /// defaults are that planner.
+    #[test]
+    fn names_round_trip_and_defaults_are_the_planner() {
+        let mut names: Vec<&str> = PlannerKind::ALL.iter().map(|k| k.name()).collect();
+        for &kind in PlannerKind::ALL {
+            assert_eq!(PlannerKind::from_name(kind.name()), Some(kind));
+            assert_eq!(kind.with_defaults().kind(), kind);
+            assert_eq!(kind.with_defaults().name(), kind.name());
+            assert!(!kind.summary().is_empty());
+        }
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), PlannerKind::ALL.len());
+        assert_eq!(PlannerKind::from_name("no-such-planner"), None);
+        assert_eq!(
+            PlannerKind::ALL
+                .iter()
+                .filter(|k| k.is_from_paper())
+                .count(),
+            3
+        );
     }
 }

@@ -201,8 +201,8 @@ fn bottleneck(problem: &Problem<'_>, pair_budget: usize) -> Result<Bottleneck, P
 }
 
 impl Planner for MinMax {
-    fn name(&self) -> &'static str {
-        "min-max"
+    fn kind(&self) -> crate::PlannerKind {
+        crate::PlannerKind::MinMax
     }
 
     fn solve(&self, problem: &Problem<'_>) -> Result<Solution, PlanError> {

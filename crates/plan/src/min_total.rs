@@ -11,8 +11,8 @@ use crate::problem::Problem;
 pub struct MinTotal;
 
 impl Planner for MinTotal {
-    fn name(&self) -> &'static str {
-        "min-total"
+    fn kind(&self) -> crate::PlannerKind {
+        crate::PlannerKind::MinTotal
     }
 
     fn solve(&self, problem: &Problem<'_>) -> Result<Solution, PlanError> {

@@ -4,6 +4,7 @@ use std::collections::BTreeSet;
 
 use regroup_core::{Point, number};
 
+use crate::PlannerKind;
 use crate::capt::CaptCertificate;
 use crate::certify::{FLIGHT_MARGIN, SeparationCertificate, certify};
 use crate::problem::{FillPolicy, Problem};
@@ -35,8 +36,8 @@ pub struct Move {
 /// A planner's answer: which survivor takes which slot, and what that costs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plan {
-    /// The planner's name (`doa`, `capt`, ...).
-    pub planner: &'static str,
+    /// The planner that made it (its name, `doa`, `capt`, ..., is `planner.name()`).
+    pub planner: PlannerKind,
     /// The planner's parameters, by name, with their values.
     pub parameters: Vec<(&'static str, f64)>,
     /// The fill policy planned for.
@@ -53,13 +54,27 @@ pub struct Plan {
     pub sum_squared_distance: f64,
     /// The problems the shared check found; empty for a valid plan.
     pub problems: Vec<String>,
-    /// For the capt planner: Turpin et al.'s collision-free certificate.
-    pub capt: Option<CaptCertificate>,
+    /// What the planner knows besides the assignment (CAPT's certificate, the searches'
+    /// explored nodes).
+    pub diagnostics: Diagnostics,
     /// Every plan's separation check under synchronized straight-line motion
     /// ([`mod@crate::certify`]): certified or not, and the closest pair.
     pub separation: SeparationCertificate,
-    /// For the combinatorial searches: how many search nodes they explored.
-    pub explored_nodes: Option<u64>,
+}
+
+/// Planner-specific results, one value per plan.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Diagnostics {
+    /// Nothing beyond the assignment.
+    #[default]
+    None,
+    /// The capt planner: Turpin et al.'s collision-free certificate.
+    Capt(CaptCertificate),
+    /// The combinatorial searches (doa, toa): how many search nodes they explored.
+    Search {
+        /// Search nodes explored.
+        explored_nodes: u64,
+    },
 }
 
 impl Plan {
@@ -69,14 +84,15 @@ impl Plan {
         self.problems.is_empty()
     }
 
-    /// The plan for an assignment made elsewhere (by hand, by another tool): it gets the same
-    /// totals, validity check and separation certificate as every planner's plan. `targets`
+    /// The plan for an assignment made elsewhere (by hand, by another tool), recorded as
+    /// `planner`'s (the planner whose objective it is meant for): it gets the same totals,
+    /// validity check and separation certificate as every planner's plan. `targets`
     /// gives each survivor's slot (0-based); survivors missing from it, or slots outside what
     /// `fill` allows, are reported in [`Plan::problems`].
     pub fn from_assignment(
         scenario: &regroup_core::Scenario,
         fill: FillPolicy,
-        planner: &'static str,
+        planner: PlannerKind,
         targets: &[Target],
     ) -> Plan {
         let problem = Problem::new(scenario, fill);
@@ -105,6 +121,22 @@ impl Plan {
         )
     }
 
+    /// CAPT's certificate, for a capt plan.
+    pub fn capt(&self) -> Option<&CaptCertificate> {
+        match &self.diagnostics {
+            Diagnostics::Capt(c) => Some(c),
+            _ => None,
+        }
+    }
+
+    /// How many search nodes the combinatorial search explored, for doa and toa plans.
+    pub fn explored_nodes(&self) -> Option<u64> {
+        match self.diagnostics {
+            Diagnostics::Search { explored_nodes } => Some(explored_nodes),
+            _ => None,
+        }
+    }
+
     /// The slot drone `drone` (0-based) is assigned, if it is a survivor.
     pub fn slot_of(&self, drone: usize) -> Option<usize> {
         self.assignment
@@ -120,16 +152,14 @@ impl Plan {
 pub struct Solution {
     /// `column_of[row]`, one per survivor. Need not be a permutation: the check says if not.
     pub column_of: Vec<usize>,
-    /// See [`Plan::capt`].
-    pub capt: Option<CaptCertificate>,
-    /// See [`Plan::explored_nodes`].
-    pub explored_nodes: Option<u64>,
+    /// See [`Plan::diagnostics`].
+    pub diagnostics: Diagnostics,
 }
 
 /// Builds the plan for `solution`, computing its totals and running the shared check.
 pub(crate) fn build(
     problem: &Problem<'_>,
-    planner: &'static str,
+    planner: PlannerKind,
     parameters: Vec<(&'static str, f64)>,
     solution: Solution,
 ) -> Plan {
@@ -234,8 +264,7 @@ pub(crate) fn build(
         max_distance: max,
         sum_squared_distance: squares,
         problems,
-        capt: solution.capt,
+        diagnostics: solution.diagnostics,
         separation,
-        explored_nodes: solution.explored_nodes,
     }
 }

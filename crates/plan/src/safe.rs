@@ -59,14 +59,14 @@ pub fn make_safe(scenario: &Scenario, fill: FillPolicy, plan: Plan) -> Result<Sa
             change: Some(format!(
                 "the {} plan is not certified: {why}; replaced by the capt plan, flown \
                  synchronized, which is (closest pair: {})",
-                plan.planner,
+                plan.planner.name(),
                 describe_worst(&capt.separation)
             )),
             plan: capt,
         });
     }
     Err(PlanError::NotCertified {
-        planner: plan.planner,
+        planner: plan.planner.name(),
         reason: format!(
             "{why}; the capt plan is not certified either ({}): the starts or slots are too close \
              for CAPT's guarantee (Delta / sqrt 2 > 2 r_d + margin)",
@@ -93,7 +93,7 @@ mod tests {
         let swap = Plan::from_assignment(
             &scenario,
             FillPolicy::First,
-            "hand",
+            PlannerKind::MinTotal, // by hand; recorded as min-total's, whose objective it serves
             &[
                 crate::Target { drone: 0, slot: 0 },
                 crate::Target { drone: 1, slot: 1 },
@@ -101,7 +101,7 @@ mod tests {
         );
         assert!(swap.valid() && !swap.separation.certified);
         let safe = make_safe(&scenario, FillPolicy::First, swap).unwrap();
-        assert_eq!(safe.plan.planner, "capt");
+        assert_eq!(safe.plan.planner, PlannerKind::Capt);
         assert!(safe.plan.separation.certified);
         assert!(
             safe.change

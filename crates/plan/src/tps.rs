@@ -204,8 +204,8 @@ fn soft_correspondence(
 }
 
 impl Planner for Tps {
-    fn name(&self) -> &'static str {
-        "tps"
+    fn kind(&self) -> crate::PlannerKind {
+        crate::PlannerKind::Tps
     }
 
     fn parameters(&self) -> Vec<(&'static str, f64)> {

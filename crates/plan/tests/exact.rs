@@ -219,8 +219,12 @@ proptest! {
             .filter_map(|k| k.with_defaults().plan(&scenario, FillPolicy::First).ok())
             .filter(Plan::valid)
             .collect();
-        let find = |name: &str| plans.iter().find(|p| p.planner == name).unwrap();
-        let (total, max, capt) = (find("min-total"), find("min-max"), find("capt"));
+        let find = |kind: PlannerKind| plans.iter().find(|p| p.planner == kind).unwrap();
+        let (total, max, capt) = (
+            find(PlannerKind::MinTotal),
+            find(PlannerKind::MinMax),
+            find(PlannerKind::Capt),
+        );
         for p in &plans {
             let mut slots: Vec<usize> = p.assignment.iter().map(|t| t.slot).collect();
             slots.sort_unstable();
@@ -253,7 +257,7 @@ fn capt_certificate_matches_its_definition() {
     // Swarm 1 case 1: survivors 2, 3, 4 at (-2,2), (2,2), (-4,4); targets slots 1-3.
     let scenario = regroup_core::load("paper-s1-c1").unwrap();
     let p = plan(PlannerKind::Capt, &scenario, FillPolicy::First);
-    let c = p.capt.unwrap();
+    let c = p.capt().unwrap();
     // Starts: |(-2,2)-(-4,4)| = 2.828; goals (0,0), (-2,2), (2,2): 2.828. Delta = 2 sqrt 2.
     assert!((c.delta.unwrap() - 8.0_f64.sqrt()).abs() < 1e-12);
     assert!((c.separation_bound.unwrap() - 2.0).abs() < 1e-12);

@@ -95,7 +95,7 @@ fn every_planner_on_every_paper_case() {
                     .unwrap()
             })
             .collect();
-        let by = |name: &str| plans.iter().find(|p| p.planner == name).unwrap();
+        let by = |kind: PlannerKind| plans.iter().find(|p| p.planner == kind).unwrap();
         for p in &plans {
             assert!(
                 p.valid(),
@@ -108,8 +108,10 @@ fn every_planner_on_every_paper_case() {
         }
         // The exact planners are optimal for their objective over all assignments, so they are
         // at least as good as the paper's searches, which look at chains only.
-        assert!(by("min-total").total_distance <= by("doa").total_distance + 1e-9);
-        assert!(by("min-max").max_distance <= by("toa").max_distance + 1e-9);
+        assert!(
+            by(PlannerKind::MinTotal).total_distance <= by(PlannerKind::Doa).total_distance + 1e-9
+        );
+        assert!(by(PlannerKind::MinMax).max_distance <= by(PlannerKind::Toa).max_distance + 1e-9);
         for kind in [
             PlannerKind::MinTotal,
             PlannerKind::MinMax,

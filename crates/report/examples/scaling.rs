@@ -10,9 +10,8 @@ use std::time::Instant;
 use plotters::prelude::*;
 use regroup_core::Scenario;
 use regroup_core::generate::{GenerateOptions, Shape, generate, random_pairing};
-use regroup_mission::simulate;
-use regroup_plan::{FillPolicy, Plan, Planner, PlannerKind, Target};
-use regroup_sim::SimParams;
+use regroup_plan::{FillPolicy, Planner, PlannerKind};
+use regroup_sim::{Leg, SimParams, simulate};
 
 fn median_time(mut f: impl FnMut(), repeat: usize) -> f64 {
     let mut times: Vec<f64> = (0..repeat)
@@ -89,11 +88,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     .collect(),
             );
             let scenario = Scenario::from_spec(spec, "scaling", "grid").unwrap();
-            let identity: Vec<Target> = (0..n).map(|k| Target { drone: k, slot: k }).collect();
-            let plan = Plan::from_assignment(&scenario, FillPolicy::First, "identity", &identity);
+            // Drone k back to slot k, given rather than planned: planning is not what is timed.
+            let legs: Vec<Leg> = (0..n)
+                .map(|k| Leg {
+                    drone: k,
+                    slot: k,
+                    from: scenario.positions()[k],
+                    to: scenario.formation().slots()[k],
+                })
+                .collect();
             let t = median_time(
                 || {
-                    simulate(&scenario, &plan, &params).unwrap();
+                    simulate(&legs, &params).unwrap();
                 },
                 3,
             );

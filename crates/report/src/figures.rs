@@ -4,6 +4,7 @@
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use regroup_plan::PlannerKind;
 
 use crate::study::{CaseStudy, Study};
 
@@ -131,11 +132,14 @@ fn formation_panel(
     Ok(())
 }
 
-/// Figs. 5-7 for one case: one panel per planner, 2 x 3.
+/// Figs. 5-7 for one case: one panel per planner, three to a row (as many rows as the registry
+/// needs, so a new planner gets its panel).
 pub fn formation_figure(case: &CaseStudy) -> Result<String, FigureError> {
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (1260, 860)).into_drawing_area();
+        let rows = case.methods.len().div_ceil(3).max(1);
+        let height = 20 + 420 * rows as u32;
+        let root = SVGBackend::with_string(&mut svg, (1260, height)).into_drawing_area();
         root.fill(&WHITE).map_err(fail)?;
         let root = root
             .titled(
@@ -146,11 +150,11 @@ pub fn formation_figure(case: &CaseStudy) -> Result<String, FigureError> {
                 (FONT, 22),
             )
             .map_err(fail)?;
-        for (area, method) in root.split_evenly((2, 3)).iter().zip(&case.methods) {
+        for (area, method) in root.split_evenly((rows, 3)).iter().zip(&case.methods) {
             let paths: Vec<Vec<[f64; 2]>> = method.paths.iter().map(|p| p.xy.clone()).collect();
             let title = format!(
                 "{}: D_T {:.3} m, min D_C {:.3} m",
-                method.planner.to_uppercase(),
+                method.planner.name().to_uppercase(),
                 method.total_distance,
                 method.min_separation.unwrap_or(f64::NAN)
             )
@@ -246,7 +250,8 @@ pub fn indices_figure(study: &Study) -> Result<String, FigureError> {
                     }),
                 )
                 .map_err(fail)?;
-            for (j, method) in ["tps", "doa", "toa"].iter().enumerate() {
+            let paper_planners = PlannerKind::ALL.iter().filter(|k| k.is_from_paper());
+            for (j, method) in paper_planners.enumerate() {
                 let colour = colours[j];
                 let bars: Vec<(f64, f64)> = study
                     .cases
@@ -267,7 +272,7 @@ pub fn indices_figure(study: &Study) -> Result<String, FigureError> {
                         }),
                     )
                     .map_err(fail)?
-                    .label(method.to_uppercase())
+                    .label(method.name().to_uppercase())
                     .legend(move |(x, y)| {
                         Rectangle::new([(x, y - 5), (x + 10, y + 5)], colour.filled())
                     });

@@ -1,6 +1,6 @@
 //! The paper study and its report.
 //!
-//! [`study::run`] plans every built-in case with all six planners, flies each plan through the
+//! [`study::run`] plans every built-in case with every planner, flies each plan through the
 //! nonlinear model with the LQR-I (the paper's step reference), measures it, finds TPS's lambda
 //! limit (Table 7), and sets everything beside the paper's published numbers
 //! ([`paper_data`]). [`write::write_report`] turns that into a folder: `index.html` (one

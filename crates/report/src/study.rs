@@ -1,4 +1,4 @@
-//! The paper study: every built-in case, planned by all six planners, flown with the paper's
+//! The paper study: every built-in case, planned by every planner, flown with the paper's
 //! step reference, measured, and set beside the paper's numbers.
 
 use rayon::prelude::*;
@@ -32,7 +32,7 @@ pub enum StudyError {
         /// The case.
         case: String,
         /// The planner.
-        planner: &'static str,
+        planner: PlannerKind,
         /// What the simulator (or the plan check before it) said.
         source: MissionError,
     },
@@ -74,11 +74,17 @@ pub struct PaperRow {
     pub energy: f64,
 }
 
+/// A planner as its command-line name, in JSON.
+fn planner_name<S: serde::Serializer>(kind: &PlannerKind, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(kind.name())
+}
+
 /// One planner on one case.
 #[derive(Debug, Clone, Serialize)]
 pub struct MethodStudy {
-    /// The planner's name.
-    pub planner: &'static str,
+    /// The planner (serialised by its name).
+    #[serde(serialize_with = "planner_name")]
+    pub planner: PlannerKind,
     /// One of the paper's three.
     pub from_paper: bool,
     /// Whether the plan passed the validity check.
@@ -165,7 +171,7 @@ pub struct CaseStudy {
     pub failed: Vec<usize>,
     /// 2 r_d, m.
     pub min_separation_required: f64,
-    /// The six planners, in `PlannerKind::ALL` order.
+    /// Every planner, in `PlannerKind::ALL` order.
     pub methods: Vec<MethodStudy>,
     /// Table 7.
     pub lambda_limit: LambdaLimit,
@@ -425,7 +431,7 @@ fn case_study(
             swarm,
             case,
         };
-        methods.push(method_study(kind, &plan, &trace, &metrics, &paper_case));
+        methods.push(method_study(*kind, &plan, &trace, &metrics, &paper_case));
         if kind.is_from_paper() {
             paper_metrics.push(metrics);
         }

@@ -1,6 +1,7 @@
 //! What the study shows against the paper: counts, error statistics, and the findings that
 //! differ from the paper's text.
 
+use regroup_plan::PlannerKind;
 use serde::Serialize;
 
 use crate::study::{CaseStudy, MethodStudy, Study};
@@ -102,7 +103,7 @@ pub fn summarise(study: &Study) -> Summary {
     for (case, m) in paper_methods(study) {
         let Some(paper) = m.paper else { continue };
         let exact = (m.total_distance - paper.total_distance).abs() < D_T_TOLERANCE;
-        let counter = if m.planner == "tps" {
+        let counter = if m.planner == PlannerKind::Tps {
             &mut tps
         } else {
             &mut searches
@@ -111,7 +112,7 @@ pub fn summarise(study: &Study) -> Summary {
         counter.0 += usize::from(exact);
         let label = format!("{case} {}", m.planner);
         ke.push((label.clone(), m.kinetic_energy, paper.kinetic_energy));
-        if case == "paper-s1-c1" && m.planner == "doa" {
+        if case == "paper-s1-c1" && m.planner == PlannerKind::Doa {
             calibration = Some((m.energy / paper.energy - 1.0).abs());
         } else {
             e.push((label, m.energy, paper.energy));
@@ -162,7 +163,7 @@ pub fn findings(study: &Study) -> Vec<Finding> {
         let reproduced = c
             .methods
             .iter()
-            .filter(|m| m.planner == "doa" || m.planner == "toa")
+            .filter(|m| m.planner.is_from_paper() && m.planner != PlannerKind::Tps)
             .all(|m| {
                 m.paper
                     .is_some_and(|p| (m.total_distance - p.total_distance).abs() < D_T_TOLERANCE)
@@ -189,7 +190,7 @@ pub fn findings(study: &Study) -> Vec<Finding> {
         .flat_map(|c| {
             c.methods
                 .iter()
-                .filter(|m| m.planner == "doa" || m.planner == "toa")
+                .filter(|m| m.planner.is_from_paper() && m.planner != PlannerKind::Tps)
                 .filter(|m| !m.crossing_paths.is_empty())
                 .map(move |m| {
                     let pairs: Vec<String> = m
@@ -200,7 +201,7 @@ pub fn findings(study: &Study) -> Vec<Finding> {
                     format!(
                         "{} {} (drones {})",
                         c.name,
-                        m.planner.to_uppercase(),
+                        m.planner.name().to_uppercase(),
                         pairs.join(", ")
                     )
                 })
@@ -232,7 +233,7 @@ pub fn findings(study: &Study) -> Vec<Finding> {
         for m in c
             .methods
             .iter()
-            .filter(|m| m.planner == "doa" || m.planner == "toa")
+            .filter(|m| m.planner.is_from_paper() && m.planner != PlannerKind::Tps)
         {
             if let (Some(d), Some([p, q])) = (m.min_separation, m.min_separation_pair) {
                 if closest.as_ref().is_none_or(|(best, _)| d < *best) {
@@ -241,7 +242,7 @@ pub fn findings(study: &Study) -> Vec<Finding> {
                         format!(
                             "{} {} (drones {p} and {q})",
                             c.name,
-                            m.planner.to_uppercase()
+                            m.planner.name().to_uppercase()
                         ),
                     ));
                 }
@@ -267,7 +268,7 @@ pub fn findings(study: &Study) -> Vec<Finding> {
         .cases
         .iter()
         .filter_map(|c| {
-            let m = c.methods.iter().find(|m| m.planner == "tps")?;
+            let m = c.methods.iter().find(|m| m.planner == PlannerKind::Tps)?;
             let p = m.paper?;
             ((m.total_distance - p.total_distance).abs() >= D_T_TOLERANCE).then(|| {
                 format!(

@@ -94,7 +94,7 @@ fn table6_rows(study: &Study) -> Vec<Table6Row> {
             let paper = m.paper;
             rows.push(Table6Row {
                 case: c.name.clone(),
-                method: m.planner.to_uppercase(),
+                method: m.planner.name().to_uppercase(),
                 d_t: m.total_distance,
                 paper,
                 // Rounding noise below the table's precision shows as 0, not -0.0.
@@ -199,7 +199,7 @@ fn write_tables(study: &Study, dir: &Path) -> Result<(), ReportError> {
             certificates.push(vec![
                 c.swarm.to_string(),
                 c.case.to_string(),
-                m.planner.to_owned(),
+                m.planner.name().to_owned(),
                 m.certified.to_string(),
                 m.certificate_pair
                     .map_or(String::new(), |p| p[0].to_string()),
@@ -218,7 +218,7 @@ fn write_tables(study: &Study, dir: &Path) -> Result<(), ReportError> {
             table6.push(vec![
                 c.swarm.to_string(),
                 c.case.to_string(),
-                m.planner.to_owned(),
+                m.planner.name().to_owned(),
                 number(m.total_distance, &what("D_T"))?,
                 optional(m.paper.map(|p| p.total_distance), &what("paper D_T"))?,
                 number(m.kinetic_energy, &what("KE"))?,
@@ -232,7 +232,7 @@ fn write_tables(study: &Study, dir: &Path) -> Result<(), ReportError> {
                 pairs.push(vec![
                     c.swarm.to_string(),
                     c.case.to_string(),
-                    m.planner.to_owned(),
+                    m.planner.name().to_owned(),
                     pair.p.to_string(),
                     pair.q.to_string(),
                     number(pair.ours, &what("pair D_C"))?,
@@ -411,7 +411,7 @@ pub fn write_report(study: &Study, dt_ms: f64, out: &Path) -> Result<Summary, Re
         planner_names => study
             .cases
             .first()
-            .map(|c| c.methods.iter().map(|m| m.planner).collect::<Vec<_>>())
+            .map(|c| c.methods.iter().map(|m| m.planner.name()).collect::<Vec<_>>())
             .unwrap_or_default(),
     })?;
     std::fs::write(dir.join("index.html"), html).map_err(io_error(dir))?;

@@ -73,7 +73,7 @@ pub fn run_paper(args: &Args) -> anyhow::Result<ExitCode> {
             let cell = |x: Option<f64>| x.map_or("-".to_owned(), |v| format!("{v:.4}"));
             table.row(vec![
                 c.name.clone(),
-                m.planner.to_owned(),
+                m.planner.name().to_owned(),
                 format!("{:.4}", m.total_distance),
                 cell(paper.map(|p| p.total_distance)),
                 format!("{:.4}", m.kinetic_energy),

@@ -29,22 +29,22 @@ impl From<Fill> for FillPolicy {
     }
 }
 
-fn parse_planner(name: &str) -> Result<PlannerKind, String> {
-    PlannerKind::from_name(name).ok_or_else(|| {
-        let names: Vec<&str> = PlannerKind::ALL.iter().map(|k| k.name()).collect();
-        format!(
-            "unknown planner {name:?}; the planners are {}",
-            names.join(", ")
-        )
-    })
+/// `--planner`'s values: the registry's names (so `--help` and the error for a wrong name list
+/// them all).
+fn planner_parser() -> impl clap::builder::TypedValueParser<Value = PlannerKind> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(PlannerKind::ALL.iter().map(|k| k.name())).try_map(
+        |name: String| {
+            PlannerKind::from_name(&name).ok_or_else(|| format!("unknown planner {name:?}"))
+        },
+    )
 }
 
 /// The planner options shared by `plan` and `simulate`.
 #[derive(Debug, clap::Args)]
 pub struct PlannerArgs {
-    /// The planner: tps, doa, toa, min-total, min-max or capt (`regroup plan --list` describes
-    /// them).
-    #[arg(long, short, default_value = "capt", value_parser = parse_planner)]
+    /// The planner (`regroup plan --list` describes each).
+    #[arg(long, short, default_value = "capt", value_parser = planner_parser())]
     pub planner: PlannerKind,
     /// Which slots to fill: `first` (slots 1..N, the paper) or `best` (exact planners only).
     #[arg(long, value_enum, default_value = "first")]
@@ -119,7 +119,7 @@ pub fn choose(args: &PlannerArgs) -> Result<PlannerChoice, UsageError> {
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     if args.list {
         let mut table = Table::new(&["planner", "what it does"]);
-        for kind in PlannerKind::ALL {
+        for &kind in PlannerKind::ALL {
             table.row(vec![kind.name().to_owned(), kind.summary().to_owned()]);
         }
         print_text(&table.render())?;
@@ -277,7 +277,7 @@ struct CaptJson {
 impl<'a> PlanJson<'a> {
     fn new(plan: &'a Plan, scenario: &'a str, seconds: f64) -> Self {
         PlanJson {
-            planner: plan.planner,
+            planner: plan.planner.name(),
             scenario,
             fill: plan.fill.name(),
             parameters: plan.parameters.iter().copied().collect(),
@@ -298,7 +298,7 @@ impl<'a> PlanJson<'a> {
             total_distance: plan.total_distance,
             max_distance: plan.max_distance,
             sum_squared_distance: plan.sum_squared_distance,
-            capt: plan.capt.map(|c| CaptJson {
+            capt: plan.capt().map(|c| CaptJson {
                 delta: c.delta,
                 separation_bound: c.separation_bound,
                 required: c.required,
@@ -306,7 +306,7 @@ impl<'a> PlanJson<'a> {
             }),
             separation: SeparationJson::of(plan),
             repair: None,
-            explored_nodes: plan.explored_nodes,
+            explored_nodes: plan.explored_nodes(),
             planning_time_s: seconds,
         }
     }
@@ -365,7 +365,7 @@ fn to_text(plan: &Plan, scenario: &str, seconds: f64) -> String {
         "\nD_T (total distance)  {:.4} m\nD_M (longest move)    {:.4} m\nsum of squares        {:.4} m^2\n",
         plan.total_distance, plan.max_distance, plan.sum_squared_distance
     ));
-    if let Some(c) = plan.capt {
+    if let Some(c) = plan.capt() {
         out.push_str(&match c.separation_bound {
             Some(bound) => format!(
                 "CAPT certificate      {}: with synchronized straight moves no two drones come \
@@ -388,7 +388,7 @@ fn to_text(plan: &Plan, scenario: &str, seconds: f64) -> String {
         plan.separation.required,
         plan.separation.margin
     ));
-    if let Some(n) = plan.explored_nodes {
+    if let Some(n) = plan.explored_nodes() {
         out.push_str(&format!("search nodes          {n}\n"));
     }
     out.push_str(&format!(

@@ -245,7 +245,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     }
     if args.json {
         print_json(&SimulationJson {
-            planner: plan.planner,
+            planner: plan.planner.name(),
             scenario: scenario.name(),
             reference: params.reference.name(),
             assignment: TargetJson::all(plan),
@@ -257,7 +257,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                 .map(|d| ReplanJson {
                     time_s: d.time_s,
                     failed: d.failed.iter().map(|f| number(f.drone)).collect(),
-                    planner: d.plan.planner,
+                    planner: d.plan.planner.name(),
                     assignment: TargetJson::all(&d.plan),
                     separation: SeparationJson::of(&d.plan),
                 })
@@ -267,7 +267,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     } else {
         print_text(&to_text(
             scenario.name(),
-            plan.planner,
+            plan.planner.name(),
             params.reference.name(),
             &metrics,
             scenario.min_separation(),
