@@ -4,6 +4,8 @@
 //! Exit codes: 0 success, 2 bad input (a scenario that cannot be read or is invalid, or bad
 //! arguments), 1 an internal error.
 
+#![forbid(unsafe_code)]
+
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};

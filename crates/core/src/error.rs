@@ -79,6 +79,9 @@ pub enum ScenarioError {
         /// The parser's message.
         message: String,
     },
+    /// A generated formation's options were refused.
+    #[error("generate: {0}")]
+    Generate(#[from] crate::generate::GenerateError),
     /// The file is well-formed but a value is not acceptable.
     #[error("{origin}: {key}: {reason}")]
     Invalid {

@@ -63,20 +63,39 @@ pub struct GenerateOptions {
     pub seed: u64,
 }
 
-fn invalid(key: &str, reason: String) -> ScenarioError {
-    ScenarioError::Invalid {
-        origin: "generate".to_owned(),
-        key: key.to_owned(),
-        reason,
+/// Why [`generate`] refused its options.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum GenerateError {
+    /// An option is out of range.
+    #[error("{option}: {reason}")]
+    InvalidOption {
+        /// The [`GenerateOptions`] field (`drones`, `spacing`, `fail_fraction`).
+        option: &'static str,
+        /// Why it is not acceptable.
+        reason: String,
+    },
+}
+
+impl GenerateError {
+    /// The [`GenerateOptions`] field the error is about.
+    pub fn option(&self) -> &'static str {
+        match self {
+            GenerateError::InvalidOption { option, .. } => option,
+        }
     }
 }
 
+fn invalid(option: &'static str, reason: String) -> GenerateError {
+    GenerateError::InvalidOption { option, reason }
+}
+
 /// Generates a scenario file's content; [`Scenario::from_spec`] checks it like any file.
-pub fn generate(options: &GenerateOptions) -> Result<ScenarioSpec, ScenarioError> {
+pub fn generate(options: &GenerateOptions) -> Result<ScenarioSpec, GenerateError> {
     let n = options.drones;
     let s = options.spacing;
     if n == 0 {
-        return Err(invalid("n", "must be at least 1".into()));
+        return Err(invalid("drones", "must be at least 1".into()));
     }
     if !(s.is_finite() && s > 0.0) {
         return Err(invalid(
@@ -86,7 +105,7 @@ pub fn generate(options: &GenerateOptions) -> Result<ScenarioSpec, ScenarioError
     }
     if !(0.0..1.0).contains(&options.fail_fraction) {
         return Err(invalid(
-            "fail-fraction",
+            "fail_fraction",
             format!("must be in [0, 1), not {}", options.fail_fraction),
         ));
     }
@@ -301,12 +320,18 @@ mod tests {
             ..options(Shape::Grid, 5)
         })
         .unwrap_err();
-        assert_eq!(e.key(), Some("spacing"));
+        assert!(matches!(
+            e,
+            GenerateError::InvalidOption {
+                option: "spacing",
+                ..
+            }
+        ));
         let e = generate(&GenerateOptions {
             fail_fraction: 1.0,
             ..options(Shape::Grid, 5)
         })
         .unwrap_err();
-        assert_eq!(e.key(), Some("fail-fraction"));
+        assert_eq!(e.option(), "fail_fraction");
     }
 }

@@ -10,6 +10,7 @@
 //! | D_C%, D_T%, E% | Eqs. 13-15 | [`indices`], over planners run on one scenario |
 
 #![deny(missing_docs)]
+#![forbid(unsafe_code)]
 
 use regroup_core::geometry::closest_approach;
 use regroup_plan::Plan;

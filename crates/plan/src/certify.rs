@@ -96,10 +96,10 @@ fn closest_pair(drones: &[usize], from: &[Point], to: &[Point], radius: f64) -> 
     let mut radius = radius;
     loop {
         let found = search(drones, from, to, radius);
-        if let Some(found) = found {
-            if found.distance <= radius {
-                return Some(found);
-            }
+        if let Some(found) = found
+            && found.distance <= radius
+        {
+            return Some(found);
         }
         if radius > diameter {
             // Every pair is within `radius` of each other: the search saw them all.

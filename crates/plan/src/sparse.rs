@@ -189,6 +189,18 @@ pub(crate) fn solve_graph(
     Some((column_of, u, v))
 }
 
+/// Why the sparse solver found no assignment.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SparseError {
+    /// The k-d tree of slots could not be built (kiddo's reason).
+    #[error("the k-d tree of slots could not be built: {0}")]
+    KdTree(String),
+    /// Even with every pair as a candidate, no assignment covers every row.
+    #[error("no complete assignment exists")]
+    NoCompleteAssignment,
+}
+
 /// Solves the assignment of `starts` (rows) to `targets` (columns, at least as many) with cost
 /// `cost_of(distance)`, which must grow with the distance, starting from `k` candidates per
 /// row. Optimal over all pairs, as certified by the dual prices (to `tolerance`).
@@ -198,7 +210,7 @@ pub fn solve_nearest(
     cost_of: impl Fn(f64) -> f64 + Sync,
     k: usize,
     tolerance: f64,
-) -> Result<SparseAssignment, String> {
+) -> Result<SparseAssignment, SparseError> {
     let (rows, columns) = (starts.len(), targets.len());
     assert!(rows <= columns, "more rows than columns");
     if rows == 0 {
@@ -215,7 +227,7 @@ pub fn solve_nearest(
     }
     let entries: Vec<[f64; 3]> = targets.iter().map(|p| [p.x, p.y, p.z]).collect();
     let tree = kiddo::ImmutableKdTree::<f64, 3>::new_from_slice(&entries)
-        .map_err(|e| format!("the k-d tree of slots could not be built: {e:?}"))?;
+        .map_err(|e| SparseError::KdTree(format!("{e:?}")))?;
     let cost = |r: usize, c: usize| cost_of((targets[c] - starts[r]).norm());
     let mut prices = PriceTree::new(targets);
 
@@ -247,7 +259,7 @@ pub fn solve_nearest(
         rounds += 1;
         let Some((column_of, u, v)) = solve_graph(rows, columns, &adjacency, warm.take()) else {
             if k == columns {
-                return Err("no complete assignment exists".into());
+                return Err(SparseError::NoCompleteAssignment);
             }
             // Only before the first certificate: once a round is solved, later graphs only
             // gain pairs. (Were certificate pairs dropped here, it would find them again.)
@@ -359,7 +371,13 @@ pub fn assign_by_distance(
         1e-9 * scale,
     )
     .map(|a| a.column_of)
-    .map_err(|reason| crate::PlanError::Numerical { planner, reason })
+    .map_err(|e| match e {
+        SparseError::NoCompleteAssignment => crate::PlanError::Infeasible { planner },
+        SparseError::KdTree(_) => crate::PlanError::Numerical {
+            planner,
+            reason: e.to_string(),
+        },
+    })
 }
 
 #[cfg(test)]

@@ -272,5 +272,16 @@ fn search_budget_is_enforced() {
         ..regroup_plan::ChainSearch::doa()
     };
     let error = tiny.plan(&scenario, FillPolicy::First).unwrap_err();
+    assert!(
+        matches!(
+            error,
+            regroup_plan::PlanError::SearchBudgetExceeded {
+                planner: "doa",
+                budget: 3
+            }
+        ),
+        "{error}"
+    );
+    // The message points to the exact planners.
     assert!(error.to_string().contains("min-total"), "{error}");
 }

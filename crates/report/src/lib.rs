@@ -9,6 +9,7 @@
 //! reading differs from the paper.
 
 #![deny(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod figures;
 pub mod paper_data;

@@ -193,6 +193,52 @@ pub struct Study {
     pub paper_source: String,
     /// The cases.
     pub cases: Vec<CaseStudy>,
+    /// Fig. 9's plan: TPS just above its lambda limit on swarm 1 case 2, or on the first case
+    /// that has a limit (`None` when no case has one). Not in results.json, whose cases hold
+    /// the limit itself.
+    #[serde(skip)]
+    pub stiff_tps: Option<StiffTps>,
+}
+
+/// A TPS plan just above a case's lambda limit (Fig. 9).
+#[derive(Debug, Clone)]
+pub struct StiffTps {
+    /// Index of the case in [`Study::cases`].
+    pub case: usize,
+    /// The lambda planned with: the first that failed.
+    pub lambda: f64,
+    /// (drone, slot), both 1-based, of the (invalid) plan.
+    pub assignment: Vec<[usize; 2]>,
+}
+
+/// Fig. 9's plan for `cases` (see [`Study::stiff_tps`]).
+fn stiff_tps(cases: &[CaseStudy]) -> Result<Option<StiffTps>, StudyError> {
+    let has_limit = |c: &&CaseStudy| c.lambda_limit.first_failure.is_some();
+    let Some(c) = cases
+        .iter()
+        .filter(has_limit)
+        .find(|c| c.name == "paper-s1-c2")
+        .or_else(|| cases.iter().find(has_limit))
+    else {
+        return Ok(None);
+    };
+    let lambda = c.lambda_limit.first_failure.unwrap_or(0.0);
+    let scenario = regroup_core::load(&c.name)?;
+    let plan = Tps::with_lambda(lambda)
+        .plan(&scenario, FillPolicy::First)
+        .map_err(|source| StudyError::Plan {
+            case: c.name.clone(),
+            source,
+        })?;
+    Ok(Some(StiffTps {
+        case: cases.iter().position(|x| x.name == c.name).unwrap_or(0),
+        lambda,
+        assignment: plan
+            .assignment
+            .iter()
+            .map(|t| [number(t.drone), number(t.slot)])
+            .collect(),
+    }))
 }
 
 /// Options of the study.
@@ -504,6 +550,7 @@ pub fn run(
         command: options.command.clone(),
         power_constant: options.sim.quad.power_constant,
         paper_source: tables.source.clone(),
+        stiff_tps: stiff_tps(&cases)?,
         cases,
     })
 }

@@ -235,17 +235,17 @@ pub fn findings(study: &Study) -> Vec<Finding> {
             .iter()
             .filter(|m| m.planner.is_from_paper() && m.planner != PlannerKind::Tps)
         {
-            if let (Some(d), Some([p, q])) = (m.min_separation, m.min_separation_pair) {
-                if closest.as_ref().is_none_or(|(best, _)| d < *best) {
-                    closest = Some((
-                        d,
-                        format!(
-                            "{} {} (drones {p} and {q})",
-                            c.name,
-                            m.planner.name().to_uppercase()
-                        ),
-                    ));
-                }
+            if let (Some(d), Some([p, q])) = (m.min_separation, m.min_separation_pair)
+                && closest.as_ref().is_none_or(|(best, _)| d < *best)
+            {
+                closest = Some((
+                    d,
+                    format!(
+                        "{} {} (drones {p} and {q})",
+                        c.name,
+                        m.planner.name().to_uppercase()
+                    ),
+                ));
             }
         }
     }

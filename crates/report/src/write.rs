@@ -5,11 +5,10 @@
 use std::path::{Path, PathBuf};
 
 use minijinja::{Environment, context};
-use regroup_plan::{FillPolicy, Planner, Tps};
 use serde::Serialize;
 
 use crate::figures::{FigureError, formation_figure, indices_figure, stiff_tps_figure};
-use crate::study::{PaperRow, Study};
+use crate::study::{PaperRow, StiffTps, Study};
 use crate::summary::{D_T_TOLERANCE, Finding, Summary, findings, format_lambda, summarise};
 
 /// Why the report could not be written.
@@ -341,44 +340,29 @@ pub fn write_report(study: &Study, dt_ms: f64, out: &Path) -> Result<Summary, Re
     std::fs::write(figures_dir.join("fig8-indices.svg"), &indices)
         .map_err(io_error(&figures_dir))?;
 
-    // Fig. 9: TPS just above its limit on swarm 1 case 2 (or the first case with a failure).
+    // Fig. 9: TPS just above its limit, planned by the study.
     let mut stiff = None;
-    let candidate = study
-        .cases
-        .iter()
-        .find(|c| c.name == "paper-s1-c2" && c.lambda_limit.first_failure.is_some())
-        .or_else(|| {
-            study
-                .cases
-                .iter()
-                .find(|c| c.lambda_limit.first_failure.is_some())
-        });
-    if let Some(c) = candidate {
-        let lambda = c.lambda_limit.first_failure.unwrap_or(0.0);
-        let scenario = regroup_core::find_builtin(&c.name)
-            .and_then(|b| b.load().ok())
-            .ok_or_else(|| ReportError::NotFinite(format!("scenario {}", c.name)))?;
-        if let Ok(plan) = Tps::with_lambda(lambda).plan(&scenario, FillPolicy::First) {
-            let assignment: Vec<[usize; 2]> = plan
-                .assignment
-                .iter()
-                .map(|t| [t.drone + 1, t.slot + 1])
-                .collect();
-            let why = c.lambda_limit.failure.clone().unwrap_or_default();
-            let svg = stiff_tps_figure(c, lambda, &assignment, &why)?;
-            std::fs::write(figures_dir.join("fig9-tps-above-limit.svg"), &svg)
-                .map_err(io_error(&figures_dir))?;
-            stiff = Some((
-                svg,
-                format!(
-                    "{}: TPS at lambda = {}, just above the limit {}: {why}. Planned straight \
-                     moves dashed (an invalid plan is not flown).",
-                    c.name,
-                    format_lambda(lambda),
-                    format_lambda(c.lambda_limit.limit)
-                ),
-            ));
-        }
+    if let Some(StiffTps {
+        case,
+        lambda,
+        assignment,
+    }) = &study.stiff_tps
+    {
+        let c = &study.cases[*case];
+        let why = c.lambda_limit.failure.clone().unwrap_or_default();
+        let svg = stiff_tps_figure(c, *lambda, assignment, &why)?;
+        std::fs::write(figures_dir.join("fig9-tps-above-limit.svg"), &svg)
+            .map_err(io_error(&figures_dir))?;
+        stiff = Some((
+            svg,
+            format!(
+                "{}: TPS at lambda = {}, just above the limit {}: {why}. Planned straight \
+                 moves dashed (an invalid plan is not flown).",
+                c.name,
+                format_lambda(*lambda),
+                format_lambda(c.lambda_limit.limit)
+            ),
+        ));
     }
 
     write_tables(study, dir)?;

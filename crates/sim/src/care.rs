@@ -164,10 +164,10 @@ pub fn solve_care(
     let k = &r_inv_bt * &p;
     let closed = a - b * &k;
     let c = q + k.transpose() * r * &k;
-    if let Some(polished) = solve_lyapunov(&closed, &c) {
-        if residual(a, &g, q, &polished) <= residual(a, &g, q, &p) {
-            p = polished;
-        }
+    if let Some(polished) = solve_lyapunov(&closed, &c)
+        && residual(a, &g, q, &polished) <= residual(a, &g, q, &p)
+    {
+        p = polished;
     }
 
     let k = &r_inv_bt * &p;

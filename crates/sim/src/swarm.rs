@@ -554,13 +554,13 @@ fn check(params: &SimParams) -> Result<(), SimError> {
     if !(params.time_limit_s > 0.0 && params.time_limit_s.is_finite()) {
         return Err(invalid("time_limit_s", "must be positive".into()));
     }
-    if let ReferenceKind::Synchronized { max_speed } = params.reference {
-        if !(max_speed > 0.0 && max_speed.is_finite()) {
-            return Err(invalid(
-                "max_speed",
-                format!("must be positive, not {max_speed}"),
-            ));
-        }
+    if let ReferenceKind::Synchronized { max_speed } = params.reference
+        && !(max_speed > 0.0 && max_speed.is_finite())
+    {
+        return Err(invalid(
+            "max_speed",
+            format!("must be positive, not {max_speed}"),
+        ));
     }
     Ok(())
 }

@@ -3,10 +3,11 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use regroup_core::generate::{GenerateOptions, Shape, generate};
+use regroup_core::generate::{GenerateError, GenerateOptions, Shape, generate};
 use regroup_core::{Format, Scenario};
 
 use super::write_atomically;
+use crate::UsageError;
 
 fn parse_shape(name: &str) -> Result<Shape, String> {
     Shape::from_name(name)
@@ -45,6 +46,19 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         spacing: args.spacing,
         fail_fraction: args.fail_fraction,
         seed: args.seed,
+    })
+    .map_err(|e| {
+        // The library names its option fields; the user typed flags.
+        let flag = match e.option() {
+            "drones" => "--n",
+            "spacing" => "--spacing",
+            "fail_fraction" => "--fail-fraction",
+            other => other,
+        };
+        match e {
+            GenerateError::InvalidOption { reason, .. } => UsageError(format!("{flag} {reason}")),
+            other => UsageError(other.to_string()),
+        }
     })?;
     // The same validation as any file gets, before anything is written.
     let name = spec.name.clone().unwrap_or_default();

@@ -216,13 +216,13 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         );
         warn_if_invalid(replanned);
     }
-    if let Some(h) = args.pairs_within {
-        if !(h.is_finite() && h > 0.0) {
-            return Err(UsageError(format!(
-                "--pairs-within must be a positive number of metres, not {h}"
-            ))
-            .into());
-        }
+    if let Some(h) = args.pairs_within
+        && !(h.is_finite() && h > 0.0)
+    {
+        return Err(UsageError(format!(
+            "--pairs-within must be a positive number of metres, not {h}"
+        ))
+        .into());
     }
     let pairs_within = args.pairs_within.or_else(|| {
         (plan.assignment.len() > 200).then(|| {
