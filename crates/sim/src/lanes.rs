@@ -88,6 +88,21 @@ pub struct LaneState {
     pub energy: f64,
 }
 
+/// The working arrays of one RK4 step ([`Block::rk4`]), aligned to a cache line.
+#[repr(C, align(64))]
+struct Rk4Scratch {
+    /// The current stage's derivative.
+    k: [Lane; 12],
+    /// The current stage's position errors (the integrators' derivative).
+    e: [Lane; 3],
+    /// The state at which the current stage is evaluated.
+    stage_x: [Lane; 12],
+    /// k1 + 2 k2 + 2 k3 + k4.
+    sum_x: [Lane; 12],
+    /// The same for the integrators.
+    sum_e: [Lane; 3],
+}
+
 /// Up to [`LANES`] drones. Lanes past `len` repeat lane 0 (they are integrated and ignored).
 #[derive(Debug, Clone)]
 pub struct Block {
@@ -264,16 +279,30 @@ impl Block {
     }
 
     /// One classical RK4 step of Eqs. 4-7 and the integrators, `u` held constant.
+    ///
+    /// Its working arrays live in one 64-byte-aligned [`Rk4Scratch`], which makes the compiler
+    /// align the stack frame of the step: each lane of the arrays (and each vector it spills)
+    /// then sits on one cache line. Without it, whether the frame happened to be aligned
+    /// depended on the callers' frame sizes, and the same step ran some 10 % faster or slower
+    /// from one build to the next (measured: BENCHMARKS.md, the mission-layer change).
     #[inline(always)]
     fn rk4(&mut self, c: &StepConstants, p0: f64, p_half: f64, p1: f64) {
         let dt = c.dt;
         let sixth = dt / 6.0;
-        let mut k = [ZERO; 12];
-        let mut e = [ZERO; 3];
-        let mut stage_x = self.x;
-        // Accumulated increments: k1 + 2 k2 + 2 k3 + k4, likewise for the integrators.
-        let mut sum_x = [ZERO; 12];
-        let mut sum_e = [ZERO; 3];
+        let mut scratch = Rk4Scratch {
+            k: [ZERO; 12],
+            e: [ZERO; 3],
+            stage_x: self.x,
+            sum_x: [ZERO; 12],
+            sum_e: [ZERO; 3],
+        };
+        let Rk4Scratch {
+            k,
+            e,
+            stage_x,
+            sum_x,
+            sum_e,
+        } = &mut scratch;
         for (stage, (progress, weight, next_offset)) in [
             (p0, 1.0, dt / 2.0),
             (p_half, 2.0, dt / 2.0),
@@ -283,7 +312,7 @@ impl Block {
         .into_iter()
         .enumerate()
         {
-            derivative_into(c, &stage_x, &self.u, &mut k);
+            derivative_into(c, stage_x, &self.u, k);
             for d in 0..3 {
                 for l in 0..LANES {
                     let reference = self.from[d][l] + (self.to[d][l] - self.from[d][l]) * progress;

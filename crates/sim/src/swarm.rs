@@ -358,6 +358,8 @@ impl Flight {
         }
         let phase = self.phase();
         let (timing, phase_start) = (phase.timing, phase.start_s);
+        // Copies on this stack frame, read by every thread.
+        let (constants, params) = (self.constants, self.params);
         while self.done < until && self.settle_time.is_none() {
             let chunk = Chunk {
                 first_sample: self.done,
@@ -365,10 +367,9 @@ impl Flight {
                 steps_per_sample: self.steps_per_sample,
             };
             let progress = |t: f64| timing.progress(t - phase_start);
-            let (constants, params) = (&self.constants, &self.params);
             self.runs
                 .par_iter_mut()
-                .for_each(|run| run.fly(constants, params, chunk, progress));
+                .for_each(|run| run.fly(&constants, &params, chunk, progress));
             // The earliest divergence, and among those at one sample the lowest drone.
             if let Some((k, drone)) = self
                 .runs
