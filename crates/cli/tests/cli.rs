@@ -832,3 +832,39 @@ fn safe_replaces_an_uncertified_plan_or_refuses_the_step_reference() {
     assert_eq!(step.status.code(), Some(2));
     assert!(stderr(&step).contains("--safe certifies synchronized"));
 }
+
+/// Regression (issue 13): a search budget too small for the replan after a failure during the
+/// flight exited 1, "internal error", although the same cause at t = 0 exits 2. The cause is the
+/// user's in both cases (the budget they set), so both exit 2.
+#[test]
+fn search_budget_exhaustion_exits_2_at_t0_and_at_a_replan() {
+    let (_dir, path) = write_scenario(
+        "s1c2-events.toml",
+        "[formation]\nslots = [[0, 0], [-2, 2], [2, 2], [-4, 4], [4, 4]]\n\
+         [failure]\nfailed = [2]\n\
+         [[failure.events]]\ntime = 2.0\ndrones = [1]\n",
+    );
+    let file = path.to_str().unwrap();
+    // Swarm 1 case 2's doa search needs a handful of nodes at t = 0 (budget 6 is enough) and
+    // more at the replan from mid-flight positions.
+    let at_start = regroup(&["simulate", file, "--planner", "doa", "--budget", "2"]);
+    assert_eq!(at_start.status.code(), Some(2), "{}", stderr(&at_start));
+    assert!(
+        !stderr(&at_start).contains("replanning"),
+        "{}",
+        stderr(&at_start)
+    );
+    assert!(stderr(&at_start).contains("explored more than 2 nodes"));
+
+    let planned = regroup(&["plan", file, "--planner", "doa", "--budget", "6"]);
+    assert!(planned.status.success(), "{}", stderr(&planned));
+    let at_replan = regroup(&["simulate", file, "--planner", "doa", "--budget", "6"]);
+    assert_eq!(at_replan.status.code(), Some(2), "{}", stderr(&at_replan));
+    let message = stderr(&at_replan);
+    assert!(
+        message.contains("replanning after the failure at t = 2 s failed")
+            && message.contains("explored more than 6 nodes"),
+        "{message}"
+    );
+    assert!(stdout(&at_replan).is_empty());
+}

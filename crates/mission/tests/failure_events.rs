@@ -158,3 +158,56 @@ fn events_are_validated_with_the_key_named() {
         assert!(message.contains("file.toml"), "{message}");
     }
 }
+
+/// The planner's error at a replan keeps its cause: the same `PlanError` variant as at t = 0,
+/// inside `MissionError::Replan` with the time, and the same input-error verdict.
+#[test]
+fn a_planner_error_at_a_replan_keeps_its_cause() {
+    let mut spec = ScenarioSpec::parse(
+        regroup_core::find_builtin("paper-s1-c2").unwrap().toml,
+        Format::Toml,
+        "paper-s1-c2",
+    )
+    .unwrap();
+    spec.failure.events.push(FailureEventSpec {
+        time: 2.0,
+        drones: vec![1],
+    });
+    let scenario = Scenario::from_spec(spec, "test", "s1c2").unwrap();
+    let params = SimParams::default();
+    let controller = Controller::design(&params.quad, &params.weights).unwrap();
+    let run = |budget: u64| {
+        let planner = regroup_plan::PlannerChoice::Doa(regroup_plan::ChainSearch {
+            budget,
+            ..regroup_plan::ChainSearch::doa()
+        });
+        let mut world = SimWorld::new(&scenario, &params, &controller);
+        Supervisor::new(planner, params.reference)
+            .run(&scenario, &mut world)
+            .unwrap_err()
+    };
+    let at_start = run(2);
+    assert!(
+        matches!(
+            at_start,
+            MissionError::Plan(regroup_plan::PlanError::SearchBudgetExceeded { budget: 2, .. })
+        ),
+        "{at_start}"
+    );
+    let at_replan = run(6);
+    assert!(
+        matches!(
+            &at_replan,
+            MissionError::Replan {
+                source: regroup_plan::PlanError::SearchBudgetExceeded { budget: 6, .. },
+                time_s,
+            } if (time_s - 2.0).abs() < 1e-9
+        ),
+        "{at_replan}"
+    );
+    assert!(at_start.is_input_error() && at_replan.is_input_error());
+    assert_eq!(
+        at_start.plan_error().map(std::mem::discriminant),
+        at_replan.plan_error().map(std::mem::discriminant)
+    );
+}

@@ -1,0 +1,131 @@
+//! A world that detects failures itself (as a live bridge does when heartbeats stop) drives the
+//! same loop as scripted `[[failure.events]]`: a failure detected at 2 s flies exactly like the
+//! same failure scripted at 2 s.
+
+use regroup_core::{Format, Scenario, ScenarioSpec, spec::FailureEventSpec};
+use regroup_mission::{
+    Advance, Detection, FailureCause, MissionError, SimWorld, Supervisor, Until, World,
+};
+use regroup_plan::PlannerKind;
+use regroup_sim::{Controller, DroneSnapshot, Leg, SimError, SimParams, Timing};
+
+/// The simulated world, with drone `drone` declared lost (a heartbeat timeout) at `at_s`.
+struct LosesADrone<'a> {
+    inner: SimWorld<'a>,
+    drone: usize,
+    at_s: f64,
+    reported: bool,
+}
+
+impl World for LosesADrone<'_> {
+    type Error = SimError;
+    fn now_s(&self) -> f64 {
+        self.inner.now_s()
+    }
+    fn reaches(&self, t_s: f64) -> bool {
+        self.inner.reaches(t_s)
+    }
+    fn drones(&self) -> Vec<DroneSnapshot> {
+        self.inner.drones()
+    }
+    fn remove(&mut self, drones: &[usize]) -> Result<(), SimError> {
+        self.inner.remove(drones)
+    }
+    fn command(&mut self, legs: Vec<Leg>, timing: Timing) -> Result<(), SimError> {
+        self.inner.command(legs, timing)
+    }
+    fn advance(&mut self, until: Until) -> Result<Advance, SimError> {
+        if self.reported {
+            return self.inner.advance(until);
+        }
+        match self.inner.advance(Until::Time(self.at_s))? {
+            Advance::Reached => {
+                self.reported = true;
+                Ok(Advance::Detected(vec![Detection {
+                    drone: self.drone,
+                    cause: FailureCause::HeartbeatTimeout,
+                }]))
+            }
+            other => Ok(other),
+        }
+    }
+}
+
+#[test]
+fn a_detected_failure_flies_like_the_same_failure_scripted() {
+    let builtin = regroup_core::find_builtin("paper-s2-c1").unwrap();
+    let spec = ScenarioSpec::parse(builtin.toml, Format::Toml, builtin.name).unwrap();
+    let plain = Scenario::from_spec(spec.clone(), "test", builtin.name).unwrap();
+    let victim = plain.survivors()[1];
+    let mut scripted_spec = spec;
+    scripted_spec.failure.events.push(FailureEventSpec {
+        time: 2.0,
+        drones: vec![victim as i64 + 1],
+    });
+    let scripted = Scenario::from_spec(scripted_spec, "test", builtin.name).unwrap();
+
+    let params = SimParams::default();
+    let controller = Controller::design(&params.quad, &params.weights).unwrap();
+    let supervisor = Supervisor::new(PlannerKind::MinTotal.with_defaults(), params.reference);
+
+    let mut world = SimWorld::new(&scripted, &params, &controller);
+    let scripted_log = supervisor.run(&scripted, &mut world).unwrap();
+    let scripted_trace = world.finish().unwrap();
+
+    let mut detecting = LosesADrone {
+        inner: SimWorld::new(&plain, &params, &controller),
+        drone: victim,
+        at_s: 2.0,
+        reported: false,
+    };
+    let detected_log = supervisor.run(&plain, &mut detecting).unwrap();
+    let detected_trace = detecting.inner.finish().unwrap();
+
+    assert_eq!(detected_log.decisions.len(), 2);
+    assert_eq!(
+        detected_log.decisions[1].failed,
+        vec![Detection {
+            drone: victim,
+            cause: FailureCause::HeartbeatTimeout
+        }]
+    );
+    assert_eq!(
+        scripted_log.decisions[1].failed[0].cause,
+        FailureCause::Scripted
+    );
+    for (a, b) in scripted_log.decisions.iter().zip(&detected_log.decisions) {
+        assert_eq!(a.plan.assignment, b.plan.assignment);
+        assert!((a.time_s - b.time_s).abs() < 1e-12);
+    }
+    assert_eq!(
+        scripted_trace, detected_trace,
+        "the same flight, sample for sample"
+    );
+    assert!(detected_trace.settled);
+}
+
+/// A world that reports a drone the scenario does not have gets an error, not a panic.
+#[test]
+fn a_world_reporting_an_unknown_drone_is_an_error() {
+    let scenario = regroup_core::load("paper-s1-c2").unwrap();
+    let params = SimParams::default();
+    let controller = Controller::design(&params.quad, &params.weights).unwrap();
+    let supervisor = Supervisor::new(PlannerKind::Capt.with_defaults(), params.reference);
+    let mut world = LosesADrone {
+        inner: SimWorld::new(&scenario, &params, &controller),
+        drone: 99,
+        at_s: 1.0,
+        reported: false,
+    };
+    let err = supervisor.run(&scenario, &mut world).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            MissionError::UnknownDrone {
+                drone: 100,
+                drones: 5
+            }
+        ),
+        "{err}"
+    );
+}
