@@ -155,144 +155,147 @@ pub struct Finding {
     pub text: String,
 }
 
-/// The findings the study supports. Each is computed from the study, not written in by hand,
-/// except for the Table 2 typo, whose evidence is that the corrected case reproduces Table 6.
-pub fn findings(study: &Study) -> Vec<Finding> {
-    let mut out = Vec::new();
-    if let Some(c) = study.cases.iter().find(|c| c.name == "paper-s5-c2") {
-        let reproduced = c
-            .methods
-            .iter()
-            .filter(|m| m.planner.is_from_paper() && m.planner != PlannerKind::Tps)
-            .all(|m| {
-                m.paper
-                    .is_some_and(|p| (m.total_distance - p.total_distance).abs() < D_T_TOLERANCE)
-            });
-        out.push(Finding {
-            title: "Table 2 has a typo in swarm 5, failure case 2".into(),
-            text: format!(
-                "Table 2 lists drones {{1, 2, 3, 7, 8, 9}} as failed, but Table 4(e) lists pairs with \
-                 drone 9 (4-9, 5-9, 6-9), which needs it to survive. With {{1, 2, 3, 7, 8}} failed, \
-                 DOA and TOA give Table 6's D_T for this case {}.",
-                if reproduced {
-                    "exactly"
-                } else {
-                    "only approximately (see Table 6 below)"
-                }
-            ),
-        });
-    }
+/// The finding templates: the first line is the title, the rest the text (its whitespace folded
+/// to single spaces, so the prose can be wrapped freely). The functions below compute what each
+/// finding says; the templates say it.
+const FINDING_TEMPLATES: [(&str, &str); 7] = [
+    ("typo", include_str!("../templates/findings/typo.txt")),
+    (
+        "crossings",
+        include_str!("../templates/findings/crossings.txt"),
+    ),
+    (
+        "line_of_sight",
+        include_str!("../templates/findings/line_of_sight.txt"),
+    ),
+    (
+        "tps_differs",
+        include_str!("../templates/findings/tps_differs.txt"),
+    ),
+    ("table7", include_str!("../templates/findings/table7.txt")),
+    ("eq13", include_str!("../templates/findings/eq13.txt")),
+    (
+        "energy_constant",
+        include_str!("../templates/findings/energy_constant.txt"),
+    ),
+];
 
-    // The claim that crossing paths are never distance- or time-optimal.
-    let crossings: Vec<String> = study
+/// One finding before it is put into words: which template, and what it is to say.
+struct FindingData {
+    template: &'static str,
+    context: minijinja::Value,
+}
+
+fn finding(template: &'static str, context: minijinja::Value) -> Option<FindingData> {
+    Some(FindingData { template, context })
+}
+
+/// The DOA and TOA rows of a case: the paper's two searches.
+fn searches(c: &CaseStudy) -> impl Iterator<Item = &MethodStudy> {
+    c.methods
+        .iter()
+        .filter(|m| m.planner.is_from_paper() && m.planner != PlannerKind::Tps)
+}
+
+/// Table 2's typo in swarm 5 case 2, and whether the corrected case reproduces Table 6.
+fn typo(study: &Study) -> Option<FindingData> {
+    let c = study.cases.iter().find(|c| c.name == "paper-s5-c2")?;
+    let reproduced = searches(c).all(|m| {
+        m.paper
+            .is_some_and(|p| (m.total_distance - p.total_distance).abs() < D_T_TOLERANCE)
+    });
+    finding("typo", minijinja::context! { reproduced })
+}
+
+/// Section IV.B's claim that crossing paths are never distance- or time-optimal, against the
+/// DOA and TOA plans that do cross.
+fn crossings(study: &Study) -> Option<FindingData> {
+    let crossings: Vec<minijinja::Value> = study
         .cases
         .iter()
         .flat_map(|c| {
-            c.methods
-                .iter()
-                .filter(|m| m.planner.is_from_paper() && m.planner != PlannerKind::Tps)
+            searches(c)
                 .filter(|m| !m.crossing_paths.is_empty())
                 .map(move |m| {
-                    let pairs: Vec<String> = m
-                        .crossing_paths
-                        .iter()
-                        .map(|[p, q]| format!("{p} and {q}"))
-                        .collect();
-                    format!(
-                        "{} {} (drones {})",
-                        c.name,
-                        m.planner.name().to_uppercase(),
-                        pairs.join(", ")
-                    )
+                    minijinja::context! {
+                        case => &c.name,
+                        planner => m.planner.name().to_uppercase(),
+                        pairs => &m.crossing_paths,
+                    }
                 })
         })
         .collect();
-    out.push(Finding {
-        title: "Crossing paths can be time- or distance-optimal".into(),
-        text: if crossings.is_empty() {
-            "Section IV.B argues that two moves with crossing paths are never distance- or \
-             time-optimal. No DOA or TOA plan in these cases has crossing straight paths, so the \
-             claim is not contradicted here."
-                .into()
-        } else {
-            format!(
-                "Section IV.B argues that two moves with crossing paths are never distance- or \
-                 time-optimal, so optimal moves cannot collide. The paper's own chain searches \
-                 choose crossing straight paths in: {}. The argument holds for an unrestricted \
-                 assignment minimising D_T (uncrossing two paths shortens their sum), but DOA \
-                 and TOA only choose among chains of higher-to-lower moves with line of sight, \
-                 and TOA's D_M objective does not penalise crossings at all.",
-                crossings.join("; ")
-            )
-        },
-    });
+    finding("crossings", minijinja::context! { crossings })
+}
 
-    // Near misses of the paper's searches with hovering drones.
-    let mut closest: Option<(f64, String)> = None;
+/// The closest approach of any DOA or TOA flight.
+fn line_of_sight(study: &Study) -> Option<FindingData> {
+    let mut closest: Option<(f64, &str, &MethodStudy, [usize; 2])> = None;
     for c in &study.cases {
-        for m in c
-            .methods
-            .iter()
-            .filter(|m| m.planner.is_from_paper() && m.planner != PlannerKind::Tps)
-        {
-            if let (Some(d), Some([p, q])) = (m.min_separation, m.min_separation_pair)
-                && closest.as_ref().is_none_or(|(best, _)| d < *best)
+        for m in searches(c) {
+            if let (Some(d), Some(pair)) = (m.min_separation, m.min_separation_pair)
+                && closest.as_ref().is_none_or(|(best, ..)| d < *best)
             {
-                closest = Some((
-                    d,
-                    format!(
-                        "{} {} (drones {p} and {q})",
-                        c.name,
-                        m.planner.name().to_uppercase()
-                    ),
-                ));
+                closest = Some((d, &c.name, m, pair));
             }
         }
     }
-    if let Some((d, at)) = closest {
-        out.push(Finding {
-            title: "Line of sight is not a safety margin".into(),
-            text: format!(
-                "Algorithms 1 and 2 avoid collisions only through line of sight. The closest \
-                 approach of any DOA or TOA flight is {d:.4} m, in {at}: safe for drones of radius \
-                 up to {:.3} m, but a move that passes that close to a hovering drone is allowed \
-                 by the rule however large the drones are. The exact planners report a separation \
-                 certificate instead (capt).",
-                d / 2.0
-            ),
-        });
-    }
+    let (d, case, m, [p, q]) = closest?;
+    finding(
+        "line_of_sight",
+        minijinja::context! {
+            distance => format!("{d:.4}"),
+            case,
+            planner => m.planner.name().to_uppercase(),
+            p,
+            q,
+            radius => format!("{:.3}", d / 2.0),
+        },
+    )
+}
 
-    // TPS plans that differ from the paper's.
-    let tps_differs: Vec<String> = study
+/// The cases where our TPS plan's D_T differs from Table 6's.
+fn tps_differs(study: &Study) -> Option<FindingData> {
+    let cases: Vec<minijinja::Value> = study
         .cases
         .iter()
         .filter_map(|c| {
             let m = c.methods.iter().find(|m| m.planner == PlannerKind::Tps)?;
             let p = m.paper?;
             ((m.total_distance - p.total_distance).abs() >= D_T_TOLERANCE).then(|| {
-                format!(
-                    "{} (ours {:.4} m, the paper's {:.4} m)",
-                    c.name, m.total_distance, p.total_distance
-                )
+                minijinja::context! {
+                    case => &c.name,
+                    ours => format!("{:.4}", m.total_distance),
+                    paper => format!("{:.4}", p.total_distance),
+                }
             })
         })
         .collect();
-    if !tps_differs.is_empty() {
-        out.push(Finding {
-            title: "TPS is under-specified".into(),
-            text: format!(
-                "The paper gives Eq. 1 but not how correspondences are found or how a drone's slot \
-                 is read off the spline. regroup's TPS-RPM reading reproduces the paper's TPS D_T in \
-                 the other cases but differs in: {}. These differences, and the KE and E that follow \
-                 from them, are a different TPS plan, not a different simulation.",
-                tps_differs.join("; ")
-            ),
-        });
+    if cases.is_empty() {
+        return None;
     }
+    finding("tps_differs", minijinja::context! { cases })
+}
 
-    // Table 7.
-    let limits: Vec<String> = study
+/// Three survivors not on one line determine a planar affine map exactly: the spline's bending
+/// part is zero, so lambda (which weighs only the bending energy in Eq. 1) cannot change the
+/// fit. (The drones start at their slots.)
+fn affine_exact(c: &CaseStudy) -> bool {
+    let survivors: Vec<[f64; 2]> = (1..=c.drones)
+        .filter(|d| !c.failed.contains(d))
+        .filter_map(|d| c.slots.get(d - 1).copied())
+        .collect();
+    let [a, b, p] = survivors[..] else {
+        return false;
+    };
+    let twice_area = (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+    twice_area.abs() > 1e-9
+}
+
+/// Table 7: our lambda limits beside the paper's, how many agree within a factor of 2, and the
+/// three-survivor cases where Eq. 1's lambda cannot act.
+fn table7(study: &Study) -> Option<FindingData> {
+    let limits: Vec<minijinja::Value> = study
         .cases
         .iter()
         .filter_map(|c| {
@@ -301,7 +304,7 @@ pub fn findings(study: &Study) -> Vec<Finding> {
                 Some(_) => format_lambda(c.lambda_limit.limit),
                 None => format!("none up to {:.0e}", c.lambda_limit.limit),
             };
-            Some(format!("{} ours {ours}, the paper's {paper}", c.name))
+            Some(minijinja::context! { case => &c.name, ours, paper => format!("{paper}") })
         })
         .collect();
     let near = study
@@ -314,84 +317,121 @@ pub fn findings(study: &Study) -> Vec<Finding> {
                 })
         })
         .count();
-    // Three survivors not on one line determine a planar affine map exactly: the spline's
-    // bending part is zero, so lambda (which weighs only the bending energy in Eq. 1) cannot
-    // change the fit. (The drones start at their slots.)
-    let affine_exact = |c: &CaseStudy| {
-        let survivors: Vec<[f64; 2]> = (1..=c.drones)
-            .filter(|d| !c.failed.contains(d))
-            .filter_map(|d| c.slots.get(d - 1).copied())
-            .collect();
-        let [a, b, p] = survivors[..] else {
-            return false;
-        };
-        let twice_area = (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
-        twice_area.abs() > 1e-9
-    };
-    let three: Vec<String> = study
+    let three: Vec<minijinja::Value> = study
         .cases
         .iter()
         .filter(|c| affine_exact(c))
         .filter_map(|c| {
-            Some(format!(
-                "{}, the paper's limit {}",
-                c.name, c.lambda_limit.paper?
-            ))
+            let paper = c.lambda_limit.paper?;
+            Some(minijinja::context! { case => &c.name, paper => format!("{paper}") })
         })
         .collect();
-    let three = if three.is_empty() {
-        String::new()
-    } else {
-        format!(
-            " Where three survivors not on one line remain ({}), an affine map takes them \
-             exactly onto their slots, so a spline fitted to a fixed correspondence has no \
-             bending and Eq. 1's lambda has no effect at any value (in every fit of an annealing \
-             too: each fits three points): a finite limit there means the paper's lambda acts on \
-             something else, on the affine part (as in Chui and Rangarajan's TPS-RPM, whose \
-             second regulariser pulls the affine map towards the identity) or on a spline with \
-             more control points than the survivors.",
-            three.join(", ")
-        )
-    };
-    out.push(Finding {
-        title: format!(
-            "Table 7 is not reproduced ({near} of {} limits within a factor of 2)",
-            study.cases.len()
-        ),
-        text: format!(
-            "The paper's lambda limits depend on its TPS implementation and coordinate scale, \
-             neither of which it states. In regroup's TPS-RPM (lambda weighs Eq. 1's bending \
-             energy in metres), the spline stays valid and collision-free for much larger lambdas \
-             in most cases, because the nearly affine map still sends each drone nearest to a \
-             distinct slot; in others the plan changes already at tiny lambdas, a sign of how \
-             sensitive the annealed correspondence is (the paper: TPS is 'sometimes \
-             unpredictable').{three} Per case: {}.",
-            limits.join("; ")
-        ),
-    });
+    finding(
+        "table7",
+        minijinja::context! { near, total => study.cases.len(), limits, three },
+    )
+}
 
-    out.push(Finding {
-        title: "Eq. 13 as printed gives every method the same D_C%".into(),
-        text: "Eq. 13 has the minimum over the methods in its numerator, which makes D_C% one \
-               number per case; Fig. 8 shows one bar per method. regroup uses each method's own \
-               smallest separation over the largest among the methods."
-            .into(),
-    });
-    out.push(Finding {
-        title: "The energy constant is not given".into(),
-        text: format!(
-            "Section VI says only P^2 ∝ T^3. regroup uses P = k_P T^1.5 per rotor with k_P = {} \
-             W/N^1.5, calibrated on one entry (swarm 1 case 1, DOA); the other 35 energies are \
-             predictions.",
-            study.power_constant
-        ),
-    });
-    out
+/// The energy constant the paper does not give, and ours.
+fn energy_constant(study: &Study) -> Option<FindingData> {
+    finding(
+        "energy_constant",
+        minijinja::context! { power_constant => format!("{}", study.power_constant) },
+    )
+}
+
+/// The findings the study supports, in the report's order. Each is computed from the study, not
+/// written in by hand, except for the Table 2 typo, whose evidence is that the corrected case
+/// reproduces Table 6, and Eq. 13's reading.
+pub fn findings(study: &Study) -> Result<Vec<Finding>, minijinja::Error> {
+    let data = [
+        typo(study),
+        crossings(study),
+        line_of_sight(study),
+        tps_differs(study),
+        table7(study),
+        finding("eq13", minijinja::context! {}),
+        energy_constant(study),
+    ];
+    let env = finding_templates()?;
+    data.into_iter()
+        .flatten()
+        .map(|FindingData { template, context }| render_finding(&env, template, context))
+        .collect()
+}
+
+fn finding_templates() -> Result<minijinja::Environment<'static>, minijinja::Error> {
+    let mut env = minijinja::Environment::new();
+    for (name, source) in FINDING_TEMPLATES {
+        env.add_template(name, source)?;
+    }
+    Ok(env)
+}
+
+/// A finding's template rendered: its first line the title, the rest the text, folded.
+fn render_finding(
+    env: &minijinja::Environment<'_>,
+    template: &str,
+    context: minijinja::Value,
+) -> Result<Finding, minijinja::Error> {
+    let text = env.get_template(template)?.render(context)?;
+    let (title, body) = text.split_once('\n').unwrap_or((&text, ""));
+    Ok(Finding {
+        title: title.trim().to_owned(),
+        text: body.split_whitespace().collect::<Vec<_>>().join(" "),
+    })
 }
 
 #[cfg(test)]
 mod tests {
-    use super::format_lambda;
+    use super::{finding_templates, format_lambda, render_finding};
+
+    /// The branches the paper's cases do not take (they are in results.json otherwise): no
+    /// crossing plans, a typo case not reproduced, and the crossing list's punctuation.
+    #[test]
+    fn finding_templates_render_every_branch() {
+        let env = finding_templates().unwrap();
+        let none = render_finding(
+            &env,
+            "crossings",
+            minijinja::context! { crossings => Vec::<minijinja::Value>::new() },
+        )
+        .unwrap();
+        assert_eq!(
+            none.title,
+            "Crossing paths can be time- or distance-optimal"
+        );
+        assert!(
+            none.text
+                .ends_with("so the claim is not contradicted here."),
+            "{}",
+            none.text
+        );
+        let two = render_finding(
+            &env,
+            "crossings",
+            minijinja::context! { crossings => vec![
+                minijinja::context! { case => "a", planner => "DOA", pairs => vec![[1, 2], [3, 4]] },
+                minijinja::context! { case => "b", planner => "TOA", pairs => vec![[5, 6]] },
+            ] },
+        )
+        .unwrap();
+        assert!(
+            two.text
+                .contains("paths in: a DOA (drones 1 and 2, 3 and 4); b TOA (drones 5 and 6). The"),
+            "{}",
+            two.text
+        );
+        let typo =
+            render_finding(&env, "typo", minijinja::context! { reproduced => false }).unwrap();
+        assert!(
+            typo.text
+                .ends_with("for this case only approximately (see Table 6 below)."),
+            "{}",
+            typo.text
+        );
+        assert!(!typo.text.contains("  ") && !typo.text.contains('\n'));
+    }
 
     #[test]
     fn lambdas_keep_their_digits_when_small() {

@@ -307,7 +307,7 @@ fn write_tables(study: &Study, dir: &Path) -> Result<(), ReportError> {
 /// written). Returns the summary.
 pub fn write_report(study: &Study, dt_ms: f64, out: &Path) -> Result<Summary, ReportError> {
     let summary = summarise(study);
-    let findings = findings(study);
+    let findings = findings(study)?;
     let parent = match out.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
