@@ -5,8 +5,6 @@
 //! Every function here is total on finite input: degenerate (zero-length) segments and parallel
 //! segments have their own branches, so no input of finite numbers gives a NaN.
 
-use std::collections::HashMap;
-
 /// A point or a vector in the world frame, in metres: x, y and z (up).
 pub type Point = nalgebra::Vector3<f64>;
 
@@ -124,47 +122,22 @@ pub struct ClosePair {
 /// `threshold` must be positive and finite.
 pub fn find_close_pair(points: &[Point], threshold: f64) -> Option<ClosePair> {
     debug_assert!(threshold > 0.0 && threshold.is_finite());
-    // Cell coordinates saturate for points very far out; such points share a cell, which costs
-    // speed but never correctness.
-    let cell_of = |p: &Point| -> [i64; 3] {
-        [
-            (p.x / threshold).floor() as i64,
-            (p.y / threshold).floor() as i64,
-            (p.z / threshold).floor() as i64,
-        ]
-    };
-    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
+    let grid = crate::spatial::CellGrid::new(points, threshold);
     for (second, p) in points.iter().enumerate() {
-        let cell = cell_of(p);
         let mut best: Option<ClosePair> = None;
-        for dx in -1..=1_i64 {
-            for dy in -1..=1_i64 {
-                for dz in -1..=1_i64 {
-                    let neighbour = [
-                        cell[0].saturating_add(dx),
-                        cell[1].saturating_add(dy),
-                        cell[2].saturating_add(dz),
-                    ];
-                    let Some(members) = grid.get(&neighbour) else {
-                        continue;
-                    };
-                    for &first in members {
-                        let distance = (points[first] - p).norm();
-                        if distance <= threshold && best.is_none_or(|b| first < b.first) {
-                            best = Some(ClosePair {
-                                first,
-                                second,
-                                distance,
-                            });
-                        }
-                    }
-                }
+        grid.for_each_earlier_neighbour(second, |first| {
+            let distance = (points[first] - p).norm();
+            if distance <= threshold && best.is_none_or(|b| first < b.first) {
+                best = Some(ClosePair {
+                    first,
+                    second,
+                    distance,
+                });
             }
-        }
+        });
         if best.is_some() {
             return best;
         }
-        grid.entry(cell).or_default().push(second);
     }
     None
 }

@@ -39,6 +39,7 @@ pub mod generate;
 pub mod geometry;
 mod load;
 pub mod scenario;
+pub mod spatial;
 pub mod spec;
 
 pub use builtin::{BUILTINS, Builtin, builtins, find_builtin};

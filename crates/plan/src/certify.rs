@@ -22,7 +22,7 @@
 //! unsafe plan. It says nothing about the paper's `step` reference, under which drones do not
 //! move in step: fly those through the simulation and read D_C instead.
 
-use rustc_hash::FxHashMap;
+use regroup_core::spatial::CellGrid;
 
 use regroup_core::Point;
 use regroup_core::geometry::closest_approach;
@@ -177,118 +177,6 @@ fn search(drones: &[usize], from: &[Point], to: &[Point], radius: f64) -> Option
         })
         // Ties go to the lowest pair of drone numbers, whatever the order slices finish in.
         .reduce_with(|a, b| if better(&b, &a) { b } else { a })
-}
-
-/// Points hashed into cubic cells, each cell's points in a linked list (no allocation per cell):
-/// a dense table when the occupied box has few cells, a hash map otherwise.
-struct CellGrid {
-    cells: Vec<[i64; 3]>,
-    heads: Heads,
-    /// The next point in the same cell, `u32::MAX` at the end.
-    next: Vec<u32>,
-}
-
-enum Heads {
-    Dense {
-        origin: [i64; 3],
-        extent: [i64; 3],
-        first: Vec<u32>,
-    },
-    Sparse(FxHashMap<[i64; 3], u32>),
-}
-
-const END: u32 = u32::MAX;
-
-impl CellGrid {
-    fn new(points: &[Point], cell: f64) -> CellGrid {
-        let cells: Vec<[i64; 3]> = points
-            .iter()
-            .map(|p| {
-                [
-                    (p.x / cell).floor() as i64,
-                    (p.y / cell).floor() as i64,
-                    (p.z / cell).floor() as i64,
-                ]
-            })
-            .collect();
-        let (lo, hi) = cells
-            .iter()
-            .fold(([i64::MAX; 3], [i64::MIN; 3]), |(lo, hi), c| {
-                (
-                    std::array::from_fn(|d| lo[d].min(c[d])),
-                    std::array::from_fn(|d| hi[d].max(c[d])),
-                )
-            });
-        let extent: [i64; 3] =
-            std::array::from_fn(|d| hi[d].saturating_sub(lo[d]).saturating_add(1));
-        let volume = extent
-            .iter()
-            .try_fold(1_i64, |v, &e| v.checked_mul(e))
-            .unwrap_or(i64::MAX);
-        let mut next = vec![END; points.len()];
-        let heads = if volume <= 4 * points.len() as i64 + 64 {
-            let mut first = vec![END; volume as usize];
-            for (k, c) in cells.iter().enumerate() {
-                let i = Self::dense_index(lo, extent, c);
-                next[k] = first[i];
-                first[i] = k as u32;
-            }
-            Heads::Dense {
-                origin: lo,
-                extent,
-                first,
-            }
-        } else {
-            let mut first =
-                FxHashMap::with_capacity_and_hasher(points.len(), rustc_hash::FxBuildHasher);
-            for (k, c) in cells.iter().enumerate() {
-                next[k] = first.insert(*c, k as u32).unwrap_or(END);
-            }
-            Heads::Sparse(first)
-        };
-        CellGrid { cells, heads, next }
-    }
-
-    fn dense_index(origin: [i64; 3], extent: [i64; 3], c: &[i64; 3]) -> usize {
-        (((c[2] - origin[2]) * extent[1] + (c[1] - origin[1])) * extent[0] + (c[0] - origin[0]))
-            as usize
-    }
-
-    /// Calls `f(a)` for every point `a < b` in `b`'s cell or a neighbouring one.
-    fn for_each_earlier_neighbour(&self, b: usize, mut f: impl FnMut(usize)) {
-        let c = self.cells[b];
-        for dz in -1..=1_i64 {
-            for dy in -1..=1_i64 {
-                for dx in -1..=1_i64 {
-                    let key = [
-                        c[0].saturating_add(dx),
-                        c[1].saturating_add(dy),
-                        c[2].saturating_add(dz),
-                    ];
-                    let mut a = match &self.heads {
-                        Heads::Dense {
-                            origin,
-                            extent,
-                            first,
-                        } => {
-                            if (0..3).any(|d| key[d] < origin[d] || key[d] >= origin[d] + extent[d])
-                            {
-                                continue;
-                            }
-                            first[Self::dense_index(*origin, *extent, &key)]
-                        }
-                        Heads::Sparse(first) => first.get(&key).copied().unwrap_or(END),
-                    };
-                    while a != END {
-                        if (a as usize) < b {
-                            f(a as usize);
-                        }
-                        a = self.next[a as usize];
-                    }
-                }
-            }
-        }
-    }
 }
 
 #[cfg(test)]

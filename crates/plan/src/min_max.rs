@@ -11,7 +11,7 @@
 //! stage 2: the least sum of squares with every pair longer than t* forbidden, a linear sum
 //! assignment ([`crate::lsap`]).
 
-use std::collections::HashMap;
+use regroup_core::spatial::{CellGrid, NearestTree};
 
 use crate::Planner;
 use crate::error::PlanError;
@@ -32,40 +32,19 @@ fn pairs_within(
     cell: f64,
     budget: usize,
 ) -> Option<Vec<Vec<(usize, f64)>>> {
-    let key = |p: &regroup_core::Point| {
-        [
-            (p.x / cell).floor() as i64,
-            (p.y / cell).floor() as i64,
-            (p.z / cell).floor() as i64,
-        ]
-    };
-    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
-    for (c, target) in problem.targets.iter().enumerate() {
-        grid.entry(key(target)).or_default().push(c);
-    }
     // Cells of side `cell` >= threshold: every pair within the threshold is in a neighbouring
-    // cell, `reach` cells away at most.
-    let reach = (threshold / cell).ceil() as i64;
+    // cell.
+    let grid = CellGrid::new(&problem.targets, cell);
     let mut total = 0;
     let mut adjacency = Vec::with_capacity(problem.rows());
     for (r, start) in problem.starts.iter().enumerate() {
-        let k = key(start);
         let mut list = Vec::new();
-        for dx in -reach..=reach {
-            for dy in -reach..=reach {
-                for dz in -reach..=reach {
-                    let Some(members) = grid.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) else {
-                        continue;
-                    };
-                    for &c in members {
-                        let d = problem.distance(r, c);
-                        if d <= threshold {
-                            list.push((c, d));
-                        }
-                    }
-                }
+        grid.for_each_near(start, threshold, |c| {
+            let d = problem.distance(r, c);
+            if d <= threshold {
+                list.push((c, d));
             }
-        }
+        });
         total += list.len();
         if total > budget {
             return None;
@@ -76,29 +55,17 @@ fn pairs_within(
     Some(adjacency)
 }
 
-/// The distance from each of `from` to the nearest of `to`, by a k-d tree (kiddo): O(n log n)
+/// The distance from each of `from` to the nearest of `to`, by a k-d tree: O(n log n)
 /// rather than the O(n m) of comparing every pair.
 fn nearest_distances(
     from: &[regroup_core::Point],
     to: &[regroup_core::Point],
 ) -> Result<Vec<f64>, PlanError> {
-    let entries: Vec<[f64; 3]> = to.iter().map(|p| [p.x, p.y, p.z]).collect();
-    let tree = kiddo::ImmutableKdTree::<f64, 3>::new_from_slice(&entries).map_err(|e| {
-        PlanError::Numerical {
-            planner: "min-max",
-            reason: format!("the k-d tree of slots could not be built: {e:?}"),
-        }
+    let tree = NearestTree::new(to).map_err(|e| PlanError::Numerical {
+        planner: "min-max",
+        reason: e.to_string(),
     })?;
-    Ok(from
-        .iter()
-        .map(|p| {
-            tree.query(&[p.x, p.y, p.z])
-                .nearest_one::<kiddo::SquaredEuclidean<f64>>()
-                .execute()
-                .distance
-                .sqrt()
-        })
-        .collect())
+    Ok(from.iter().map(|p| tree.nearest_distance(p)).collect())
 }
 
 /// Most pairs kept in memory for the sparse search (16 bytes each); beyond, the search scans

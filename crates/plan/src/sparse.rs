@@ -3,7 +3,7 @@
 //!
 //! When costs grow with distance (a distance, or its square), a drone's slot in an optimal
 //! assignment is almost always among its nearest few. So: (1) take each row's `k` nearest columns
-//! (a k-d tree, kiddo) as candidate pairs; (2) solve on those by shortest augmenting paths, a
+//! (a k-d tree: `regroup_core::spatial`) as candidate pairs; (2) solve on those by shortest augmenting paths, a
 //! Dijkstra with a binary heap per row, touching only the columns it reaches; (3) certify: the
 //! final dual prices `u`, `v` prove the assignment optimal over *all* pairs if every reduced cost
 //! `c(i, j) - u_i - v_j` is non-negative. A k-d tree over the slots that keeps the largest price
@@ -18,6 +18,7 @@ use std::collections::BinaryHeap;
 
 use rayon::prelude::*;
 use regroup_core::Point;
+use regroup_core::spatial::NearestTree;
 
 use crate::price_tree::PriceTree;
 
@@ -193,9 +194,9 @@ pub(crate) fn solve_graph(
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum SparseError {
-    /// The k-d tree of slots could not be built (kiddo's reason).
-    #[error("the k-d tree of slots could not be built: {0}")]
-    KdTree(String),
+    /// The k-d tree of slots could not be built.
+    #[error(transparent)]
+    KdTree(regroup_core::spatial::TreeError),
     /// Even with every pair as a candidate, no assignment covers every row.
     #[error("no complete assignment exists")]
     NoCompleteAssignment,
@@ -225,9 +226,7 @@ pub fn solve_nearest(
             capped_rows: 0,
         });
     }
-    let entries: Vec<[f64; 3]> = targets.iter().map(|p| [p.x, p.y, p.z]).collect();
-    let tree = kiddo::ImmutableKdTree::<f64, 3>::new_from_slice(&entries)
-        .map_err(|e| SparseError::KdTree(format!("{e:?}")))?;
+    let tree = NearestTree::new(targets).map_err(SparseError::KdTree)?;
     let cost = |r: usize, c: usize| cost_of((targets[c] - starts[r]).norm());
     let mut prices = PriceTree::new(targets);
 
@@ -237,16 +236,10 @@ pub fn solve_nearest(
         (0..rows)
             .into_par_iter()
             .map(|r| {
-                let p = starts[r];
-                let mut list: Vec<usize> = tree
-                    .query(&[p.x, p.y, p.z])
-                    .nearest_n::<kiddo::SquaredEuclidean<f64>>(nonzero)
-                    .execute()
+                tree.nearest_n(&starts[r], nonzero)
                     .into_iter()
-                    .map(|item| item.item as usize)
-                    .collect();
-                list.sort_unstable();
-                list.into_iter().map(|c| (c, cost(r, c))).collect()
+                    .map(|c| (c, cost(r, c)))
+                    .collect()
             })
             .collect()
     };
