@@ -38,11 +38,17 @@ enum Heads {
 const END: u32 = u32::MAX;
 
 impl CellGrid {
-    /// `points` in cells of side `cell` metres (positive and finite; at most `u32::MAX - 1`
-    /// points).
+    /// `points` in cells of side `cell` metres (positive and finite).
+    ///
+    /// # Panics
+    /// With `u32::MAX` points or more (the cells' lists are `u32` indices: some 100 GB of
+    /// points, far beyond any swarm).
     pub fn new(points: &[Point], cell: f64) -> CellGrid {
         debug_assert!(cell > 0.0 && cell.is_finite());
-        debug_assert!(points.len() < END as usize);
+        assert!(
+            points.len() < END as usize,
+            "a cell grid holds fewer than 2^32 - 1 points"
+        );
         let cells: Vec<[i64; 3]> = points.iter().map(|p| cell_of(p, cell)).collect();
         let (lo, hi) = cells
             .iter()
@@ -145,9 +151,15 @@ impl CellGrid {
 
     /// Calls `f(k)` for every point within `radius` metres of `p` (and some farther): those of
     /// the cells that a ball of that radius about `p` can reach.
-    pub fn for_each_near(&self, p: &Point, radius: f64, f: impl FnMut(usize)) {
-        let reach = (radius / self.cell).ceil().max(1.0) as i64;
-        self.for_each_around(cell_of(p, self.cell), reach, f);
+    pub fn for_each_near(&self, p: &Point, radius: f64, mut f: impl FnMut(usize)) {
+        let reach = (radius / self.cell).ceil().max(1.0);
+        // A ball wider than the grid has points: every point, rather than empty cells.
+        let cells = (2.0 * reach + 1.0).powi(3);
+        if cells.is_nan() || cells > self.cells.len() as f64 {
+            (0..self.cells.len()).for_each(f);
+            return;
+        }
+        self.for_each_around(cell_of(p, self.cell), reach as i64, &mut f);
     }
 }
 

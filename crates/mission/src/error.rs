@@ -44,6 +44,18 @@ pub enum MissionError {
         /// How many drones the scenario has.
         drones: usize,
     },
+    /// The world was asked to fly (or for its record) before the first command.
+    #[error("the world was asked to fly before any drone was commanded")]
+    NotCommanded,
+    /// The world answered out of turn (e.g. that a time was reached when none was asked for).
+    #[error("the world answered out of turn: {0}")]
+    Protocol(&'static str),
+    /// The world reported a position that is not a finite number.
+    #[error("the world reported a non-finite position for drone {drone}")]
+    NotFinite {
+        /// The drone, 1-based.
+        drone: usize,
+    },
     /// A scenario with failures during the flight was flown without a supervisor.
     #[error(
         "{scenario} has failures during the flight ([[failure.events]]); flying it needs a \
@@ -64,7 +76,10 @@ impl MissionError {
             MissionError::Plan(e) | MissionError::Replan { source: e, .. } => e.is_input_error(),
             MissionError::InvalidPlan { .. } | MissionError::EventsNeedASupervisor { .. } => true,
             MissionError::Sim(e) => e.is_input_error(),
-            MissionError::UnknownDrone { .. } => false,
+            MissionError::UnknownDrone { .. }
+            | MissionError::NotCommanded
+            | MissionError::Protocol(_)
+            | MissionError::NotFinite { .. } => false,
         }
     }
 

@@ -68,6 +68,18 @@ pub enum MissionEnd {
     Arrived(f64),
     /// The world ended first (a simulation's time limit).
     Ended,
+    /// Every drone still flying failed: nothing is left to plan for.
+    NoneLeft,
+}
+
+/// What a failure led to.
+enum Replanned {
+    /// A new plan, commanded.
+    Decision(Box<Decision>),
+    /// Nothing to do: the drones reported had already left.
+    Nothing,
+    /// No drone is left flying.
+    NoneLeft,
 }
 
 /// What a mission did: every decision in order, and how it ended.
@@ -77,7 +89,8 @@ pub struct MissionLog {
     pub decisions: Vec<Decision>,
     /// How it ended.
     pub end: MissionEnd,
-    /// Scripted failures that come after the world's end, and so never happened.
+    /// Scripted failures that never happened: those after the world's end, and those still to
+    /// come when the mission ended (every drone lost, or the world ended early), by time.
     pub unreached_events: Vec<FailureEvent>,
 }
 
@@ -148,7 +161,11 @@ impl Supervisor {
                 .map_or(Until::Arrived, |e| Until::Time(e.time_s));
             let detected = match world.advance(until).map_err(Into::into)? {
                 Advance::Reached => {
-                    let event = &events[next_event];
+                    let Some(event) = events.get(next_event) else {
+                        return Err(MissionError::Protocol(
+                            "reached a time when none was asked for",
+                        ));
+                    };
                     next_event += 1;
                     event
                         .drones
@@ -166,42 +183,65 @@ impl Supervisor {
                 }
                 Advance::Ended => break,
             };
-            let decision = self.replan(scenario, world, &mut failed_so_far, detected)?;
-            log.decisions.push(decision);
+            // (Scripted failures still to come when the mission ends are reported below.)
+            match self.replan(scenario, world, &mut failed_so_far, detected)? {
+                Replanned::Decision(decision) => log.decisions.push(*decision),
+                Replanned::Nothing => {}
+                Replanned::NoneLeft => {
+                    log.end = MissionEnd::NoneLeft;
+                    break;
+                }
+            }
         }
+        log.unreached_events
+            .splice(0..0, events.into_iter().skip(next_event));
         Ok(log)
     }
 
     /// After `detected` failed: removes them, replans the rest from where they are, and
-    /// commands the new legs.
+    /// commands the new legs. Detections of drones that are no longer flying (a world may
+    /// report a lost vehicle more than once) are dropped; if nothing is left to act on, nothing
+    /// is replanned.
     fn replan<W: World>(
         &self,
         scenario: &Scenario,
         world: &mut W,
         failed_so_far: &mut Vec<usize>,
         mut detected: Vec<Detection>,
-    ) -> Result<Decision, MissionError> {
+    ) -> Result<Replanned, MissionError> {
         detected.sort_unstable();
         detected.dedup_by_key(|d| d.drone);
-        let drones: Vec<usize> = detected.iter().map(|d| d.drone).collect();
         let count = scenario.drone_count();
-        if let Some(&drone) = drones.iter().find(|&&d| d >= count) {
+        if let Some(d) = detected.iter().find(|d| d.drone >= count) {
             return Err(MissionError::UnknownDrone {
-                drone: drone + 1,
+                drone: d.drone.saturating_add(1),
                 drones: count,
             });
         }
+        let flying: Vec<usize> = world.drones().iter().map(|d| d.drone).collect();
+        detected.retain(|d| flying.contains(&d.drone));
+        if detected.is_empty() {
+            return Ok(Replanned::Nothing);
+        }
+        let drones: Vec<usize> = detected.iter().map(|d| d.drone).collect();
         world.remove(&drones).map_err(Into::into)?;
+        if drones.len() == flying.len() {
+            failed_so_far.extend(&drones);
+            return Ok(Replanned::NoneLeft);
+        }
         failed_so_far.extend(&drones);
         let time_s = world.now_s();
         let mut positions: Vec<Point> = scenario.positions().to_vec();
         for d in world.drones() {
             let Some(p) = positions.get_mut(d.drone) else {
                 return Err(MissionError::UnknownDrone {
-                    drone: d.drone + 1,
+                    drone: d.drone.saturating_add(1),
                     drones: count,
                 });
             };
+            if !d.position.iter().all(|v| v.is_finite()) {
+                return Err(MissionError::NotFinite { drone: d.drone + 1 });
+            }
             *p = d.position;
         }
         let now = scenario.mid_flight(failed_so_far, positions);
@@ -209,7 +249,7 @@ impl Supervisor {
         world
             .command(legs_of(&now, &decision.plan), self.timing(&decision.plan))
             .map_err(Into::into)?;
-        Ok(decision)
+        Ok(Replanned::Decision(Box::new(decision)))
     }
 
     /// Plans `scenario` at `time_s`, makes the plan safe if asked, and checks that it can be

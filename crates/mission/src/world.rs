@@ -1,9 +1,7 @@
 //! What a mission needs from the world it flies in, and the simulated world.
 
 use regroup_core::Scenario;
-use regroup_sim::{
-    Controller, DroneSnapshot, Flight, FlightStatus, Leg, SimError, SimParams, Timing, Trace,
-};
+use regroup_sim::{Controller, DroneSnapshot, Flight, FlightStatus, Leg, SimParams, Timing, Trace};
 
 use crate::error::MissionError;
 use crate::supervisor::Detection;
@@ -98,8 +96,8 @@ impl<'a> SimWorld<'a> {
         }
     }
 
-    /// Calls `progress(t)` with the simulated time, s, every half second of flight (for a
-    /// progress display on long runs).
+    /// Calls `progress(t)` with the simulated time, s, every half second of flight and where
+    /// the flight stops (for a progress display on long runs).
     pub fn with_progress(mut self, progress: impl Fn(f64) + 'a) -> Self {
         self.progress = Box::new(progress);
         self
@@ -109,15 +107,12 @@ impl<'a> SimWorld<'a> {
     pub fn finish(self) -> Result<Trace, MissionError> {
         self.flight
             .map(Flight::finish)
-            .ok_or(MissionError::Sim(SimError::InvalidParameter {
-                parameter: "legs",
-                reason: "the flight was never commanded".into(),
-            }))
+            .ok_or(MissionError::NotCommanded)
     }
 }
 
 impl World for SimWorld<'_> {
-    type Error = SimError;
+    type Error = MissionError;
 
     fn now_s(&self) -> f64 {
         self.flight.as_ref().map_or(0.0, Flight::time_s)
@@ -142,9 +137,9 @@ impl World for SimWorld<'_> {
         }
     }
 
-    fn remove(&mut self, drones: &[usize]) -> Result<(), SimError> {
+    fn remove(&mut self, drones: &[usize]) -> Result<(), MissionError> {
         match &mut self.flight {
-            Some(flight) => flight.remove(drones),
+            Some(flight) => Ok(flight.remove(drones)?),
             None => {
                 self.waiting.retain(|d| !drones.contains(&d.drone));
                 Ok(())
@@ -152,9 +147,9 @@ impl World for SimWorld<'_> {
         }
     }
 
-    fn command(&mut self, legs: Vec<Leg>, timing: Timing) -> Result<(), SimError> {
+    fn command(&mut self, legs: Vec<Leg>, timing: Timing) -> Result<(), MissionError> {
         match &mut self.flight {
-            Some(flight) => flight.retarget(legs, timing),
+            Some(flight) => Ok(flight.retarget(legs, timing)?),
             None => {
                 self.flight = Some(Flight::new(legs, timing, &self.params, self.controller)?);
                 Ok(())
@@ -162,12 +157,9 @@ impl World for SimWorld<'_> {
         }
     }
 
-    fn advance(&mut self, until: Until) -> Result<Advance, SimError> {
+    fn advance(&mut self, until: Until) -> Result<Advance, MissionError> {
         let Some(flight) = &mut self.flight else {
-            return Err(SimError::InvalidParameter {
-                parameter: "legs",
-                reason: "the flight was never commanded".into(),
-            });
+            return Err(MissionError::NotCommanded);
         };
         let status = match until {
             Until::Time(t) => flight.run_until(t, &*self.progress)?,

@@ -7,7 +7,7 @@ use regroup_mission::{
     Advance, Detection, FailureCause, MissionError, SimWorld, Supervisor, Until, World,
 };
 use regroup_plan::PlannerKind;
-use regroup_sim::{Controller, DroneSnapshot, Leg, SimError, SimParams, Timing};
+use regroup_sim::{Controller, DroneSnapshot, Leg, SimParams, Timing};
 
 /// The simulated world, with drone `drone` declared lost (a heartbeat timeout) at `at_s`.
 struct LosesADrone<'a> {
@@ -18,7 +18,7 @@ struct LosesADrone<'a> {
 }
 
 impl World for LosesADrone<'_> {
-    type Error = SimError;
+    type Error = MissionError;
     fn now_s(&self) -> f64 {
         self.inner.now_s()
     }
@@ -28,13 +28,13 @@ impl World for LosesADrone<'_> {
     fn drones(&self) -> Vec<DroneSnapshot> {
         self.inner.drones()
     }
-    fn remove(&mut self, drones: &[usize]) -> Result<(), SimError> {
+    fn remove(&mut self, drones: &[usize]) -> Result<(), MissionError> {
         self.inner.remove(drones)
     }
-    fn command(&mut self, legs: Vec<Leg>, timing: Timing) -> Result<(), SimError> {
+    fn command(&mut self, legs: Vec<Leg>, timing: Timing) -> Result<(), MissionError> {
         self.inner.command(legs, timing)
     }
-    fn advance(&mut self, until: Until) -> Result<Advance, SimError> {
+    fn advance(&mut self, until: Until) -> Result<Advance, MissionError> {
         if self.reported {
             return self.inner.advance(until);
         }
@@ -128,4 +128,63 @@ fn a_world_reporting_an_unknown_drone_is_an_error() {
         ),
         "{err}"
     );
+}
+
+/// A world that reports the same lost drone twice, and then every drone lost: the second report
+/// is ignored (no second replan), and the mission ends when none is left.
+#[test]
+fn repeated_reports_are_ignored_and_a_swarm_with_none_left_ends() {
+    struct Reports<'a> {
+        inner: SimWorld<'a>,
+        /// (time, drones reported lost then), in order.
+        script: Vec<(f64, Vec<usize>)>,
+    }
+    impl World for Reports<'_> {
+        type Error = MissionError;
+        fn now_s(&self) -> f64 {
+            self.inner.now_s()
+        }
+        fn reaches(&self, t_s: f64) -> bool {
+            self.inner.reaches(t_s)
+        }
+        fn drones(&self) -> Vec<DroneSnapshot> {
+            self.inner.drones()
+        }
+        fn remove(&mut self, drones: &[usize]) -> Result<(), MissionError> {
+            self.inner.remove(drones)
+        }
+        fn command(&mut self, legs: Vec<Leg>, timing: Timing) -> Result<(), MissionError> {
+            self.inner.command(legs, timing)
+        }
+        fn advance(&mut self, until: Until) -> Result<Advance, MissionError> {
+            if self.script.is_empty() {
+                return self.inner.advance(until);
+            }
+            let (at, drones) = self.script.remove(0);
+            match self.inner.advance(Until::Time(at))? {
+                Advance::Reached => Ok(Advance::Detected(
+                    drones
+                        .into_iter()
+                        .map(|drone| Detection {
+                            drone,
+                            cause: FailureCause::Status,
+                        })
+                        .collect(),
+                )),
+                other => Ok(other),
+            }
+        }
+    }
+    let scenario = regroup_core::load("paper-s1-c2").unwrap(); // survivors 1, 3, 4, 5
+    let params = SimParams::default();
+    let controller = Controller::design(&params.quad, &params.weights).unwrap();
+    let supervisor = Supervisor::new(PlannerKind::Capt.with_defaults(), params.reference);
+    let mut world = Reports {
+        inner: SimWorld::new(&scenario, &params, &controller),
+        script: vec![(1.0, vec![0]), (1.5, vec![0]), (2.0, vec![2, 3, 4])],
+    };
+    let log = supervisor.run(&scenario, &mut world).unwrap();
+    assert_eq!(log.decisions.len(), 2, "the plan at t = 0 and one replan");
+    assert_eq!(log.decisions[1].failed.len(), 1);
+    assert_eq!(log.end, regroup_mission::MissionEnd::NoneLeft);
 }

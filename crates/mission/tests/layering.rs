@@ -1,13 +1,14 @@
 //! The layering of ARCHITECTURE.md holds: the simulator does not depend on the planners (the
 //! mission layer, above both, connects them), and only the simulator may use `unsafe`.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+fn crates_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
 
 fn manifest(krate: &str) -> String {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("..")
-        .join(krate)
-        .join("Cargo.toml");
+    let path = crates_dir().join(krate).join("Cargo.toml");
     std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
@@ -24,21 +25,31 @@ fn the_simulator_does_not_depend_on_the_planners() {
     );
 }
 
+/// Every crate of the workspace (each folder of `crates/`, so a new one is checked too) but the
+/// simulator starts its crate root with `#![forbid(unsafe_code)]`, as an attribute line, not in
+/// a comment.
 #[test]
 fn every_crate_but_the_simulator_forbids_unsafe_code() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    for (krate, file) in [
-        ("core", "src/lib.rs"),
-        ("plan", "src/lib.rs"),
-        ("mission", "src/lib.rs"),
-        ("metrics", "src/lib.rs"),
-        ("report", "src/lib.rs"),
-        ("cli", "src/main.rs"),
-    ] {
-        let source = std::fs::read_to_string(root.join(krate).join(file)).unwrap();
+    let mut checked = 0;
+    for entry in std::fs::read_dir(crates_dir()).unwrap() {
+        let dir = entry.unwrap().path();
+        if !dir.join("Cargo.toml").exists() || dir.ends_with("sim") {
+            continue;
+        }
+        let root = ["src/lib.rs", "src/main.rs"]
+            .iter()
+            .map(|f| dir.join(f))
+            .find(|p| p.exists())
+            .unwrap_or_else(|| panic!("{}: no crate root", dir.display()));
+        let source = std::fs::read_to_string(&root).unwrap();
         assert!(
-            source.contains("#![forbid(unsafe_code)]"),
-            "crates/{krate}/{file} does not forbid unsafe code"
+            source
+                .lines()
+                .any(|line| line.trim() == "#![forbid(unsafe_code)]"),
+            "{} does not forbid unsafe code",
+            root.display()
         );
+        checked += 1;
     }
+    assert!(checked >= 6, "only {checked} crates found");
 }

@@ -158,11 +158,10 @@ macro_rules! planners {
         }
 
         impl PlannerChoice {
-            /// Which planner this is.
+            /// Which planner this is: the inner planner's own answer (a
+            /// `PlannerChoice::Doa(ChainSearch::toa())` is toa, whatever the variant says).
             pub fn kind(&self) -> PlannerKind {
-                match self {
-                    $(PlannerChoice::$kind(_) => PlannerKind::$kind,)+
-                }
+                self.inner().kind()
             }
 
             fn inner(&self) -> &dyn Planner {

@@ -57,6 +57,10 @@ fn paper_planners_refuse_fill_best() {
             .with_defaults()
             .plan(&scenario, FillPolicy::Best)
             .unwrap_err();
+        assert!(
+            matches!(error, regroup_plan::PlanError::FillNotSupported { planner } if planner == kind.name()),
+            "{error}"
+        );
         assert!(error.to_string().contains("`first` only"), "{error}");
     }
 }

@@ -332,11 +332,17 @@ fn table7(study: &Study) -> Option<FindingData> {
     )
 }
 
-/// The energy constant the paper does not give, and ours.
+/// The energy constant the paper does not give, and ours: calibrated on one entry, the other
+/// published energies of the cases studied are predictions (35 over all twelve cases).
 fn energy_constant(study: &Study) -> Option<FindingData> {
+    let predictions = paper_methods(study)
+        .filter(|(case, m)| {
+            m.paper.is_some() && !(*case == "paper-s1-c1" && m.planner == PlannerKind::Doa)
+        })
+        .count();
     finding(
         "energy_constant",
-        minijinja::context! { power_constant => format!("{}", study.power_constant) },
+        minijinja::context! { power_constant => format!("{}", study.power_constant), predictions },
     )
 }
 
@@ -397,10 +403,7 @@ mod tests {
             minijinja::context! { crossings => Vec::<minijinja::Value>::new() },
         )
         .unwrap();
-        assert_eq!(
-            none.title,
-            "Crossing paths can be time- or distance-optimal"
-        );
+        assert_eq!(none.title, "No crossing paths among the optimal plans here");
         assert!(
             none.text
                 .ends_with("so the claim is not contradicted here."),
@@ -416,6 +419,7 @@ mod tests {
             ] },
         )
         .unwrap();
+        assert_eq!(two.title, "Crossing paths can be time- or distance-optimal");
         assert!(
             two.text
                 .contains("paths in: a DOA (drones 1 and 2, 3 and 4); b TOA (drones 5 and 6). The"),
@@ -431,6 +435,34 @@ mod tests {
             typo.text
         );
         assert!(!typo.text.contains("  ") && !typo.text.contains('\n'));
+        let table7 = |near: usize| {
+            render_finding(
+                &env,
+                "table7",
+                minijinja::context! {
+                    near,
+                    total => 2,
+                    limits => vec![minijinja::context! { case => "a", ours => "1.0000", paper => "1" }],
+                    three => Vec::<minijinja::Value>::new(),
+                },
+            )
+            .unwrap()
+        };
+        assert_eq!(
+            table7(2).title,
+            "Table 7 is reproduced within a factor of 2"
+        );
+        assert_eq!(
+            table7(1).title,
+            "Table 7 is not reproduced (1 of 2 limits within a factor of 2)"
+        );
+        assert!(
+            table7(1)
+                .text
+                .ends_with("'sometimes unpredictable'). Per case: a ours 1.0000, the paper's 1."),
+            "{}",
+            table7(1).text
+        );
     }
 
     #[test]

@@ -33,7 +33,9 @@ fn a_non_finite_json_only_value_is_refused_by_path() {
     study.cases[0].methods[2].sum_squared_distance = f64::INFINITY;
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("report");
-    let err = write_report(&study, 1.0, &out).unwrap_err().to_string();
+    let err = write_report(&study, 1.0, &out).unwrap_err();
+    assert!(matches!(err, ReportError::NotFinite(_)), "{err}");
+    let err = err.to_string();
     assert!(
         err.contains("results.json: study.cases[0].methods[2].sum_squared_distance (inf)"),
         "{err}"

@@ -283,8 +283,8 @@ impl Block {
     /// Its working arrays live in one 64-byte-aligned [`Rk4Scratch`], which makes the compiler
     /// align the stack frame of the step: each lane of the arrays (and each vector it spills)
     /// then sits on one cache line. Without it, whether the frame happened to be aligned
-    /// depended on the callers' frame sizes, and the same step ran some 10 % faster or slower
-    /// from one build to the next (measured: BENCHMARKS.md, the mission-layer change).
+    /// depended on the callers' frame sizes, and the same step ran faster or slower from one
+    /// build to the next (BENCHMARKS.md, "The simulator under the mission layer").
     #[inline(always)]
     fn rk4(&mut self, c: &StepConstants, p0: f64, p_half: f64, p1: f64) {
         let dt = c.dt;

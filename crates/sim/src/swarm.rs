@@ -158,6 +158,19 @@ impl BlockRun {
     }
 }
 
+impl BlockRun {
+    /// Keeps the first `samples` samples of every drone's trace.
+    fn truncate(&mut self, samples: usize) {
+        for trace in &mut self.traces {
+            trace.position.truncate(samples);
+            trace.velocity.truncate(samples);
+            trace.thrusts.truncate(samples);
+            trace.power.truncate(samples);
+            trace.energy.truncate(samples);
+        }
+    }
+}
+
 /// A run of samples flown by every block between two synchronisations.
 #[derive(Debug, Clone, Copy)]
 struct Chunk {
@@ -261,6 +274,7 @@ impl Flight {
         controller: &Controller,
     ) -> Result<Flight, SimError> {
         check(params)?;
+        check_timing(&timing)?;
         check_legs(&mut legs)?;
         let steps_per_sample = (1.0 / (params.sample_rate_hz * params.dt)).round() as usize;
         let constants = StepConstants::new(&params.quad, controller, params.dt);
@@ -377,9 +391,13 @@ impl Flight {
                 .filter_map(|run| run.diverged.map(|(k, lane)| (k, run.traces[lane].drone)))
                 .min()
             {
+                // The trace keeps the samples before this chunk, the same for every drone.
+                for run in &mut self.runs {
+                    run.truncate(self.done + 1);
+                }
                 self.over = true;
                 return Err(SimError::Diverged {
-                    drone: drone + 1,
+                    drone: drone.saturating_add(1),
                     time_s: self.sample_time(self.done + k + 1),
                 });
             }
@@ -392,18 +410,16 @@ impl Flight {
                 {
                     self.settle_time = Some(t);
                     // Samples flown past the moment of settling are dropped.
-                    let keep = self.done + k + 2;
-                    for trace in self.runs.iter_mut().flat_map(|run| &mut run.traces) {
-                        trace.position.truncate(keep);
-                        trace.velocity.truncate(keep);
-                        trace.thrusts.truncate(keep);
-                        trace.power.truncate(keep);
-                        trace.energy.truncate(keep);
+                    for run in &mut self.runs {
+                        run.truncate(self.done + k + 2);
                     }
                     break;
                 }
             }
-            self.done += chunk.samples;
+            self.done += match self.settle_time {
+                Some(_) => self.times.len() - 1 - self.done,
+                None => chunk.samples,
+            };
             on_progress(self.sample_time(self.done));
         }
         Ok(())
@@ -451,7 +467,9 @@ impl Flight {
             .iter()
             .find(|&&d| flying.binary_search_by_key(&d, |s| s.drone).is_err())
         {
-            return Err(SimError::NotFlying { drone: drone + 1 });
+            return Err(SimError::NotFlying {
+                drone: drone.saturating_add(1),
+            });
         }
         let mut kept = Vec::new();
         for (trace, state) in self.take_lanes() {
@@ -474,6 +492,7 @@ impl Flight {
         if self.over {
             return Err(SimError::Over);
         }
+        check_timing(&timing)?;
         check_legs(&mut legs)?;
         let flying = self.snapshot();
         if !legs
@@ -484,9 +503,12 @@ impl Flight {
             return Err(SimError::InvalidParameter {
                 parameter: "legs",
                 reason: format!(
-                    "need one leg for each of the {} flying drones, got {} legs",
+                    "need one leg for each flying drone ({} of them) and no other, got legs for \
+                     drones {:?}",
                     flying.len(),
-                    legs.len()
+                    legs.iter()
+                        .map(|l| l.drone.saturating_add(1))
+                        .collect::<Vec<_>>()
                 ),
             });
         }
@@ -509,8 +531,20 @@ impl Flight {
         Ok(())
     }
 
-    /// The trace of the whole flight: every drone that flew, by ascending drone.
-    pub fn finish(self) -> Trace {
+    /// The trace of the whole flight: every drone that flew, by ascending drone. Drones removed
+    /// after the last [`Flight::retarget`] are recorded in a last phase without legs.
+    pub fn finish(mut self) -> Trace {
+        if !self.removed.is_empty() {
+            let mut failed = std::mem::take(&mut self.removed);
+            failed.sort_unstable();
+            let timing = self.phase().timing;
+            self.phases.push(Phase {
+                start_s: self.time_s(),
+                failed,
+                timing,
+                legs: Vec::new(),
+            });
+        }
         let mut drones: Vec<DroneTrace> = self
             .runs
             .into_iter()
@@ -562,6 +596,19 @@ fn check(params: &SimParams) -> Result<(), SimError> {
             "max_speed",
             format!("must be positive, not {max_speed}"),
         ));
+    }
+    Ok(())
+}
+
+/// Checks a timing given from outside (a synchronized profile needs a positive finite speed).
+fn check_timing(timing: &Timing) -> Result<(), SimError> {
+    if let ReferenceKind::Synchronized { max_speed } = timing.kind()
+        && !(max_speed > 0.0 && max_speed.is_finite() && timing.duration.is_finite())
+    {
+        return Err(SimError::InvalidParameter {
+            parameter: "max_speed",
+            reason: format!("must be positive, not {max_speed}"),
+        });
     }
     Ok(())
 }

@@ -22,11 +22,13 @@ pub struct Leg {
 pub struct Phase {
     /// When the phase began, s (0 for the first).
     pub start_s: f64,
-    /// The drones (0-based) that failed at `start_s` and left the swarm.
+    /// The drones (0-based) that failed at `start_s` and left the swarm. Empty for the first
+    /// phase: the drones that had failed before the flight never flew in it.
     pub failed: Vec<usize>,
     /// How the references move during the phase, with time measured from `start_s`.
     pub timing: Timing,
-    /// Every flying drone's leg, by ascending drone.
+    /// Every flying drone's leg, by ascending drone (none in a last phase that only records
+    /// drones removed after the last retarget).
     pub legs: Vec<Leg>,
 }
 

@@ -130,6 +130,8 @@ fn a_stepped_flight_is_the_flight_flown_at_once() {
     );
     let settled = flight.run_until_settled(&|_| {}).unwrap();
     assert_eq!(settled, FlightStatus::Settled(whole.settle_time_s.unwrap()));
+    // The time flown is the last sample kept, not the end of the chunk flown past it.
+    assert!((flight.time_s() - whole.end_time()).abs() < 1e-12);
     assert_eq!(flight.finish(), whole);
 }
 
@@ -169,6 +171,18 @@ fn remove_and_retarget_start_a_new_phase() {
         flight.retarget(new_legs[..2].to_vec(), timing),
         Err(SimError::InvalidParameter {
             parameter: "legs",
+            ..
+        })
+    ));
+    // A synchronized timing with no speed is refused, not flown.
+    let stalled = Timing::new(
+        regroup_sim::ReferenceKind::Synchronized { max_speed: 0.0 },
+        1.0,
+    );
+    assert!(matches!(
+        flight.retarget(new_legs.clone(), stalled),
+        Err(SimError::InvalidParameter {
+            parameter: "max_speed",
             ..
         })
     ));
