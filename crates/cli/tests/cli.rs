@@ -868,3 +868,26 @@ fn search_budget_exhaustion_exits_2_at_t0_and_at_a_replan() {
     );
     assert!(stdout(&at_replan).is_empty());
 }
+
+/// Issue 14: a move that cannot be flown is refused up front, with exit 2 and the reason (it used
+/// to fly and report "diverged", exit 1); a long one that can is flown and settles.
+#[test]
+fn rotors_that_cannot_lift_the_drone_exit_2_and_a_long_step_settles() {
+    let (_dir, path) = write_scenario(
+        "far.toml",
+        "[formation]\nslots = [[0, 0], [25, 0]]\n[failure]\nfailed = [1]\n",
+    );
+    let file = path.to_str().unwrap();
+    let refused = regroup(&["simulate", file, "--thrust-to-weight", "0.9"]);
+    assert_eq!(refused.status.code(), Some(2), "{}", stderr(&refused));
+    assert!(
+        stderr(&refused).contains("thrust_to_weight") && stderr(&refused).contains("lift"),
+        "{}",
+        stderr(&refused)
+    );
+    assert!(stdout(&refused).is_empty());
+    let flown = regroup(&["simulate", file, "--json", "--sample-rate", "10"]);
+    assert!(flown.status.success(), "{}", stderr(&flown));
+    let json: serde_json::Value = serde_json::from_slice(&flown.stdout).unwrap();
+    assert_eq!(json["metrics"]["settled"], true);
+}

@@ -42,6 +42,10 @@ pub struct StepConstants {
     power_constant: f64,
     hover_power: f64,
     dt: f64,
+    /// The largest thrust a rotor gives, N.
+    max_rotor_thrust: f64,
+    /// The largest position error the integrators see, m (see [`StepConstants::with_max_error`]).
+    max_error: f64,
 }
 
 impl StepConstants {
@@ -64,7 +68,16 @@ impl StepConstants {
             power_constant: quad.power_constant,
             hover_power: quad.hover_power(),
             dt,
+            max_rotor_thrust: quad.max_rotor_thrust(),
+            max_error: f64::INFINITY,
         }
+    }
+
+    /// The same, with the position error the integrators see clamped to `max_error` metres (in
+    /// norm): see [`crate::SimParams::max_tracking_error_m`].
+    pub fn with_max_error(mut self, max_error: f64) -> Self {
+        self.max_error = max_error;
+        self
     }
 }
 
@@ -86,6 +99,8 @@ pub struct LaneState {
     pub u: [f64; 4],
     /// Energy above hover so far, J.
     pub energy: f64,
+    /// Whether the control held over the next step had a rotor at its limit.
+    pub saturated: bool,
 }
 
 /// The working arrays of one RK4 step ([`Block::rk4`]), aligned to a cache line.
@@ -122,6 +137,12 @@ pub struct Block {
     pub u: [Lane; 4],
     /// Energy above hover so far, J.
     pub energy: Lane,
+    /// Per lane: whether the control held over the next step had a rotor at its limit (its
+    /// integrators then hold).
+    pub saturated: [bool; LANES],
+    /// Whether any lane's error may reach the tracking-error clamp (a leg, or a distance from
+    /// its start, of 90 % of it or more); only such blocks look for it in each step.
+    pub long: bool,
 }
 
 impl Block {
@@ -149,8 +170,12 @@ impl Block {
             to: std::array::from_fn(|d| lane(to, d)),
             u: [ZERO; 4],
             energy: ZERO,
+            saturated: [false; LANES],
+            long: false,
         };
-        block.u = control(c, &block.x, &block.integral, &block.hover);
+        block.long = block.may_reach_the_clamp(c);
+        (block.u, block.saturated) =
+            saturate(c, control(c, &block.x, &block.integral, &block.hover));
         block
     }
 
@@ -171,13 +196,35 @@ impl Block {
             to: std::array::from_fn(|d| std::array::from_fn(|l| pick(l).to[d])),
             u: std::array::from_fn(|i| std::array::from_fn(|l| pick(l).u[i])),
             energy: std::array::from_fn(|l| pick(l).energy),
+            saturated: std::array::from_fn(|l| pick(l).saturated),
+            long: false,
         }
+    }
+
+    /// Whether a lane's error may reach 90 % of the tracking-error clamp: its leg plus how far
+    /// it is from the leg's start bound the error for as long as it follows the leg.
+    fn may_reach_the_clamp(&self, c: &StepConstants) -> bool {
+        (0..self.len).any(|l| {
+            let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            let leg = norm(std::array::from_fn(|d| self.to[d][l] - self.from[d][l]));
+            let off = norm(std::array::from_fn(|d| {
+                self.x[idx::X + d][l] - self.from[d][l]
+            }));
+            leg + off >= 0.9 * c.max_error
+        })
+    }
+
+    /// After the block was built from states ([`Block::from_states`]), for `c`: whether it
+    /// must look for the tracking-error clamp.
+    pub fn prepare(&mut self, c: &StepConstants) {
+        self.long = self.may_reach_the_clamp(c);
     }
 
     /// Recomputes the control held over the next step from the current state (after the block
     /// was built from states whose control is not known).
     pub fn refresh_control(&mut self, c: &StepConstants) {
-        self.u = control(c, &self.x, &self.integral, &self.hover);
+        self.long = self.may_reach_the_clamp(c);
+        (self.u, self.saturated) = saturate(c, control(c, &self.x, &self.integral, &self.hover));
     }
 
     /// Lane `l`'s drone.
@@ -190,6 +237,7 @@ impl Block {
             to: std::array::from_fn(|d| self.to[d][l]),
             u: std::array::from_fn(|i| self.u[i][l]),
             energy: self.energy[l],
+            saturated: self.saturated[l],
         }
     }
 
@@ -272,9 +320,27 @@ impl Block {
             for l in 0..LANES {
                 self.energy[l] += (power[l] - c.hover_power) * dt;
             }
+            // Anti-windup by conditional integration: while a rotor is at its limit, the drone's
+            // integrators hold (integrating on would only wind up what the rotors cannot give).
+            let holding = self.saturated.contains(&true).then_some(self.saturated);
             let (p0, p_half, p1) = (progress(t), progress(t + dt / 2.0), progress(t + dt));
-            self.rk4(c, p0, p_half, p1);
-            self.u = control(c, &self.x, &self.integral, &self.hover);
+            // Whether the error clamp may act in this step: only in a block with a long leg,
+            // from the error at the step's start with room for what one step of motion can add
+            // (0.1 %: 12 mm at 12 m, a speed of 12 m/s).
+            let may_clamp = self.long && {
+                let mut far = ZERO;
+                for d in 0..3 {
+                    for l in 0..LANES {
+                        let reference = self.from[d][l] + (self.to[d][l] - self.from[d][l]) * p0;
+                        let e = reference - self.x[idx::X + d][l];
+                        far[l] += e * e;
+                    }
+                }
+                extremes(&[far]).1 > 0.998 * c.max_error * c.max_error
+            };
+            self.rk4(c, p0, p_half, p1, holding, may_clamp);
+            (self.u, self.saturated) =
+                saturate(c, control(c, &self.x, &self.integral, &self.hover));
         }
     }
 
@@ -286,7 +352,15 @@ impl Block {
     /// depended on the callers' frame sizes, and the same step ran faster or slower from one
     /// build to the next (BENCHMARKS.md, "The simulator under the mission layer").
     #[inline(always)]
-    fn rk4(&mut self, c: &StepConstants, p0: f64, p_half: f64, p1: f64) {
+    fn rk4(
+        &mut self,
+        c: &StepConstants,
+        p0: f64,
+        p_half: f64,
+        p1: f64,
+        holding: Option<[bool; LANES]>,
+        may_clamp: bool,
+    ) {
         let dt = c.dt;
         let sixth = dt / 6.0;
         let mut scratch = Rk4Scratch {
@@ -336,6 +410,28 @@ impl Block {
         for s in 0..12 {
             for l in 0..LANES {
                 self.x[s][l] += sum_x[s][l] * sixth;
+            }
+        }
+        // The error the integrators see over the step (its RK4 mean, sum_e / 6) is bounded (a
+        // long step asks for no more than a `max_error` step does), and zero while a rotor
+        // saturates. Rare, so the lanes one by one; when neither acts the step is unchanged, bit
+        // for bit.
+        if holding.is_some() || may_clamp {
+            let limit = 6.0 * c.max_error;
+            for l in 0..LANES {
+                let squared = sum_e[0][l] * sum_e[0][l]
+                    + sum_e[1][l] * sum_e[1][l]
+                    + sum_e[2][l] * sum_e[2][l];
+                if holding.is_some_and(|h| h[l]) {
+                    for row in sum_e.iter_mut() {
+                        row[l] = 0.0;
+                    }
+                } else if squared > limit * limit {
+                    let scale = limit / squared.sqrt();
+                    for row in sum_e.iter_mut() {
+                        row[l] *= scale;
+                    }
+                }
             }
         }
         for d in 0..3 {
@@ -391,6 +487,75 @@ fn control(
         }
     }
     u
+}
+
+/// The smallest and largest value of `lanes`, by comparisons that vectorise. (A NaN is passed
+/// over; a state that is not finite is caught after the step, as before.)
+#[inline(always)]
+fn extremes<const N: usize>(lanes: &[Lane; N]) -> (f64, f64) {
+    let mut low = lanes[0];
+    let mut high = lanes[0];
+    for lane in &lanes[1..] {
+        for l in 0..LANES {
+            low[l] = if lane[l] < low[l] { lane[l] } else { low[l] };
+            high[l] = if lane[l] > high[l] { lane[l] } else { high[l] };
+        }
+    }
+    let (mut lo, mut hi) = (low[0], high[0]);
+    for l in 1..LANES {
+        lo = if low[l] < lo { low[l] } else { lo };
+        hi = if high[l] > hi { high[l] } else { hi };
+    }
+    (lo, hi)
+}
+
+/// The input the rotors can give, with each rotor's thrust in [0, T_max]. Where `u` asks for
+/// more (or less) than a rotor can give, the mixer desaturates as flight stacks do, keeping the
+/// attitude authority first: it shifts the collective thrust (all four rotors alike, which leaves
+/// the moments as they are) until every rotor is in range, and only when the moments alone need
+/// more than the range does it scale them down to fit. A drone whose rotors are all within range
+/// keeps `u` exactly, bit for bit.
+#[inline(always)]
+fn saturate(c: &StepConstants, mut u: [Lane; 4]) -> ([Lane; 4], [bool; LANES]) {
+    let thrusts = rotor_thrusts(c, &u);
+    let top = c.max_rotor_thrust;
+    let mut saturated = [false; LANES];
+    let (low, high) = extremes(&thrusts);
+    if low >= 0.0 && high <= top {
+        return (u, saturated);
+    }
+    // Rare: the lanes one by one.
+    for l in 0..LANES {
+        if !thrusts.iter().any(|t| t[l] < 0.0 || t[l] > top) {
+            continue;
+        }
+        saturated[l] = true;
+        let collective = (c.hover_thrust + u[0][l]) / 4.0;
+        // Each rotor's share of the moments.
+        let mut moment: [f64; 4] = std::array::from_fn(|i| thrusts[i][l] - collective);
+        let (low, high) = moment
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), m| {
+                (lo.min(*m), hi.max(*m))
+            });
+        if high - low > top {
+            let scale = top / (high - low);
+            moment = moment.map(|m| m * scale);
+        }
+        let (low, high) = moment
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), m| {
+                (lo.min(*m), hi.max(*m))
+            });
+        // The collective nearest to the one asked for that keeps every rotor in range.
+        let collective = collective.max(-low).min(top - high);
+        let [t1, t2, t3, t4] = moment.map(|m| (collective + m).clamp(0.0, top));
+        u[0][l] = (t1 + t2 + t3 + t4) - c.hover_thrust;
+        u[1][l] = c.arm_length * (t4 - t2);
+        u[2][l] = c.arm_length * (t1 - t3);
+        u[3][l] = c.moment_ratio * (t1 - t2 + t3 - t4);
+    }
+    (u, saturated)
 }
 
 /// The rotor thrusts of a plus configuration; see [`crate::model::rotor_thrusts`].
@@ -496,6 +661,59 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The mixer's saturation leaves an input the rotors can give unchanged, bit for bit, and
+    /// brings one they cannot into range: by shifting the collective when that suffices (the
+    /// moments kept exactly), by scaling the moments when they alone need more than the range.
+    #[test]
+    fn saturation_keeps_what_the_rotors_can_give_and_the_moments_first() {
+        let quad = QuadParams::default();
+        let controller = Controller::design(&quad, &LqrWeights::default()).unwrap();
+        let c = StepConstants::new(&quad, &controller, 1e-3);
+        let top = quad.max_rotor_thrust();
+        let lane = |v: [f64; LANES]| v;
+        // Lane 0 within range; lane 1 too much collective with a pitch moment; lane 2 a roll
+        // moment wider than the range; lane 3 negative collective.
+        let mut u = [ZERO; 4];
+        u[0] = lane([
+            0.5,
+            3.0 * quad.hover_thrust(),
+            0.0,
+            -2.0 * quad.hover_thrust(),
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ]);
+        u[1] = lane([
+            0.01,
+            0.0,
+            4.0 * top * quad.arm_length,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ]);
+        u[2] = lane([-0.02, 0.1, 0.0, 0.05, 0.0, 0.0, 0.0, 0.0]);
+        let (out, saturated) = saturate(&c, u);
+        assert_eq!(&saturated[..4], &[false, true, true, true]);
+        for i in 0..4 {
+            assert_eq!(out[i][0].to_bits(), u[i][0].to_bits(), "lane 0 input {i}");
+        }
+        let thrusts = rotor_thrusts(&c, &out);
+        for l in 0..4 {
+            for t in &thrusts {
+                assert!(t[l] >= -1e-12 && t[l] <= top + 1e-12, "lane {l}: {}", t[l]);
+            }
+        }
+        // Lane 1: the pitch moment is kept, the collective given up.
+        assert!((out[2][1] - u[2][1]).abs() < 1e-12 && out[0][1] < u[0][1]);
+        // Lane 2: the roll moment needs 2 T_max of spread: scaled to the range.
+        assert!(out[1][2].abs() < u[1][2].abs());
+        // Lane 3: no rotor pushes.
+        assert!(thrusts.iter().all(|t| t[3] >= 0.0));
     }
 
     /// Every instruction-set variant of the step gives the same bits as the portable one.

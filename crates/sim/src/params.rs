@@ -27,6 +27,13 @@ pub struct QuadParams {
     /// theory's 1/sqrt(2 rho A) gives this for a rotor disc of 0.107 m^2 in air of 1.225 kg/m^3.)
     /// Recompute with `cargo run --release -p regroup-metrics --example paper_energies`.
     pub power_constant: f64,
+    /// Thrust-to-weight ratio: the four rotors at full thrust lift this many times the drone's
+    /// weight, so each rotor gives at most `thrust_to_weight m g / 4`, N (and at least 0: a
+    /// rotor does not push). Table 1 gives no limit; default 2, the usual design rule for
+    /// multirotors (hover at about half of full thrust). The paper's flights use at most 1.41
+    /// times a rotor's hover thrust, so the limit never acts on them
+    /// (`cargo run --release -p regroup-mission --example peak_thrust`). Must exceed 1.
+    pub thrust_to_weight: f64,
 }
 
 impl Default for QuadParams {
@@ -40,6 +47,7 @@ impl Default for QuadParams {
             inertia_z: 1.5e-3,
             moment_ratio: 0.1,
             power_constant: 1.949,
+            thrust_to_weight: 2.0,
         }
     }
 }
@@ -48,6 +56,11 @@ impl QuadParams {
     /// Thrust at hover, m g, N.
     pub fn hover_thrust(&self) -> f64 {
         self.mass * self.gravity
+    }
+
+    /// The largest thrust one rotor gives, `thrust_to_weight m g / 4`, N.
+    pub fn max_rotor_thrust(&self) -> f64 {
+        self.thrust_to_weight * self.hover_thrust() / 4.0
     }
 
     /// Total rotor power at hover, 4 k_P (m g / 4)^(3/2), W.

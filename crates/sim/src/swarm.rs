@@ -37,6 +37,15 @@ pub struct SimParams {
     pub settle_distance_m: f64,
     /// ... and slower than this, m/s. Default 0.01.
     pub settle_speed_m_s: f64,
+    /// The largest position error the controller acts on, m: the error that feeds the LQR-I's
+    /// integrators (Eq. 9) is clamped to this length. The LQR-I is a linear design about
+    /// hover: a step of 25 m asks it for tilts and thrusts no quadcopter has, and it diverged;
+    /// with the clamp, a step of any length is flown as if it were one of this length repeated,
+    /// at a bounded speed. Default 12 m: above the longest move of the paper's cases (11.31 m,
+    /// swarm 6 case 2, TPS), so that the clamp never acts on them, and short enough that the
+    /// rotors stay within a thrust-to-weight ratio of 2 (docs/FLIGHT.md). `f64::INFINITY`
+    /// turns it off.
+    pub max_tracking_error_m: f64,
 }
 
 impl Default for SimParams {
@@ -50,6 +59,7 @@ impl Default for SimParams {
             time_limit_s: 120.0,
             settle_distance_m: 0.01,
             settle_speed_m_s: 0.01,
+            max_tracking_error_m: 12.0,
         }
     }
 }
@@ -277,8 +287,9 @@ impl Flight {
         check_timing(&timing)?;
         check_legs(&mut legs)?;
         let steps_per_sample = (1.0 / (params.sample_rate_hz * params.dt)).round() as usize;
-        let constants = StepConstants::new(&params.quad, controller, params.dt);
-        let mut runs = blocks_of(legs.iter().map(lane_of).collect());
+        let constants = StepConstants::new(&params.quad, controller, params.dt)
+            .with_max_error(params.max_tracking_error_m);
+        let mut runs = blocks_of(legs.iter().map(lane_of).collect(), &constants);
         for run in &mut runs {
             run.block.refresh_control(&constants);
             run.record(&constants, params);
@@ -480,7 +491,7 @@ impl Flight {
             }
         }
         self.removed.extend(drones);
-        self.runs = blocks_of(kept);
+        self.runs = blocks_of(kept, &self.constants);
         Ok(())
     }
 
@@ -519,7 +530,7 @@ impl Flight {
             state.from = [leg.from.x, leg.from.y, leg.from.z];
             state.to = [leg.to.x, leg.to.y, leg.to.z];
         }
-        self.runs = blocks_of(lanes);
+        self.runs = blocks_of(lanes, &self.constants);
         let mut failed = std::mem::take(&mut self.removed);
         failed.sort_unstable();
         self.phases.push(Phase {
@@ -588,6 +599,25 @@ fn check(params: &SimParams) -> Result<(), SimError> {
     }
     if !(params.time_limit_s > 0.0 && params.time_limit_s.is_finite()) {
         return Err(invalid("time_limit_s", "must be positive".into()));
+    }
+    let ttw = params.quad.thrust_to_weight;
+    if !(ttw > 1.0 && ttw.is_finite()) {
+        return Err(invalid(
+            "thrust_to_weight",
+            format!(
+                "must be a finite number above 1, not {ttw}: at full thrust the rotors must lift \
+                 more than the drone's weight, or no move can be flown"
+            ),
+        ));
+    }
+    if params.max_tracking_error_m.is_nan() || params.max_tracking_error_m <= 0.0 {
+        return Err(invalid(
+            "max_tracking_error_m",
+            format!(
+                "must be positive (or infinite), not {}",
+                params.max_tracking_error_m
+            ),
+        ));
     }
     if let ReferenceKind::Synchronized { max_speed } = params.reference
         && !(max_speed > 0.0 && max_speed.is_finite())
@@ -665,19 +695,22 @@ fn lane_of(leg: &Leg) -> (DroneTrace, LaneState) {
             to: xyz(&leg.to),
             u: [0.0; 4],
             energy: 0.0,
+            saturated: false,
         },
     )
 }
 
 /// Blocks of up to [`LANES`] drones, in the order given.
-fn blocks_of(drones: Vec<(DroneTrace, LaneState)>) -> Vec<BlockRun> {
+fn blocks_of(drones: Vec<(DroneTrace, LaneState)>, c: &StepConstants) -> Vec<BlockRun> {
     let mut runs = Vec::new();
     let mut drones = drones.into_iter().peekable();
     while drones.peek().is_some() {
         let (traces, states): (Vec<DroneTrace>, Vec<LaneState>) =
             drones.by_ref().take(LANES).unzip();
+        let mut block = Block::from_states(&states);
+        block.prepare(c);
         runs.push(BlockRun {
-            block: Block::from_states(&states),
+            block,
             traces,
             settled_in_chunk: Vec::new(),
             diverged: None,

@@ -199,3 +199,114 @@ fn remove_and_retarget_start_a_new_phase() {
     assert!((moved.position.last().unwrap() - legs[2].to).norm() <= 0.01);
     assert!(trace.settled);
 }
+
+/// Issue 14: the default `simulate` diverged once a drone had to move about 25 m (`drone 2
+/// diverged at t = 8.37 s`); the LQR-I is linear about hover and a long step asked it for tilts
+/// and thrusts no quadcopter has. With the tracking error clamped and the rotors limited, single
+/// moves of 1 m to 1 km settle with both references, fly close to their planned length, and keep
+/// every rotor within [0, T_max].
+#[test]
+fn moves_of_any_length_settle_with_both_references() {
+    use regroup_sim::ReferenceKind;
+    for length in [1.0, 10.0, 25.0, 100.0, 1000.0] {
+        for reference in [ReferenceKind::Step, ReferenceKind::synchronized()] {
+            let params = SimParams {
+                reference,
+                time_limit_s: 3000.0,
+                sample_rate_hz: 10.0,
+                ..SimParams::default()
+            };
+            let leg = Leg {
+                drone: 0,
+                slot: 0,
+                from: Point::new(0.0, 0.0, 10.0),
+                to: Point::new(length, 0.0, 10.0),
+            };
+            let what = format!("{length} m, {}", reference.name());
+            let trace = simulate(&[leg], &params).unwrap_or_else(|e| panic!("{what}: {e}"));
+            assert!(trace.settled, "{what}: not settled");
+            let d = &trace.drones[0];
+            assert!(
+                (d.position.last().unwrap() - leg.to).norm() <= 0.01,
+                "{what}"
+            );
+            let flown = path_length(&d.position);
+            assert!(flown <= 1.02 * length, "{what}: flew {flown} m");
+            let top = params.quad.max_rotor_thrust();
+            assert!(
+                d.thrusts
+                    .iter()
+                    .flatten()
+                    .all(|&t| (0.0..=top).contains(&t)),
+                "{what}: a rotor left [0, {top}] N"
+            );
+        }
+    }
+}
+
+/// With little thrust to spare (thrust-to-weight 1.2: 34 degrees of tilt at most while holding
+/// altitude) the limits act on a 25 m step: the mixer keeps the attitude and gives up collective
+/// thrust, the integrators hold while a rotor saturates, and the drone still arrives.
+#[test]
+fn a_drone_with_little_spare_thrust_still_flies_a_long_step() {
+    let params = SimParams {
+        quad: regroup_sim::QuadParams {
+            thrust_to_weight: 1.2,
+            ..regroup_sim::QuadParams::default()
+        },
+        sample_rate_hz: 10.0,
+        ..SimParams::default()
+    };
+    let leg = Leg {
+        drone: 0,
+        slot: 0,
+        from: Point::new(0.0, 0.0, 10.0),
+        to: Point::new(25.0, 0.0, 10.0),
+    };
+    let trace = simulate(&[leg], &params).unwrap();
+    assert!(trace.settled);
+    let d = &trace.drones[0];
+    let top = params.quad.max_rotor_thrust();
+    let saturated = d
+        .thrusts
+        .iter()
+        .flatten()
+        .filter(|&&t| t >= top - 1e-9)
+        .count();
+    assert!(saturated > 0, "the premise: the limit acts");
+    assert!(
+        d.thrusts
+            .iter()
+            .flatten()
+            .all(|&t| (0.0..=top + 1e-9).contains(&t))
+    );
+    assert!(
+        d.position.iter().all(|p| p.z > 8.0),
+        "lost more than 2 m of altitude"
+    );
+}
+
+/// A drone whose rotors cannot lift it cannot fly any move: refused before anything is flown.
+#[test]
+fn rotors_that_cannot_lift_the_drone_are_refused() {
+    use regroup_sim::SimError;
+    let params = SimParams {
+        quad: regroup_sim::QuadParams {
+            thrust_to_weight: 0.9,
+            ..regroup_sim::QuadParams::default()
+        },
+        ..SimParams::default()
+    };
+    let err = simulate(&displaced_grid(2), &params).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            SimError::InvalidParameter {
+                parameter: "thrust_to_weight",
+                ..
+            }
+        ),
+        "{err}"
+    );
+    assert!(err.is_input_error());
+}

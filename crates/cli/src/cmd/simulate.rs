@@ -42,6 +42,10 @@ pub struct Args {
     /// RK4 step, s.
     #[arg(long, value_name = "SECONDS", default_value_t = 1e-3)]
     dt: f64,
+    /// Thrust-to-weight ratio of each drone: each rotor gives between 0 and this times its
+    /// share of the weight (must exceed 1; docs/FLIGHT.md).
+    #[arg(long, value_name = "RATIO", default_value_t = 2.0)]
+    thrust_to_weight: f64,
     /// Stop here if the swarm has not settled, s.
     #[arg(long, value_name = "SECONDS", default_value_t = 120.0)]
     time_limit: f64,
@@ -161,6 +165,10 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         dt: args.dt,
         sample_rate_hz: args.sample_rate,
         time_limit_s: args.time_limit,
+        quad: regroup_sim::QuadParams {
+            thrust_to_weight: args.thrust_to_weight,
+            ..regroup_sim::QuadParams::default()
+        },
         ..SimParams::default()
     };
     let controller = regroup_sim::Controller::design(&params.quad, &params.weights)
