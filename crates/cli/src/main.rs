@@ -53,13 +53,17 @@ enum Command {
     )]
     Show(cmd::show::Args),
     /// Decide which surviving drone takes which slot, with one of the planners (`regroup plan --list`).
-    #[command(after_help = "Examples:\n  regroup plan paper-s1-c2 --planner doa\n  \
+    #[command(
+        allow_negative_numbers = true,
+        after_help = "Examples:\n  regroup plan paper-s1-c2 --planner doa\n  \
                       regroup plan paper-s6-c2 --planner min-max --fill best --json\n  \
-                      regroup plan paper-s3-c2 --planner tps --lambda 1000\n  regroup plan --list")]
+                      regroup plan paper-s3-c2 --planner tps --lambda 1000\n  regroup plan --list"
+    )]
     Plan(cmd::plan::Args),
     /// Plan, then fly the plan through the nonlinear quadcopter model with the LQR-I, and
     /// measure D_C, D_T, KE and E (the paper's metrics).
     #[command(
+        allow_negative_numbers = true,
         after_help = "Examples:\n  regroup simulate paper-s1-c2 --planner doa\n  \
                       regroup simulate paper-s6-c2 --planner capt --reference synchronized --json\n  \
                       regroup simulate paper-s1-c1 --planner toa --trace s1c1.csv"
@@ -67,6 +71,7 @@ enum Command {
     Simulate(cmd::simulate::Args),
     /// Write a test formation of any size (grid, ring, random, sphere) as a scenario file.
     #[command(
+        allow_negative_numbers = true,
         after_help = "Examples:\n  regroup generate grid --n 10000 --spacing 4 --fail-fraction 0.1 -o grid.toml\n  \
                       regroup generate sphere --n 500 -o sphere.json"
     )]

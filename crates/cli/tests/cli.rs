@@ -891,3 +891,68 @@ fn rotors_that_cannot_lift_the_drone_exit_2_and_a_long_step_settles() {
     let json: serde_json::Value = serde_json::from_slice(&flown.stdout).unwrap();
     assert_eq!(json["metrics"]["settled"], true);
 }
+
+/// Issue 14: `--lambda -1` and `--dt -0.001` got clap's "unexpected argument '-1'; use '-- -1'",
+/// wrong advice; a negative value is now taken as a value and refused by the option's own rule.
+#[test]
+fn negative_values_are_refused_by_their_own_rule() {
+    for (args, rule) in [
+        (
+            &["plan", "paper-s1-c1", "--planner", "tps", "--lambda", "-1"][..],
+            "lambda: must be a non-negative number, not -1",
+        ),
+        (
+            &["simulate", "paper-s1-c1", "--dt", "-0.001"][..],
+            "dt: must be in (0, 0.005]",
+        ),
+    ] {
+        let output = regroup(args);
+        assert_eq!(
+            output.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            stderr(&output)
+        );
+        assert!(
+            stderr(&output).contains(rule),
+            "{args:?}: {}",
+            stderr(&output)
+        );
+        assert!(!stderr(&output).contains("unexpected argument"));
+    }
+}
+
+/// Issue 14: a failure event after `--time-limit` was dropped silently; `simulate --safe --json`
+/// had no `repair` key although `plan --safe --json` has one.
+#[test]
+fn late_events_are_reported_and_safe_json_says_what_was_repaired() {
+    let (_dir, path) = write_scenario(
+        "late.toml",
+        "[formation]\nslots = [[0, 0], [4, 0], [0, 4], [4, 4]]\n[failure]\nfailed = [1]\n\
+         [[failure.events]]\ntime = 50.0\ndrones = [2]\n",
+    );
+    let file = path.to_str().unwrap();
+    let output = regroup(&["simulate", file, "--time-limit", "20"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(
+        stderr(&output).contains("drone(s) 2 at t = 50 s did not happen"),
+        "{}",
+        stderr(&output)
+    );
+    // Paper swarm 2 case 1's min-total plan is not certified (a head-on swap): --safe replaces it.
+    let safe = regroup(&[
+        "simulate",
+        "paper-s2-c1",
+        "--planner",
+        "min-total",
+        "--safe",
+        "--json",
+    ]);
+    assert!(safe.status.success(), "{}", stderr(&safe));
+    let json: serde_json::Value = serde_json::from_slice(&safe.stdout).unwrap();
+    let repair = json["repair"].as_str().unwrap_or_default();
+    assert!(repair.contains("replaced by the capt plan"), "{json}");
+    let plain = regroup(&["simulate", "paper-s2-c1", "--planner", "capt", "--json"]);
+    let json: serde_json::Value = serde_json::from_slice(&plain.stdout).unwrap();
+    assert!(json.get("repair").is_none(), "no --safe, no repair key");
+}

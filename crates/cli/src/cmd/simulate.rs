@@ -74,19 +74,25 @@ struct SimulationJson<'a> {
     assignment: Vec<TargetJson>,
     /// The plan's separation check (synchronized straight moves), before flying it.
     separation: SeparationJson,
+    /// With `--safe`: what was changed to get a certified first plan (as `plan --safe --json`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    repair: Option<&'a str>,
     /// One entry per failure during the flight: who failed, and the new plan.
     #[serde(skip_serializing_if = "Vec::is_empty")]
-    replans: Vec<ReplanJson>,
+    replans: Vec<ReplanJson<'a>>,
     metrics: MetricsJson,
 }
 
 #[derive(Serialize)]
-struct ReplanJson {
+struct ReplanJson<'a> {
     time_s: f64,
     failed: Vec<usize>,
     planner: &'static str,
     assignment: Vec<TargetJson>,
     separation: SeparationJson,
+    /// With `--safe`: what was changed to get this replan certified.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    repair: Option<&'a str>,
 }
 
 #[derive(Serialize)]
@@ -251,6 +257,15 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             args.time_limit
         );
     }
+    for event in &log.unreached_events {
+        eprintln!(
+            "regroup: warning: the failure of drone(s) {} at t = {} s did not happen: the flight \
+             ended first (--time-limit {} s)",
+            super::number_list(&event.drones),
+            event.time_s,
+            args.time_limit
+        );
+    }
     if args.json {
         print_json(&SimulationJson {
             planner: plan.planner.name(),
@@ -258,6 +273,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             reference: params.reference.name(),
             assignment: TargetJson::all(plan),
             separation: SeparationJson::of(plan),
+            repair: log.decisions[0].repair.as_deref(),
             replans: log
                 .decisions
                 .iter()
@@ -268,6 +284,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                     planner: d.plan.planner.name(),
                     assignment: TargetJson::all(&d.plan),
                     separation: SeparationJson::of(&d.plan),
+                    repair: d.repair.as_deref(),
                 })
                 .collect(),
             metrics: MetricsJson::new(&metrics),
