@@ -119,15 +119,7 @@ impl World for SimWorld<'_> {
     }
 
     fn reaches(&self, t_s: f64) -> bool {
-        match &self.flight {
-            Some(flight) => flight.reaches(t_s),
-            // The same rule as the flight's: the first sample at or after t before the limit.
-            None => {
-                let p = &self.params;
-                ((t_s * p.sample_rate_hz - 1e-9).ceil().max(1.0) as usize)
-                    < (p.time_limit_s * p.sample_rate_hz).ceil() as usize
-            }
-        }
+        self.params.reaches(t_s)
     }
 
     fn drones(&self) -> Vec<DroneSnapshot> {

@@ -9,15 +9,20 @@ use regroup_mission::{
 use regroup_plan::PlannerKind;
 use regroup_sim::{Controller, DroneSnapshot, Leg, SimParams, Timing};
 
-/// The simulated world, with drone `drone` declared lost (a heartbeat timeout) at `at_s`.
-struct LosesADrone<'a> {
+/// The simulated world, reporting drones lost (as a live bridge does when heartbeats stop) at
+/// the times of `script`: (time, drones, cause), in order.
+struct Reports<'a> {
     inner: SimWorld<'a>,
-    drone: usize,
-    at_s: f64,
-    reported: bool,
+    script: Vec<(f64, Vec<usize>, FailureCause)>,
 }
 
-impl World for LosesADrone<'_> {
+impl<'a> Reports<'a> {
+    fn new(inner: SimWorld<'a>, script: Vec<(f64, Vec<usize>, FailureCause)>) -> Self {
+        Reports { inner, script }
+    }
+}
+
+impl World for Reports<'_> {
     type Error = MissionError;
     fn now_s(&self) -> f64 {
         self.inner.now_s()
@@ -35,17 +40,17 @@ impl World for LosesADrone<'_> {
         self.inner.command(legs, timing)
     }
     fn advance(&mut self, until: Until) -> Result<Advance, MissionError> {
-        if self.reported {
+        if self.script.is_empty() {
             return self.inner.advance(until);
         }
-        match self.inner.advance(Until::Time(self.at_s))? {
-            Advance::Reached => {
-                self.reported = true;
-                Ok(Advance::Detected(vec![Detection {
-                    drone: self.drone,
-                    cause: FailureCause::HeartbeatTimeout,
-                }]))
-            }
+        let (at, drones, cause) = self.script.remove(0);
+        match self.inner.advance(Until::Time(at))? {
+            Advance::Reached => Ok(Advance::Detected(
+                drones
+                    .into_iter()
+                    .map(|drone| Detection { drone, cause })
+                    .collect(),
+            )),
             other => Ok(other),
         }
     }
@@ -72,12 +77,10 @@ fn a_detected_failure_flies_like_the_same_failure_scripted() {
     let scripted_log = supervisor.run(&scripted, &mut world).unwrap();
     let scripted_trace = world.finish().unwrap();
 
-    let mut detecting = LosesADrone {
-        inner: SimWorld::new(&plain, &params, &controller),
-        drone: victim,
-        at_s: 2.0,
-        reported: false,
-    };
+    let mut detecting = Reports::new(
+        SimWorld::new(&plain, &params, &controller),
+        vec![(2.0, vec![victim], FailureCause::HeartbeatTimeout)],
+    );
     let detected_log = supervisor.run(&plain, &mut detecting).unwrap();
     let detected_trace = detecting.inner.finish().unwrap();
 
@@ -111,12 +114,10 @@ fn a_world_reporting_an_unknown_drone_is_an_error() {
     let params = SimParams::default();
     let controller = Controller::design(&params.quad, &params.weights).unwrap();
     let supervisor = Supervisor::new(PlannerKind::Capt.with_defaults(), params.reference);
-    let mut world = LosesADrone {
-        inner: SimWorld::new(&scenario, &params, &controller),
-        drone: 99,
-        at_s: 1.0,
-        reported: false,
-    };
+    let mut world = Reports::new(
+        SimWorld::new(&scenario, &params, &controller),
+        vec![(1.0, vec![99], FailureCause::HeartbeatTimeout)],
+    );
     let err = supervisor.run(&scenario, &mut world).unwrap_err();
     assert!(
         matches!(
@@ -134,55 +135,19 @@ fn a_world_reporting_an_unknown_drone_is_an_error() {
 /// is ignored (no second replan), and the mission ends when none is left.
 #[test]
 fn repeated_reports_are_ignored_and_a_swarm_with_none_left_ends() {
-    struct Reports<'a> {
-        inner: SimWorld<'a>,
-        /// (time, drones reported lost then), in order.
-        script: Vec<(f64, Vec<usize>)>,
-    }
-    impl World for Reports<'_> {
-        type Error = MissionError;
-        fn now_s(&self) -> f64 {
-            self.inner.now_s()
-        }
-        fn reaches(&self, t_s: f64) -> bool {
-            self.inner.reaches(t_s)
-        }
-        fn drones(&self) -> Vec<DroneSnapshot> {
-            self.inner.drones()
-        }
-        fn remove(&mut self, drones: &[usize]) -> Result<(), MissionError> {
-            self.inner.remove(drones)
-        }
-        fn command(&mut self, legs: Vec<Leg>, timing: Timing) -> Result<(), MissionError> {
-            self.inner.command(legs, timing)
-        }
-        fn advance(&mut self, until: Until) -> Result<Advance, MissionError> {
-            if self.script.is_empty() {
-                return self.inner.advance(until);
-            }
-            let (at, drones) = self.script.remove(0);
-            match self.inner.advance(Until::Time(at))? {
-                Advance::Reached => Ok(Advance::Detected(
-                    drones
-                        .into_iter()
-                        .map(|drone| Detection {
-                            drone,
-                            cause: FailureCause::Status,
-                        })
-                        .collect(),
-                )),
-                other => Ok(other),
-            }
-        }
-    }
     let scenario = regroup_core::load("paper-s1-c2").unwrap(); // survivors 1, 3, 4, 5
     let params = SimParams::default();
     let controller = Controller::design(&params.quad, &params.weights).unwrap();
     let supervisor = Supervisor::new(PlannerKind::Capt.with_defaults(), params.reference);
-    let mut world = Reports {
-        inner: SimWorld::new(&scenario, &params, &controller),
-        script: vec![(1.0, vec![0]), (1.5, vec![0]), (2.0, vec![2, 3, 4])],
-    };
+    let status = FailureCause::Status;
+    let mut world = Reports::new(
+        SimWorld::new(&scenario, &params, &controller),
+        vec![
+            (1.0, vec![0], status),
+            (1.5, vec![0], status),
+            (2.0, vec![2, 3, 4], status),
+        ],
+    );
     let log = supervisor.run(&scenario, &mut world).unwrap();
     assert_eq!(log.decisions.len(), 2, "the plan at t = 0 and one replan");
     assert_eq!(log.decisions[1].failed.len(), 1);

@@ -48,6 +48,20 @@ pub struct SimParams {
     pub max_tracking_error_m: f64,
 }
 
+impl SimParams {
+    /// The sample at which something due at `t_s` takes effect: the first at or after it (and
+    /// after the first sample), samples being `1 / sample_rate_hz` apart.
+    pub fn sample_at_or_after(&self, t_s: f64) -> usize {
+        (t_s * self.sample_rate_hz - 1e-9).ceil().max(1.0) as usize
+    }
+
+    /// Whether a flight with these parameters still runs at time `t_s`: its sample comes before
+    /// the time limit.
+    pub fn reaches(&self, t_s: f64) -> bool {
+        self.sample_at_or_after(t_s) < (self.time_limit_s * self.sample_rate_hz).ceil() as usize
+    }
+}
+
 impl Default for SimParams {
     fn default() -> Self {
         SimParams {
@@ -323,7 +337,7 @@ impl Flight {
 
     /// The first sample at or after `t_s` (and after the first).
     fn sample_at_or_after(&self, t_s: f64) -> usize {
-        (t_s * self.params.sample_rate_hz - 1e-9).ceil().max(1.0) as usize
+        self.params.sample_at_or_after(t_s)
     }
 
     /// The time flown so far, s (the time of the latest sample).
@@ -334,7 +348,7 @@ impl Flight {
     /// Whether time `t_s` comes before the time limit, so that [`Flight::run_until`] can
     /// reach it (at the first sample at or after it).
     pub fn reaches(&self, t_s: f64) -> bool {
-        self.sample_at_or_after(t_s) < self.max_samples
+        self.params.reaches(t_s)
     }
 
     /// The phase in force: its start, s, and timing.
@@ -383,8 +397,6 @@ impl Flight {
         }
         let phase = self.phase();
         let (timing, phase_start) = (phase.timing, phase.start_s);
-        // Copies on this stack frame, read by every thread.
-        let (constants, params) = (self.constants, self.params);
         while self.done < until && self.settle_time.is_none() {
             let chunk = Chunk {
                 first_sample: self.done,
@@ -392,9 +404,10 @@ impl Flight {
                 steps_per_sample: self.steps_per_sample,
             };
             let progress = |t: f64| timing.progress(t - phase_start);
+            let (constants, params) = (&self.constants, &self.params);
             self.runs
                 .par_iter_mut()
-                .for_each(|run| run.fly(&constants, &params, chunk, progress));
+                .for_each(|run| run.fly(constants, params, chunk, progress));
             // The earliest divergence, and among those at one sample the lowest drone.
             if let Some((k, drone)) = self
                 .runs
