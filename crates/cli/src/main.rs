@@ -1,8 +1,10 @@
 //! The `regroup` command-line tool: a thin layer over the regroup libraries that parses
 //! arguments, calls them, and prints results (stdout) and messages (stderr).
 //!
-//! Exit codes: 0 success, 2 bad input (a scenario that cannot be read or is invalid, or bad
-//! arguments), 1 an internal error.
+//! Exit codes: 0 success; 2 bad input (a scenario that cannot be read or is invalid, bad
+//! arguments, an output path that cannot be written); 3 the run finished but its result is not
+//! acceptable (an invalid plan, a collision in flight, no plan within the search budget, no
+//! certified plan under `--safe`); 1 an internal error.
 
 #![forbid(unsafe_code)]
 
@@ -11,6 +13,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod cmd;
+mod progress;
 mod table;
 
 const EXAMPLES: &str = "\
@@ -23,13 +26,24 @@ Examples:
   regroup plan --list               every planner, one line each";
 
 const EXIT_CODES: &str = "\
-Exit codes: 0 success, 2 bad input (unreadable or invalid scenario, bad arguments),
-1 internal error. Results go to stdout, messages to stderr.";
+Exit codes:
+  0  success
+  2  bad input: an unreadable or invalid scenario, bad arguments, an unwritable output path
+  3  ran, but the result is invalid or unsafe: an invalid plan, a collision in flight, no plan
+     within the search budget, no certified plan under --safe (the result, if any, is printed)
+  1  internal error
+Results go to stdout, messages to stderr; --quiet hides progress bars and notes.";
+
+/// Exit code 3: the run finished, but its result is not one to use (see `EXIT_CODES`).
+pub const EXIT_UNACCEPTABLE: u8 = 3;
 
 /// Restore a drone swarm's formation after some of its drones fail.
 #[derive(Debug, Parser)]
 #[command(name = "regroup", version, after_help = EXAMPLES, after_long_help = format!("{EXAMPLES}\n\n{EXIT_CODES}"))]
 struct Cli {
+    /// No progress bars and no notes on stderr (warnings and errors are still printed).
+    #[arg(long, short, global = true)]
+    quiet: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -69,7 +83,7 @@ enum Command {
                       regroup simulate paper-s1-c1 --planner toa --trace s1c1.csv"
     )]
     Simulate(cmd::simulate::Args),
-    /// Write a test formation of any size (grid, ring, random, sphere) as a scenario file.
+    /// Write a test formation of any size (grid, ring, random, sphere, lattice) as a scenario file.
     #[command(
         allow_negative_numbers = true,
         after_help = "Examples:\n  regroup generate grid --n 10000 --spacing 4 --fail-fraction 0.1 -o grid.toml\n  \
@@ -109,8 +123,27 @@ impl std::fmt::Display for UsageError {
 
 impl std::error::Error for UsageError {}
 
+/// Set once from `--quiet`, before any command runs.
+static QUIET: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Whether `--quiet` was given.
+pub fn quiet() -> bool {
+    QUIET.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// A note on stderr (what was done, where it was written), which `--quiet` hides.
+#[macro_export]
+macro_rules! note {
+    ($($arg:tt)*) => {
+        if !$crate::quiet() {
+            eprintln!($($arg)*);
+        }
+    };
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    QUIET.store(cli.quiet, std::sync::atomic::Ordering::Relaxed);
     match run(cli) {
         Ok(code) => code,
         // `regroup ... | head`: the reader left, which is no failure of ours.
@@ -134,8 +167,15 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     }
 }
 
-/// 2 for errors in what the user gave us, 1 for everything else.
+/// 2 for errors in what the user gave us, 3 for a run that found no acceptable result, 1 for
+/// everything else.
 fn exit_code_for(error: &anyhow::Error) -> ExitCode {
+    let is_unacceptable = |e: &(dyn std::error::Error + 'static)| {
+        e.downcast_ref::<regroup_plan::PlanError>()
+            .is_some_and(regroup_plan::PlanError::is_no_acceptable_result)
+            || e.downcast_ref::<regroup_mission::MissionError>()
+                .is_some_and(regroup_mission::MissionError::is_no_acceptable_result)
+    };
     let is_input = |e: &(dyn std::error::Error + 'static)| {
         e.is::<regroup_core::ScenarioError>()
             || e.is::<UsageError>()
@@ -150,6 +190,8 @@ fn exit_code_for(error: &anyhow::Error) -> ExitCode {
     };
     if error.chain().any(is_input) {
         ExitCode::from(2)
+    } else if error.chain().any(is_unacceptable) {
+        ExitCode::from(EXIT_UNACCEPTABLE)
     } else {
         ExitCode::from(1)
     }

@@ -101,3 +101,31 @@ mod tests {
         assert_eq!(wrap("aa bb cc dd", 5, "  "), "  aa bb\n  cc dd\n");
     }
 }
+
+/// `x` to `decimals` places, and a value that rounds to zero as `0.000`, never `-0.000`: the
+/// sign of something too small to show means nothing to the reader.
+pub fn fixed(x: f64, decimals: usize) -> String {
+    let text = format!("{x:.decimals$}");
+    match text.strip_prefix('-') {
+        Some(magnitude) if magnitude.bytes().all(|b| b == b'0' || b == b'.') => {
+            magnitude.to_owned()
+        }
+        _ => text,
+    }
+}
+
+#[cfg(test)]
+mod fixed_tests {
+    use super::fixed;
+
+    #[test]
+    fn negative_zero_and_tiny_negatives_print_as_zero() {
+        assert_eq!(fixed(-0.0, 4), "0.0000");
+        assert_eq!(fixed(-9.18e-13, 4), "0.0000");
+        assert_eq!(fixed(-0.00004, 4), "0.0000");
+        assert_eq!(fixed(-0.00005001, 4), "-0.0001");
+        assert_eq!(fixed(-2.5, 1), "-2.5");
+        assert_eq!(fixed(3.0, 0), "3");
+        assert_eq!(fixed(-0.4, 0), "0");
+    }
+}

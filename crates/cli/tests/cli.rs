@@ -2,31 +2,10 @@
 //! must exit with code 2 and a message naming the file, the key and the reason.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
-fn regroup(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_regroup"))
-        .args(args)
-        .output()
-        .expect("the regroup binary runs")
-}
-
-fn stdout(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stdout).into_owned()
-}
-
-fn stderr(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stderr).into_owned()
-}
-
-/// A scenario file with `contents` in a fresh temporary folder; the folder lives as long as the
-/// returned guard.
-fn write_scenario(file_name: &str, contents: &str) -> (tempfile::TempDir, PathBuf) {
-    let dir = tempfile::tempdir().expect("a temporary folder");
-    let path = dir.path().join(file_name);
-    std::fs::write(&path, contents).expect("the scenario file is written");
-    (dir, path)
-}
+mod common;
+use common::{regroup, stderr, stdout, write_scenario};
 
 /// Runs `regroup show FILE` on `contents` and checks it is rejected as bad input: exit code 2,
 /// nothing on stdout, and a message on stderr naming the file and each of `needles`.
@@ -433,7 +412,7 @@ fn plan_refusals_exit_2() {
         &["plan", "paper-s1-c1", "--planner", "capt", "--lambda", "1"],
         &["plan", "paper-s1-c1", "--planner", "nope"],
         &["plan", "paper-s1-c1", "--planner", "tps", "--lambda", "-1"],
-        &["plan", "paper-s6-c2", "--planner", "doa", "--budget", "2"],
+        &["plan", "--list", "paper-s1-c1"],
     ] {
         let output = regroup(args);
         assert_eq!(
@@ -457,7 +436,8 @@ fn an_invalid_tps_plan_is_reported_not_repaired() {
         "1000",
         "--json",
     ]);
-    assert!(output.status.success());
+    // Issue 14: printed in full, but exit 3 (it exited 0, so scripts could not tell).
+    assert_eq!(output.status.code(), Some(3), "{}", stderr(&output));
     let json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
     assert_eq!(json["valid"], false);
     assert!(stderr(&output).contains("not valid"));
@@ -591,7 +571,8 @@ fn simulate_refusals_exit_2_and_leave_no_file() {
         "--lambda",
         "1000",
     ]);
-    assert_eq!(output.status.code(), Some(2));
+    // An invalid plan is not flown; the run found no acceptable result: exit 3.
+    assert_eq!(output.status.code(), Some(3));
     assert!(stderr(&output).contains("not valid"));
 }
 
@@ -834,10 +815,11 @@ fn safe_replaces_an_uncertified_plan_or_refuses_the_step_reference() {
 }
 
 /// Regression (issue 13): a search budget too small for the replan after a failure during the
-/// flight exited 1, "internal error", although the same cause at t = 0 exits 2. The cause is the
-/// user's in both cases (the budget they set), so both exit 2.
+/// flight exited 1, "internal error", although the same cause at t = 0 exited 2. Issue 14: the
+/// search ran as asked and found nothing within its budget, which is not bad input either: both
+/// exit 3, "ran, but no acceptable result".
 #[test]
-fn search_budget_exhaustion_exits_2_at_t0_and_at_a_replan() {
+fn search_budget_exhaustion_exits_3_at_t0_and_at_a_replan() {
     let (_dir, path) = write_scenario(
         "s1c2-events.toml",
         "[formation]\nslots = [[0, 0], [-2, 2], [2, 2], [-4, 4], [4, 4]]\n\
@@ -848,18 +830,22 @@ fn search_budget_exhaustion_exits_2_at_t0_and_at_a_replan() {
     // Swarm 1 case 2's doa search needs a handful of nodes at t = 0 (budget 6 is enough) and
     // more at the replan from mid-flight positions.
     let at_start = regroup(&["simulate", file, "--planner", "doa", "--budget", "2"]);
-    assert_eq!(at_start.status.code(), Some(2), "{}", stderr(&at_start));
+    assert_eq!(at_start.status.code(), Some(3), "{}", stderr(&at_start));
     assert!(
         !stderr(&at_start).contains("replanning"),
         "{}",
         stderr(&at_start)
     );
     assert!(stderr(&at_start).contains("explored more than 2 nodes"));
+    // The message points to the exact planners, capt among them.
+    assert!(stderr(&at_start).contains("capt"), "{}", stderr(&at_start));
+    let plan = regroup(&["plan", "paper-s6-c2", "--planner", "doa", "--budget", "2"]);
+    assert_eq!(plan.status.code(), Some(3), "{}", stderr(&plan));
 
     let planned = regroup(&["plan", file, "--planner", "doa", "--budget", "6"]);
     assert!(planned.status.success(), "{}", stderr(&planned));
     let at_replan = regroup(&["simulate", file, "--planner", "doa", "--budget", "6"]);
-    assert_eq!(at_replan.status.code(), Some(2), "{}", stderr(&at_replan));
+    assert_eq!(at_replan.status.code(), Some(3), "{}", stderr(&at_replan));
     let message = stderr(&at_replan);
     assert!(
         message.contains("replanning after the failure at t = 2 s failed")

@@ -189,6 +189,13 @@ fn paper_on_swarm_1_writes_a_report_that_a_browser_renders() {
         html.contains(&format!("a finite TPS lambda limit in {found} of 2")),
         "the Table 7 summary"
     );
+    // Issue 14: no number in the report prints as a negative zero (a D_T difference below the
+    // table's 4 decimals showed as -0.0 in 21 cells of the full report).
+    let negative_zero = negative_zeros(&html);
+    assert!(
+        negative_zero.is_empty(),
+        "negative zeros: {negative_zero:?}"
+    );
     // No staging folder left beside the report.
     let leftovers: Vec<_> = std::fs::read_dir(dir.path())
         .unwrap()
@@ -242,4 +249,26 @@ fn paper_output_is_byte_identical_run_to_run_and_with_one_or_two_threads() {
     let one = run("1");
     assert_eq!(one, run("2"), "1 and 2 threads");
     assert_eq!(one, run("2"), "a second run");
+}
+
+/// The numbers in `text` that are a minus sign before a zero with only zeros after it
+/// (`-0`, `-0.0`, `-0.0000`), found by scanning rather than by pattern crate.
+fn negative_zeros(text: &str) -> Vec<String> {
+    let bytes = text.as_bytes();
+    let mut found = Vec::new();
+    for (i, _) in text.match_indices("-0") {
+        // A minus that starts a number, not one inside a word or an id ("s1-c2").
+        if i > 0 && (bytes[i - 1].is_ascii_alphanumeric() || bytes[i - 1] == b'.') {
+            continue;
+        }
+        let rest = &text[i + 1..];
+        let end = rest
+            .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+            .unwrap_or(rest.len());
+        let number = &rest[..end];
+        if number.chars().all(|c| c == '0' || c == '.') {
+            found.push(format!("-{number}"));
+        }
+    }
+    found
 }

@@ -6,6 +6,7 @@ use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 
 use crate::error::ScenarioError;
+use crate::geometry::{Point, min_pair_distance};
 use crate::scenario::Scenario;
 use crate::spec::{DEFAULT_ALTITUDE, ScenarioSpec};
 
@@ -14,25 +15,29 @@ use crate::spec::{DEFAULT_ALTITUDE, ScenarioSpec};
 pub enum Shape {
     /// A square grid, row by row, `spacing` apart.
     Grid,
-    /// A circle whose neighbouring slots are `spacing` apart (along the arc).
+    /// A circle whose neighbouring slots are `spacing` apart (along the chord).
     Ring,
     /// A jittered grid: one slot per `spacing`-sized cell of a square, placed uniformly in the
     /// middle 60 % of its cell, cells in random order; slots are thus at least 0.4 `spacing`
     /// apart, and random otherwise.
     Random,
-    /// A Fibonacci lattice on a sphere whose area per slot is `spacing` squared, centred
-    /// `DEFAULT_ALTITUDE` plus its radius above the ground (3D).
+    /// A Fibonacci lattice on a sphere scaled so that its closest two slots are `spacing`
+    /// apart, centred `DEFAULT_ALTITUDE` plus its radius above the ground (3D).
     Sphere,
+    /// A cubic lattice `spacing` apart, layer by layer from `DEFAULT_ALTITUDE` up (3D): a
+    /// cube of side ceil(cbrt n) slots, its top layer partly filled.
+    Lattice,
 }
 
 impl Shape {
-    /// The shape called `name` (`grid`, `ring`, `random`, `sphere`).
+    /// The shape called `name` (`grid`, `ring`, `random`, `sphere`, `lattice`).
     pub fn from_name(name: &str) -> Option<Shape> {
         match name {
             "grid" => Some(Shape::Grid),
             "ring" => Some(Shape::Ring),
             "random" => Some(Shape::Random),
             "sphere" => Some(Shape::Sphere),
+            "lattice" => Some(Shape::Lattice),
             _ => None,
         }
     }
@@ -44,6 +49,7 @@ impl Shape {
             Shape::Ring => "ring",
             Shape::Random => "random",
             Shape::Sphere => "sphere",
+            Shape::Lattice => "lattice",
         }
     }
 }
@@ -55,7 +61,8 @@ pub struct GenerateOptions {
     pub shape: Shape,
     /// Number of slots (drones before the failure), at least 1.
     pub drones: usize,
-    /// Distance between neighbouring slots, m. Must be more than 2 r_d (2.5 r_d for `random`).
+    /// Distance between the closest two slots, m (for `random`: the width of the jittered
+    /// grid's cells, whose slots keep at least 0.4 of it). Must be more than 2 r_d.
     pub spacing: f64,
     /// Fraction of the drones that fail, in [0, 1); at least one drone survives.
     pub fail_fraction: f64,
@@ -116,7 +123,12 @@ pub fn generate(options: &GenerateOptions) -> Result<ScenarioSpec, GenerateError
             .map(|k| vec![s * (k % side) as f64, s * (k / side) as f64])
             .collect(),
         Shape::Ring => {
-            let radius = n as f64 * s / std::f64::consts::TAU;
+            // Neighbours one chord apart: 2 R sin(pi / n) = s (one slot sits at the centre).
+            let radius = if n == 1 {
+                0.0
+            } else {
+                s / (2.0 * (std::f64::consts::PI / n as f64).sin())
+            };
             (0..n)
                 .map(|k| {
                     let angle = std::f64::consts::TAU * k as f64 / n as f64;
@@ -140,9 +152,11 @@ pub fn generate(options: &GenerateOptions) -> Result<ScenarioSpec, GenerateError
                 .collect()
         }
         Shape::Sphere => {
-            let radius = s * (n as f64 / (4.0 * std::f64::consts::PI)).sqrt();
+            // A Fibonacci lattice on the unit sphere, then scaled so that its closest two points
+            // are exactly `s` apart: its nearest-neighbour distances vary by some 70 % over the
+            // sphere, and `spacing` promises the smallest.
             let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-            (0..n)
+            let unit: Vec<Point> = (0..n)
                 .map(|k| {
                     let z = if n == 1 {
                         0.0
@@ -151,10 +165,29 @@ pub fn generate(options: &GenerateOptions) -> Result<ScenarioSpec, GenerateError
                     };
                     let r = (1.0 - z * z).sqrt();
                     let angle = golden * k as f64;
+                    Point::new(r * angle.cos(), r * angle.sin(), z)
+                })
+                .collect();
+            let radius = min_pair_distance(&unit).map_or(0.0, |d| s / d);
+            unit.iter()
+                .map(|p| {
                     vec![
-                        radius * r * angle.cos(),
-                        radius * r * angle.sin(),
-                        DEFAULT_ALTITUDE + radius + radius * z,
+                        radius * p.x,
+                        radius * p.y,
+                        DEFAULT_ALTITUDE + radius + radius * p.z,
+                    ]
+                })
+                .collect()
+        }
+        Shape::Lattice => {
+            // The smallest cube that holds n: side^3 >= n, counted without floating cbrt.
+            let side = (1..).find(|k: &usize| k.pow(3) >= n).unwrap_or(1);
+            (0..n)
+                .map(|k| {
+                    vec![
+                        s * (k % side) as f64,
+                        s * ((k / side) % side) as f64,
+                        DEFAULT_ALTITUDE + s * (k / (side * side)) as f64,
                     ]
                 })
                 .collect()
@@ -207,20 +240,16 @@ pub fn random_pairing(n: usize, seed: u64) -> Result<Scenario, ScenarioError> {
 
 /// One random trial scenario for the safety studies (the property test and its long run):
 /// from `seed`, a shape among the four (sphere is 3D; a quarter of the planar trials are lifted
-/// to random altitudes too), 2 to 60 slots, a spacing of 1.3 to 5 m (2.6 to 6 m for `random`, 2 to 6 m for `sphere`, 1.6 to 5 m for `ring`;
+/// to random altitudes too), 2 to 60 slots, a spacing of 1.3 to 5 m (2.6 to 6 m for `random`;
 /// r_d = 0.5 m, so some are too tight for CAPT's certificate), and 5 to 60 % of the drones
 /// failed.
 pub fn random_trial(seed: u64) -> Result<Scenario, ScenarioError> {
     let mut rng = StdRng::seed_from_u64(seed);
     let shape = [Shape::Grid, Shape::Ring, Shape::Random, Shape::Sphere][rng.random_range(0..4)];
     let drones = rng.random_range(2..=60);
-    // `random` keeps slots only 0.4 spacing apart and the sphere's lattice some 0.6 spacing, so
-    // they need a wider spacing than 2 r_d.
+    // `random` keeps slots only 0.4 spacing apart, so it needs a wider spacing than 2 r_d.
     let spacing = match shape {
         Shape::Random => rng.random_range(2.6..6.0),
-        Shape::Sphere => rng.random_range(2.0..6.0),
-        // A ring's chords are shorter than its arcs: two slots are 0.64 spacing apart.
-        Shape::Ring => rng.random_range(1.6..5.0),
         _ => rng.random_range(1.3..5.0),
     };
     let options = GenerateOptions {
@@ -250,7 +279,6 @@ pub fn random_trial(seed: u64) -> Result<Scenario, ScenarioError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::min_pair_distance;
 
     fn options(shape: Shape, drones: usize) -> GenerateOptions {
         GenerateOptions {
@@ -273,8 +301,14 @@ mod tests {
 
     #[test]
     fn every_shape_is_valid_and_spaced_as_promised() {
-        for shape in [Shape::Grid, Shape::Ring, Shape::Random, Shape::Sphere] {
-            for n in [1, 2, 10, 500] {
+        for shape in [
+            Shape::Grid,
+            Shape::Ring,
+            Shape::Random,
+            Shape::Sphere,
+            Shape::Lattice,
+        ] {
+            for n in [1, 2, 10, 27, 500] {
                 let s = generate_scenario(&options(shape, n)).unwrap();
                 assert_eq!(s.drone_count(), n);
                 assert_eq!(
@@ -282,19 +316,13 @@ mod tests {
                     ((0.1 * n as f64).round() as usize).min(n - 1)
                 );
                 if let Some(d) = min_pair_distance(s.formation().slots()) {
-                    let promised = match shape {
-                        Shape::Grid => 4.0,
-                        // A chord is shorter than its arc: 2 R sin(pi / n) vs 2 pi R / n.
-                        Shape::Ring => {
-                            4.0 * (std::f64::consts::PI / n as f64).sin()
-                                / (std::f64::consts::PI / n as f64)
-                        }
-                        Shape::Random => 0.4 * 4.0,
-                        // The Fibonacci lattice's nearest neighbours are a bit closer than
-                        // sqrt(area per point).
-                        Shape::Sphere => 0.5 * 4.0,
-                    };
-                    assert!(d >= promised - 1e-9, "{shape:?} n={n}: {d} < {promised}");
+                    // Grid, ring and sphere: the closest two slots are exactly `spacing` apart
+                    // (the distances are computed here by a sweep, not by the generator's
+                    // formulas). Random: a jittered grid of cells `spacing` wide keeps 0.4 of it.
+                    match shape {
+                        Shape::Random => assert!(d >= 0.4 * 4.0 - 1e-9, "{shape:?} n={n}: {d}"),
+                        _ => assert!((d - 4.0).abs() < 1e-9, "{shape:?} n={n}: {d} != 4"),
+                    }
                 }
             }
         }

@@ -46,6 +46,6 @@ pub use builtin::{BUILTINS, Builtin, builtins, find_builtin};
 pub use error::{Location, ScenarioError};
 pub use finite::{NonFinite, check_finite};
 pub use geometry::Point;
-pub use load::{load, load_file};
-pub use scenario::{FailureEvent, Formation, Scenario, number};
+pub use load::{STDIN, load, load_file, load_text};
+pub use scenario::{FailureEvent, Formation, MAX_COORDINATE_M, Scenario, number};
 pub use spec::{Format, ScenarioSpec};

@@ -14,9 +14,18 @@ pub fn number(index: usize) -> usize {
     index + 1
 }
 
+/// The largest coordinate a scenario may hold, in metres: 10,000 km, more than any swarm spans.
+///
+/// Why a bound at all: distances between points are computed from squared differences, which
+/// overflow to infinity near 1e154 m, and the planners' numerics (TPS's kernel r^2 log r, the
+/// lower bounds of the searches) lose every digit long before. Within 1e7 m every squared distance
+/// and sum of them stays finite and exact planners keep millimetre resolution.
+pub const MAX_COORDINATE_M: f64 = 1e7;
+
 /// An ordered set of slots: slot k is where drone k hovers before any failure.
 ///
-/// Invariants, checked when it is built: at least one slot, every coordinate finite.
+/// Invariants, checked when it is built: at least one slot, every coordinate finite and within
+/// [`MAX_COORDINATE_M`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Formation {
     slots: Vec<Point>,
@@ -159,10 +168,12 @@ impl Scenario {
             reason,
         };
         let altitude = spec.formation.altitude;
-        if !altitude.is_finite() {
+        if !(altitude.is_finite() && altitude.abs() <= MAX_COORDINATE_M) {
             return Err(invalid(
                 "formation.altitude".into(),
-                format!("must be a finite number, not {altitude}"),
+                format!(
+                    "must be a finite number of metres within +-{MAX_COORDINATE_M:e}, not {altitude}"
+                ),
             ));
         }
         let drone_radius = spec.safety.drone_radius;
@@ -389,10 +400,21 @@ fn to_point(xyz: &[f64], altitude: f64, key: &str) -> Result<Point, (String, Str
             ),
         ));
     }
-    if let Some((j, value)) = xyz.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+    if let Some((j, value)) = xyz
+        .iter()
+        .enumerate()
+        .find(|(_, v)| !(v.is_finite() && v.abs() <= MAX_COORDINATE_M))
+    {
         return Err((
             format!("{key}[{j}]"),
-            format!("must be a finite number, not {value}"),
+            format!(
+                "must be a finite number of metres within +-{MAX_COORDINATE_M:e}, not {}",
+                if value.abs() >= MAX_COORDINATE_M {
+                    format!("{value:e}")
+                } else {
+                    value.to_string()
+                }
+            ),
         ));
     }
     Ok(Point::new(
@@ -449,6 +471,30 @@ mod tests {
         assert_eq!(s.formation().slots()[1], Point::new(3.0, 0.0, 7.0));
         assert_eq!(s.positions()[0], Point::new(0.5, 0.0, 7.0));
         assert!(!s.formation().is_planar());
+    }
+
+    #[test]
+    fn coordinates_beyond_the_bound_are_refused_with_their_key() {
+        // 1e154 squared overflows; 1e300 is infinite once subtracted from its negative.
+        for far in ["1e154", "1e300", "-1.0000001e7"] {
+            let toml = format!("[formation]\nslots = [[0, 0], [{far}, 0]]\n");
+            let err = scenario(&toml).unwrap_err();
+            assert_eq!(err.key(), Some("formation.slots[1][0]"), "{far}");
+            assert!(err.to_string().contains("within +-1e7"), "{err}");
+        }
+        let toml =
+            "[formation]\nslots = [[0, 0], [3, 0]]\n[failure]\npositions = [[0, 0], [0, 2e7]]\n";
+        assert_eq!(
+            scenario(toml).unwrap_err().key(),
+            Some("failure.positions[1][1]")
+        );
+        let toml = "[formation]\nslots = [[0, 0], [3, 0]]\naltitude = 1e8\n";
+        assert_eq!(
+            scenario(toml).unwrap_err().key(),
+            Some("formation.altitude")
+        );
+        // The bound itself is allowed.
+        assert!(scenario("[formation]\nslots = [[0, 0], [1e7, -1e7, 1e7]]\n").is_ok());
     }
 
     #[test]

@@ -142,6 +142,16 @@ impl Format {
             }),
         }
     }
+
+    /// The format of a text with no file name (standard input): JSON when its first
+    /// non-blank character opens an object, else TOML (whose documents never start with `{`).
+    pub fn sniff(text: &str) -> Format {
+        if text.trim_start().starts_with('{') {
+            Format::Json
+        } else {
+            Format::Toml
+        }
+    }
 }
 
 impl ScenarioSpec {

@@ -171,14 +171,28 @@ pub fn kinetic_energy(trace: &Trace) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// The smallest energy [`energy`] reports as other than zero, joules.
+///
+/// E is the difference of two integrals of similar size (rotor power and hover power, some
+/// 20 W per drone over the flight), so a swarm that never moves gets not 0 but their rounding
+/// error, about 1e-12 J (`-9.18e-13` on a settled two-drone swarm). A nanojoule is far above that
+/// error and far below any energy a move costs (a 1 mm move: about 1e-3 J).
+pub const ENERGY_RESOLUTION_J: f64 = 1e-9;
+
 /// E of Eq. 12: the sum over drones of the integral of (total rotor power - hover power) from
-/// t = 0 to the end of the run (the settling time when the run settled), joules.
+/// t = 0 to the end of the run (the settling time when the run settled), joules; exactly 0 when
+/// its magnitude is below [`ENERGY_RESOLUTION_J`].
 pub fn energy(trace: &Trace) -> f64 {
-    trace
+    let e: f64 = trace
         .drones
         .iter()
         .map(|d| d.energy.last().copied().unwrap_or(0.0))
-        .sum()
+        .sum();
+    if e.abs() < ENERGY_RESOLUTION_J {
+        0.0
+    } else {
+        e
+    }
 }
 
 /// The largest tracking error of a flight: over every drone and sample, the distance between
@@ -230,9 +244,12 @@ pub struct Metrics {
     pub min_separation: Option<PairDistance>,
     /// Flown path length, all drones, m.
     pub distance_flown: f64,
-    /// D_T of the plan (Eq. 2), m.
+    /// D_T (Eq. 2) planned, m: of the one plan, or summed over the plans of every phase when
+    /// failures during the flight caused replans (each from where the drones were then).
     pub distance_planned: f64,
-    /// D_M of the plan (Eq. 3), m.
+    /// D_T of each phase's plan, m, in order (one entry without replans).
+    pub distance_planned_by_phase: Vec<f64>,
+    /// D_M (Eq. 3), m: the longest planned move in any phase.
     pub max_distance: f64,
     /// KE (Eq. 11), J.
     pub kinetic_energy: f64,
@@ -245,14 +262,26 @@ pub struct Metrics {
 /// Measures a flown plan; `pairs_within` limits the pair list to the pairs that came that close
 /// (see [`pair_min_distances_within`]), `None` lists them all.
 pub fn evaluate(plan: &Plan, trace: &Trace, pairs_within: Option<f64>) -> Metrics {
+    evaluate_phases(&[plan], trace, pairs_within)
+}
+
+/// [`evaluate`] for a flight replanned after failures: `plans` are the plans of its phases in
+/// order (the first from t = 0), and the planned D_T and D_M count them all.
+///
+/// # Panics
+/// If `plans` is empty: a flight flies at least one plan.
+pub fn evaluate_phases(plans: &[&Plan], trace: &Trace, pairs_within: Option<f64>) -> Metrics {
+    assert!(!plans.is_empty(), "a flight flies at least one plan");
     let pairs = pair_min_distances_within(trace, pairs_within.unwrap_or(f64::INFINITY));
+    let by_phase: Vec<f64> = plans.iter().map(|p| p.total_distance).collect();
     Metrics {
         min_separation: min_separation(&pairs),
         pairs,
         pairs_within,
         distance_flown: distance_flown(trace),
-        distance_planned: plan.total_distance,
-        max_distance: plan.max_distance,
+        distance_planned: by_phase.iter().sum(),
+        distance_planned_by_phase: by_phase,
+        max_distance: plans.iter().map(|p| p.max_distance).fold(0.0, f64::max),
         kinetic_energy: kinetic_energy(trace),
         energy: energy(trace),
         settle_time_s: trace.settle_time_s,
@@ -397,6 +426,63 @@ mod tests {
         assert!((energy(&t) - 1.5).abs() < 1e-12);
     }
 
+    #[test]
+    fn rounding_noise_in_energy_is_zero_and_real_energy_is_kept() {
+        // A swarm at rest: its energy is the rounding error of two equal integrals.
+        let still = |e: f64| trace(vec![drone(0, &[(0.0, 0.0), (0.0, 0.0)], &[0.0, 0.0], e)]);
+        assert_eq!(energy(&still(-9.18e-13)).to_bits(), 0.0f64.to_bits());
+        assert_eq!(energy(&still(4e-10)).to_bits(), 0.0f64.to_bits());
+        // A descent spends less than hovering: a real negative E stays.
+        assert!((energy(&still(-2e-3)) + 2e-3).abs() < 1e-15);
+    }
+
+    #[test]
+    fn planned_distance_counts_every_phase() {
+        // Three drones on a line; drone 1 fails. First plan: drone 2 to slot 1 (3 m), drone 3 to
+        // slot 2 (3 m); replanned from midway (drone 2 at x = 1.5, drone 3 at 4.5) after drone 3
+        // fails too: drone 2 to slot 1, 1.5 m.
+        let spec = regroup_core::ScenarioSpec::from_slots(
+            vec![vec![0.0, 0.0], vec![3.0, 0.0], vec![6.0, 0.0]],
+            vec![1],
+            None,
+        );
+        let scenario = regroup_core::Scenario::from_spec(spec, "test", "line").unwrap();
+        let first = Plan::from_assignment(
+            &scenario,
+            regroup_plan::FillPolicy::First,
+            regroup_plan::PlannerKind::MinTotal,
+            &[
+                regroup_plan::Target { drone: 1, slot: 0 },
+                regroup_plan::Target { drone: 2, slot: 1 },
+            ],
+        );
+        let spec = regroup_core::ScenarioSpec::from_slots(
+            vec![vec![0.0, 0.0], vec![3.0, 0.0], vec![6.0, 0.0]],
+            vec![1, 3],
+            Some(vec![vec![0.0, 0.0], vec![1.5, 0.0], vec![4.5, 0.0]]),
+        );
+        let midway = regroup_core::Scenario::from_spec(spec, "test", "midway").unwrap();
+        let second = Plan::from_assignment(
+            &midway,
+            regroup_plan::FillPolicy::First,
+            regroup_plan::PlannerKind::MinTotal,
+            &[regroup_plan::Target { drone: 1, slot: 0 }],
+        );
+        let t = trace(vec![
+            drone(1, &[(3.0, 0.0), (1.5, 0.0), (0.0, 0.0)], &[0.0; 3], 0.0),
+            drone(2, &[(6.0, 0.0), (4.5, 0.0)], &[0.0; 2], 0.0),
+        ]);
+        let m = evaluate_phases(&[&first, &second], &t, None);
+        let expected = [6.0, 1.5];
+        assert_eq!(m.distance_planned_by_phase.len(), 2);
+        for (got, want) in m.distance_planned_by_phase.iter().zip(expected) {
+            assert!((got - want).abs() < 1e-12, "{got} {want}");
+        }
+        assert!((m.distance_planned - 7.5).abs() < 1e-12);
+        assert!((m.max_distance - 3.0).abs() < 1e-12);
+        assert!((evaluate(&first, &t, None).distance_planned - 6.0).abs() < 1e-12);
+    }
+
     fn metrics(separation: f64, distance: f64, energy: f64) -> Metrics {
         Metrics {
             pairs: vec![],
@@ -409,6 +495,7 @@ mod tests {
             }),
             distance_flown: distance,
             distance_planned: distance,
+            distance_planned_by_phase: vec![distance],
             max_distance: distance,
             kinetic_energy: 0.0,
             energy,

@@ -68,18 +68,32 @@ pub enum MissionError {
 }
 
 impl MissionError {
-    /// Whether the error is about what the user asked for (a parameter, a plan that is not
-    /// valid, a planner's input error) rather than a failure inside regroup: the same answer for
-    /// the same cause at t = 0 and at a replan.
+    /// Whether the error is about what the user asked for (a parameter, a planner's input
+    /// error) rather than a failure inside regroup: the same answer for the same cause at t = 0
+    /// and at a replan.
     pub fn is_input_error(&self) -> bool {
         match self {
             MissionError::Plan(e) | MissionError::Replan { source: e, .. } => e.is_input_error(),
-            MissionError::InvalidPlan { .. } | MissionError::EventsNeedASupervisor { .. } => true,
+            MissionError::EventsNeedASupervisor { .. } => true,
             MissionError::Sim(e) => e.is_input_error(),
-            MissionError::UnknownDrone { .. }
+            MissionError::InvalidPlan { .. }
+            | MissionError::UnknownDrone { .. }
             | MissionError::NotCommanded
             | MissionError::Protocol(_)
             | MissionError::NotFinite { .. } => false,
+        }
+    }
+
+    /// Whether the mission ran but got no plan it may fly: the planner found none acceptable
+    /// ([`PlanError::is_no_acceptable_result`]) or returned one that breaks the rules. The
+    /// command-line tool exits 3 for these.
+    pub fn is_no_acceptable_result(&self) -> bool {
+        match self {
+            MissionError::Plan(e) | MissionError::Replan { source: e, .. } => {
+                e.is_no_acceptable_result()
+            }
+            MissionError::InvalidPlan { .. } => true,
+            _ => false,
         }
     }
 

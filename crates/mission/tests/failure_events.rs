@@ -205,7 +205,9 @@ fn a_planner_error_at_a_replan_keeps_its_cause() {
         ),
         "{at_replan}"
     );
-    assert!(at_start.is_input_error() && at_replan.is_input_error());
+    // The budget ran out: no acceptable plan, the same at t = 0 and at a replan.
+    assert!(at_start.is_no_acceptable_result() && at_replan.is_no_acceptable_result());
+    assert!(!at_start.is_input_error() && !at_replan.is_input_error());
     assert_eq!(
         at_start.plan_error().map(std::mem::discriminant),
         at_replan.plan_error().map(std::mem::discriminant)

@@ -16,8 +16,8 @@ pub enum PlanError {
     /// The combinatorial search explored more nodes than its budget allows.
     #[error(
         "the {planner} search explored more than {budget} nodes without finishing; it grows \
-         exponentially with the swarm: use the exact polynomial planners min-total or min-max, \
-         or raise the search budget"
+         exponentially with the swarm: use an exact polynomial planner (min-total, min-max, or \
+         capt, whose plans also come with a separation certificate), or raise the search budget"
     )]
     SearchBudgetExceeded {
         /// The planner's name.
@@ -69,13 +69,23 @@ pub enum PlanError {
 }
 
 impl PlanError {
-    /// Whether the error is about what the user asked for (a parameter, a fill policy, a search
-    /// too large for its budget) rather than a failure inside the planner.
+    /// Whether the request itself was wrong (a parameter out of range, a fill policy the
+    /// planner does not support): the user must change what they asked for.
     pub fn is_input_error(&self) -> bool {
-        !matches!(
+        matches!(
             self,
-            PlanError::Infeasible { .. }
-                | PlanError::Numerical { .. }
+            PlanError::FillNotSupported { .. } | PlanError::InvalidParameter { .. }
+        )
+    }
+
+    /// Whether the planner ran as asked but found no acceptable plan: its search ran out of
+    /// budget, every chain of moves was blocked, or (`--safe`) no plan passed the separation
+    /// check. Neither bad input nor a fault: the command-line tool exits 3 for these.
+    pub fn is_no_acceptable_result(&self) -> bool {
+        matches!(
+            self,
+            PlanError::SearchBudgetExceeded { .. }
+                | PlanError::NoReconfiguration { .. }
                 | PlanError::NotCertified { .. }
         )
     }

@@ -156,6 +156,20 @@ pub struct Solution {
     pub diagnostics: Diagnostics,
 }
 
+impl Plan {
+    /// The plan for a planner's `solution` of `problem`: its totals, the shared validity check
+    /// and the separation certificate, exactly as [`Planner::plan`](crate::Planner::plan)
+    /// builds it. For timing the search apart from the rest (`regroup bench`).
+    pub fn from_solution(
+        problem: &Problem<'_>,
+        planner: PlannerKind,
+        parameters: Vec<(&'static str, f64)>,
+        solution: Solution,
+    ) -> Plan {
+        build(problem, planner, parameters, solution)
+    }
+}
+
 /// Builds the plan for `solution`, computing its totals and running the shared check.
 pub(crate) fn build(
     problem: &Problem<'_>,

@@ -53,12 +53,19 @@ pub fn make_safe(scenario: &Scenario, fill: FillPolicy, plan: Plan) -> Result<Sa
     } else {
         plan.problems.join("; ")
     };
+    // The capt plan is the repair; when capt was asked for, there is nothing else to try.
+    if plan.planner == crate::PlannerKind::Capt {
+        return Err(PlanError::NotCertified {
+            planner: plan.planner.name(),
+            reason: format!("{why}: {TOO_CLOSE}"),
+        });
+    }
     let capt = Capt.plan(scenario, fill)?;
     if capt.valid() && capt.separation.certified {
         return Ok(SafePlan {
             change: Some(format!(
-                "the {} plan is not certified: {why}; replaced by the capt plan, flown \
-                 synchronized, which is (closest pair: {})",
+                "the {} plan is not certified: {why}; replaced by the capt plan, which is \
+                 certified for synchronized straight moves (closest pair: {})",
                 plan.planner.name(),
                 describe_worst(&capt.separation)
             )),
@@ -68,12 +75,15 @@ pub fn make_safe(scenario: &Scenario, fill: FillPolicy, plan: Plan) -> Result<Sa
     Err(PlanError::NotCertified {
         planner: plan.planner.name(),
         reason: format!(
-            "{why}; the capt plan is not certified either ({}): the starts or slots are too close \
-             for CAPT's guarantee (Delta / sqrt 2 > 2 r_d + margin)",
+            "{why}; the capt plan is not certified either ({}): {TOO_CLOSE}",
             describe_worst(&capt.separation)
         ),
     })
 }
+
+/// Why CAPT's plan can fail the check.
+const TOO_CLOSE: &str =
+    "the starts or slots are too close for CAPT's guarantee (Delta / sqrt 2 > 2 r_d + margin)";
 
 #[cfg(test)]
 mod tests {
@@ -103,11 +113,17 @@ mod tests {
         let safe = make_safe(&scenario, FillPolicy::First, swap).unwrap();
         assert_eq!(safe.plan.planner, PlannerKind::Capt);
         assert!(safe.plan.separation.certified);
+        let change = safe.change.unwrap();
         assert!(
-            safe.change
-                .unwrap()
-                .contains("drones 1 and 2 come within 0.0000 m")
+            change.contains("drones 1 and 2 come within 0.0000 m"),
+            "{change}"
         );
+        // The repair is described as certified, and nothing is said about flying: `plan` only plans.
+        assert!(
+            change.contains("replaced by the capt plan, which is certified"),
+            "{change}"
+        );
+        assert!(!change.contains("flown"), "{change}");
 
         let capt = PlannerKind::Capt
             .with_defaults()
@@ -147,8 +163,25 @@ mod tests {
             // Then nothing to refuse: the test's premise would be wrong.
             panic!("premise: this capt plan should not be certified");
         }
+        // Asked for capt: one sentence about capt, no "either" (issue 14).
         let err = make_safe(&scenario, FillPolicy::First, capt).unwrap_err();
         assert!(matches!(err, PlanError::NotCertified { .. }), "{err}");
-        assert!(err.to_string().contains("not certified either"), "{err}");
+        let text = err.to_string();
+        assert!(!text.contains("either"), "{text}");
+        assert_eq!(text.matches("capt plan").count(), 1, "{text}");
+        assert!(text.contains("too close for CAPT's guarantee"), "{text}");
+        // Asked for another planner: its plan, then capt's, both refused.
+        let min_total = PlannerKind::MinTotal
+            .with_defaults()
+            .plan(&scenario, FillPolicy::First)
+            .unwrap();
+        assert!(!min_total.separation.certified);
+        let err = make_safe(&scenario, FillPolicy::First, min_total).unwrap_err();
+        let text = err.to_string();
+        assert!(
+            text.contains("the min-total plan is not certified")
+                && text.contains("the capt plan is not certified either"),
+            "{text}"
+        );
     }
 }

@@ -98,38 +98,83 @@ fn formation_panel(
         .collect();
     chart
         .draw_series(failed.iter().map(|&p| Circle::new(p, 7, FAILED.filled())))
-        .map_err(fail)?
-        .label("failed")
-        .legend(|(x, y)| Circle::new((x, y), 5, FAILED.filled()));
+        .map_err(fail)?;
     chart
         .draw_series(starts.iter().map(|&p| Circle::new(p, 7, ACTIVE.filled())))
-        .map_err(fail)?
-        .label("active (start)")
-        .legend(|(x, y)| Circle::new((x, y), 5, ACTIVE.filled()));
+        .map_err(fail)?;
     chart
         .draw_series(
             targets
                 .iter()
                 .map(|&p| Circle::new(p, 10, RECONFIGURED.stroke_width(3))),
         )
-        .map_err(fail)?
-        .label("reconfigured")
-        .legend(|(x, y)| Circle::new((x, y), 5, RECONFIGURED.stroke_width(2)));
+        .map_err(fail)?;
     chart
         .draw_series(assignment.iter().map(|&[d, _]| {
             let [x, y] = case.slots[d - 1];
             Text::new(format!("{d}"), (x + 0.35, y + 0.35), (FONT, 12))
         }))
         .map_err(fail)?;
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font((FONT, 11))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(fail)?;
     Ok(())
+}
+
+/// Height of a legend strip, px.
+const LEGEND_HEIGHT: u32 = 30;
+
+/// What a legend entry's mark looks like.
+#[derive(Clone, Copy)]
+enum Mark {
+    Dot(RGBColor),
+    Ring(RGBColor),
+    Bar(RGBColor),
+    Line(RGBColor),
+}
+
+/// A legend as one row of marks and labels, drawn in its own strip above the plots: a legend
+/// inside a plot covers data (it hid slot (8, 8) of swarm 5 case 2 and drone (4, 12) of swarm 6
+/// case 1 in the upper-right corner).
+fn legend_strip(
+    area: &DrawingArea<SVGBackend<'_>, Shift>,
+    entries: &[(Mark, &str)],
+) -> Result<(), FigureError> {
+    let y = (LEGEND_HEIGHT / 2) as i32;
+    let mut x = 60;
+    for &(mark, label) in entries {
+        match mark {
+            Mark::Dot(c) => area.draw(&Circle::new((x, y), 5, c.filled())),
+            Mark::Ring(c) => area.draw(&Circle::new((x, y), 6, c.stroke_width(2))),
+            Mark::Bar(c) => area.draw(&Rectangle::new(
+                [(x - 6, y - 6), (x + 6, y + 6)],
+                c.filled(),
+            )),
+            Mark::Line(c) => area.draw(&PathElement::new(
+                vec![(x - 10, y), (x + 10, y)],
+                c.stroke_width(2),
+            )),
+        }
+        .map_err(fail)?;
+        area.draw(&Text::new(label.to_owned(), (x + 14, y - 7), (FONT, 14)))
+            .map_err(fail)?;
+        x += 40 + 8 * label.len() as i32;
+    }
+    Ok(())
+}
+
+/// The legend of the formation figures (5-7 and 9).
+fn formation_legend(flown: bool) -> [(Mark, &'static str); 4] {
+    [
+        (Mark::Dot(FAILED), "failed"),
+        (Mark::Dot(ACTIVE), "active (start)"),
+        (Mark::Ring(RECONFIGURED), "reconfigured (slot taken)"),
+        (
+            Mark::Line(PATH),
+            if flown {
+                "flown path"
+            } else {
+                "planned straight move (dashed)"
+            },
+        ),
+    ]
 }
 
 /// Figs. 5-7 for one case: one panel per planner, three to a row (as many rows as the registry
@@ -138,7 +183,7 @@ pub fn formation_figure(case: &CaseStudy) -> Result<String, FigureError> {
     let mut svg = String::new();
     {
         let rows = case.methods.len().div_ceil(3).max(1);
-        let height = 20 + 420 * rows as u32;
+        let height = 20 + LEGEND_HEIGHT + 420 * rows as u32;
         let root = SVGBackend::with_string(&mut svg, (1260, height)).into_drawing_area();
         root.fill(&WHITE).map_err(fail)?;
         let root = root
@@ -150,6 +195,8 @@ pub fn formation_figure(case: &CaseStudy) -> Result<String, FigureError> {
                 (FONT, 22),
             )
             .map_err(fail)?;
+        let (legend, root) = root.split_vertically(LEGEND_HEIGHT);
+        legend_strip(&legend, &formation_legend(true))?;
         for (area, method) in root.split_evenly((rows, 3)).iter().zip(&case.methods) {
             let paths: Vec<Vec<[f64; 2]>> = method.paths.iter().map(|p| p.xy.clone()).collect();
             let title = format!(
@@ -176,8 +223,11 @@ pub fn stiff_tps_figure(
 ) -> Result<String, FigureError> {
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (720, 720)).into_drawing_area();
+        let root =
+            SVGBackend::with_string(&mut svg, (720, 720 + LEGEND_HEIGHT)).into_drawing_area();
         root.fill(&WHITE).map_err(fail)?;
+        let (legend, root) = root.split_vertically(LEGEND_HEIGHT);
+        legend_strip(&legend, &formation_legend(false))?;
         let moves: Vec<Vec<[f64; 2]>> = assignment
             .iter()
             .map(|&[d, s]| vec![case.slots[d - 1], case.slots[s - 1]])
@@ -205,7 +255,8 @@ pub fn indices_figure(study: &Study) -> Result<String, FigureError> {
     let mut svg = String::new();
     let colours = [ACTIVE, FAILED, RECONFIGURED];
     {
-        let root = SVGBackend::with_string(&mut svg, (1260, 960)).into_drawing_area();
+        let root =
+            SVGBackend::with_string(&mut svg, (1260, 960 + LEGEND_HEIGHT)).into_drawing_area();
         root.fill(&WHITE).map_err(fail)?;
         let root = root
             .titled(
@@ -213,6 +264,22 @@ pub fn indices_figure(study: &Study) -> Result<String, FigureError> {
                 (FONT, 22),
             )
             .map_err(fail)?;
+        let paper_planners: Vec<PlannerKind> = PlannerKind::ALL
+            .iter()
+            .copied()
+            .filter(|k| k.is_from_paper())
+            .collect();
+        let labels: Vec<String> = paper_planners
+            .iter()
+            .map(|k| k.name().to_uppercase())
+            .collect();
+        let entries: Vec<(Mark, &str)> = labels
+            .iter()
+            .enumerate()
+            .map(|(j, l)| (Mark::Bar(colours[j]), l.as_str()))
+            .collect();
+        let (legend, root) = root.split_vertically(LEGEND_HEIGHT);
+        legend_strip(&legend, &entries)?;
         let names: Vec<String> = study
             .cases
             .iter()
@@ -231,7 +298,8 @@ pub fn indices_figure(study: &Study) -> Result<String, FigureError> {
                 .margin(8)
                 .x_label_area_size(34)
                 .y_label_area_size(50)
-                .build_cartesian_2d(0.0..n as f64, -12.0..140.0)
+                // The indices are percentages of the best method, 0-100; below 0 the case names.
+                .build_cartesian_2d(0.0..n as f64, -12.0..105.0)
                 .map_err(fail)?;
             chart
                 .configure_mesh()
@@ -250,8 +318,7 @@ pub fn indices_figure(study: &Study) -> Result<String, FigureError> {
                     }),
                 )
                 .map_err(fail)?;
-            let paper_planners = PlannerKind::ALL.iter().filter(|k| k.is_from_paper());
-            for (j, method) in paper_planners.enumerate() {
+            for (j, method) in paper_planners.iter().enumerate() {
                 let colour = colours[j];
                 let bars: Vec<(f64, f64)> = study
                     .cases
@@ -271,20 +338,8 @@ pub fn indices_figure(study: &Study) -> Result<String, FigureError> {
                             Rectangle::new([(x, 0.0), (x + 0.22, y)], colour.filled())
                         }),
                     )
-                    .map_err(fail)?
-                    .label(method.name().to_uppercase())
-                    .legend(move |(x, y)| {
-                        Rectangle::new([(x, y - 5), (x + 10, y + 5)], colour.filled())
-                    });
+                    .map_err(fail)?;
             }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .label_font((FONT, 12))
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .map_err(fail)?;
         }
         root.present().map_err(fail)?;
     }

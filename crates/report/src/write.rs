@@ -96,11 +96,12 @@ fn table6_rows(study: &Study) -> Vec<Table6Row> {
                 method: m.planner.name().to_uppercase(),
                 d_t: m.total_distance,
                 paper,
-                // Rounding noise below the table's precision shows as 0, not -0.0.
-                d_t_diff: paper
-                    .map(|p| m.total_distance - p.total_distance)
-                    .filter(|d| d.abs() >= 1e-9)
-                    .unwrap_or(0.0),
+                // To the table's 4 decimals, and a difference that rounds to zero is 0, not
+                // -0.0 (the paper prints D_T to 4 decimals, so ours differs from it by up to
+                // 5e-5 in the fifth).
+                d_t_diff: paper.map_or(0.0, |p| {
+                    ((m.total_distance - p.total_distance) * 1e4).round() / 1e4 + 0.0
+                }),
                 d_t_exact: paper
                     .is_some_and(|p| (m.total_distance - p.total_distance).abs() < D_T_TOLERANCE),
                 ke: m.kinetic_energy,

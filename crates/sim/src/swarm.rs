@@ -331,8 +331,11 @@ impl Flight {
     }
 
     /// The time of sample `k`, s.
+    /// The time of sample `k`, s: `k / rate`, one correctly rounded division, so that times on
+    /// the sample grid print as the decimals they are (3.01, not `k x steps x dt` =
+    /// 3.0100000000000002). The rate is checked to be a whole number of steps per sample.
     fn sample_time(&self, k: usize) -> f64 {
-        (k * self.steps_per_sample) as f64 * self.params.dt
+        k as f64 / self.params.sample_rate_hz
     }
 
     /// The first sample at or after `t_s` (and after the first).

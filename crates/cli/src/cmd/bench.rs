@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use regroup_core::Scenario;
 use regroup_core::generate::random_pairing;
-use regroup_plan::{FillPolicy, Planner, PlannerKind, Problem};
+use regroup_plan::{FillPolicy, Plan, Planner, PlannerKind, Problem};
 use serde::Serialize;
 
 use super::{print_json, print_text};
@@ -78,26 +78,39 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         times[times.len() / 2]
     };
     let mut rows = Vec::new();
+    let bar = crate::progress::bar(
+        (scenarios.len() * args.planner.len() * args.repeat) as u64,
+        "{elapsed_precise} [{bar:40}] {pos}/{len} runs {msg}",
+    );
     for scenario in &scenarios {
         let n = scenario.survivor_count();
         for &kind in &args.planner {
             let planner = kind.with_defaults();
+            bar.set_message(format!("{}, {kind}", scenario.name()));
             let (mut times, mut solve_times) = (Vec::new(), Vec::new());
             let mut plan = None;
             for _ in 0..args.repeat {
+                // One run timed in two parts, the search and then the plan built from its
+                // solution (totals, validity check, certificate), so the search alone is never
+                // longer than the whole: per run it is a part of it, and so are the medians.
                 let started = Instant::now();
-                planner.solve(&Problem::new(scenario, FillPolicy::First))?;
-                solve_times.push(started.elapsed().as_secs_f64());
-                let started = Instant::now();
-                plan = Some(planner.plan(scenario, FillPolicy::First)?);
+                let problem = Problem::new(scenario, FillPolicy::First);
+                let solution = planner.solve(&problem)?;
+                let searched = started.elapsed().as_secs_f64();
+                let built = Plan::from_solution(&problem, kind, planner.parameters(), solution);
                 times.push(started.elapsed().as_secs_f64());
+                solve_times.push(searched);
+                plan = Some(built);
+                bar.inc(1);
             }
             let plan = plan.expect("at least one run");
             let (time, solve_time) = (median(times), median(solve_times));
-            eprintln!(
-                "regroup: {}, n = {n}, {kind}: {time:.4} s (search {solve_time:.4} s)",
-                scenario.name()
-            );
+            bar.suspend(|| {
+                crate::note!(
+                    "regroup: {}, n = {n}, {kind}: {time:.4} s (search {solve_time:.4} s)",
+                    scenario.name()
+                )
+            });
             rows.push(Row {
                 scenario: scenario.name().to_owned(),
                 n,
@@ -110,6 +123,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             });
         }
     }
+    bar.finish_and_clear();
     if args.json {
         print_json(&rows)?;
     } else {

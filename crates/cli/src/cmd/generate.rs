@@ -11,19 +11,20 @@ use crate::UsageError;
 
 fn parse_shape(name: &str) -> Result<Shape, String> {
     Shape::from_name(name)
-        .ok_or_else(|| format!("unknown shape {name:?}: grid, ring, random or sphere"))
+        .ok_or_else(|| format!("unknown shape {name:?}: grid, ring, random, sphere or lattice"))
 }
 
 /// Arguments of `regroup generate`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// grid, ring, random (a jittered grid) or sphere (3D).
+    /// grid, ring, random (a jittered grid), sphere or lattice (a cube; both 3D).
     #[arg(value_parser = parse_shape)]
     shape: Shape,
     /// Number of drones (slots).
     #[arg(long, short)]
     n: usize,
-    /// Distance between neighbouring slots, m.
+    /// Distance between the closest two slots, m (random: the width of the jittered grid's
+    /// cells; its slots keep at least 0.4 of it).
     #[arg(long, short, default_value_t = 4.0)]
     spacing: f64,
     /// Fraction of the drones that fail, in [0, 1).
@@ -32,14 +33,19 @@ pub struct Args {
     /// Seed of the random choices.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// The scenario file to write (.toml or .json).
+    /// The scenario file to write (.toml or .json; `-` for TOML on stdout).
     #[arg(long, short)]
     output: PathBuf,
 }
 
 /// Generates and writes a scenario.
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
-    let format = Format::of_path(&args.output)?;
+    let to_stdout = args.output.as_os_str() == regroup_core::STDIN;
+    let format = if to_stdout {
+        Format::Toml
+    } else {
+        Format::of_path(&args.output)?
+    };
     let spec = generate(&GenerateOptions {
         shape: args.shape,
         drones: args.n,
@@ -69,12 +75,16 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         Format::Json => serde_json::to_string_pretty(&spec)?,
     };
     write_atomically(&args.output, |out| Ok(out.write_all(text.as_bytes())?))?;
-    eprintln!(
+    crate::note!(
         "regroup: wrote {} ({} drones, {} failed) to {}",
         scenario.name(),
         scenario.drone_count(),
         scenario.failed().len(),
-        args.output.display()
+        if to_stdout {
+            "stdout".into()
+        } else {
+            args.output.display().to_string()
+        }
     );
     Ok(ExitCode::SUCCESS)
 }

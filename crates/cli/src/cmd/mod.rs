@@ -20,27 +20,71 @@ pub fn print_json<T: serde::Serialize>(value: &T) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Writes a file through `write` so that it appears whole or not at all: into a temporary file
-/// beside it, renamed over the target only when everything was written.
+/// Writes an output file through `write` so that it appears whole or not at all: into a
+/// temporary file beside it, renamed over the target only when everything was written. `-`
+/// writes to stdout instead. The file gets the mode a plain `create` would (0666 less the
+/// umask), not the temporary file's private 0600.
+///
+/// A path that cannot be written is the user's to fix (exit 2), and the error names it as they
+/// typed it, not the temporary file.
 pub fn write_atomically(
     path: &std::path::Path,
     write: impl FnOnce(&mut dyn Write) -> anyhow::Result<()>,
 ) -> anyhow::Result<()> {
-    use anyhow::Context;
+    if path.as_os_str() == regroup_core::STDIN {
+        let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+        write(&mut out)?;
+        out.flush()?;
+        return Ok(());
+    }
+    let refuse = |reason: String| {
+        anyhow::Error::from(crate::UsageError(format!(
+            "cannot write {}: {reason}",
+            path.display()
+        )))
+    };
+    if path.is_dir() {
+        return Err(refuse("it is a directory".into()));
+    }
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => std::path::Path::new("."),
     };
-    let mut file = tempfile::NamedTempFile::new_in(dir)
-        .with_context(|| format!("cannot create a file in {}", dir.display()))?;
+    if !dir.is_dir() {
+        return Err(refuse(format!("there is no directory {}", dir.display())));
+    }
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".regroup-");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        // The mode given to open(2), which the kernel reduces by the umask.
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    let mut file = builder
+        .tempfile_in(dir)
+        .map_err(|e| refuse(io_reason(&e)))?;
     {
         let mut out = std::io::BufWriter::new(file.as_file_mut());
         write(&mut out)?;
-        out.flush()?;
+        out.flush().map_err(|e| refuse(io_reason(&e)))?;
     }
     file.persist(path)
-        .with_context(|| format!("cannot write {}", path.display()))?;
+        .map_err(|e| refuse(io_reason(&e.error)))?;
     Ok(())
+}
+
+/// What the operating system said, without the path tempfile adds (which is not the user's).
+fn io_reason(error: &std::io::Error) -> String {
+    match error.raw_os_error() {
+        Some(code) => {
+            let text = std::io::Error::from_raw_os_error(code).to_string();
+            // "Permission denied (os error 13)" -> "permission denied"
+            let text = text.split(" (os error").next().unwrap_or(&text);
+            text.to_lowercase()
+        }
+        None => error.kind().to_string(),
+    }
 }
 
 /// Writes text to stdout; unlike `print!`, a closed pipe is an error to return, not a panic.

@@ -4,7 +4,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use indicatif::{ProgressBar, ProgressStyle};
 use regroup_report::{StudyOptions, run, write_report};
 
 use super::{print_json, print_text};
@@ -49,12 +48,9 @@ pub fn run_paper(args: &Args) -> anyhow::Result<ExitCode> {
     } else {
         args.cases.len()
     };
-    // indicatif draws nothing when stderr is not a terminal.
-    let bar = ProgressBar::new(regroup_report::study::progress_steps(cases) as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} {msg}")
-            .expect("a valid template")
-            .progress_chars("=> "),
+    let bar = crate::progress::bar(
+        regroup_report::study::progress_steps(cases) as u64,
+        "{elapsed_precise} [{bar:40}] {pos}/{len} {msg}",
     );
     let started = Instant::now();
     let study = run(&options, &|step| {
@@ -108,7 +104,7 @@ pub fn run_paper(args: &Args) -> anyhow::Result<ExitCode> {
         summary.lambda_found,
         summary.lambda_cases,
     );
-    eprintln!(
+    crate::note!(
         "report written to {} in {:.1} s; open {}",
         args.out.display(),
         started.elapsed().as_secs_f64(),

@@ -9,7 +9,7 @@ use serde::Serialize;
 
 use super::{print_json, print_text};
 use crate::UsageError;
-use crate::table::Table;
+use crate::table::{Table, fixed};
 
 /// The fill policy, as a command-line value.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -68,16 +68,17 @@ pub struct PlannerArgs {
 /// Arguments of `regroup plan`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// A built-in scenario name (`regroup scenarios` lists them) or a .toml or .json file.
+    /// A built-in scenario name (`regroup scenarios` lists them), a .toml or .json file, or `-`
+    /// for standard input.
     #[arg(value_name = "SCENARIO", required_unless_present = "list")]
     scenario: Option<String>,
     #[command(flatten)]
     planner: PlannerArgs,
-    /// Print JSON on stdout instead of text.
+    /// Print JSON on stdout instead of text (with --list: the planners as JSON).
     #[arg(long)]
     json: bool,
     /// List the planners with one line each, and exit.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "scenario")]
     list: bool,
 }
 
@@ -118,6 +119,24 @@ pub fn choose(args: &PlannerArgs) -> Result<PlannerChoice, UsageError> {
 /// Plans a scenario, or lists the planners.
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     if args.list {
+        if args.json {
+            #[derive(Serialize)]
+            struct PlannerJson {
+                name: &'static str,
+                from_paper: bool,
+                summary: &'static str,
+            }
+            let planners: Vec<PlannerJson> = PlannerKind::ALL
+                .iter()
+                .map(|k| PlannerJson {
+                    name: k.name(),
+                    from_paper: k.is_from_paper(),
+                    summary: k.summary(),
+                })
+                .collect();
+            print_json(&planners)?;
+            return Ok(ExitCode::SUCCESS);
+        }
         let mut table = Table::new(&["planner", "what it does"]);
         for &kind in PlannerKind::ALL {
             table.row(vec![kind.name().to_owned(), kind.summary().to_owned()]);
@@ -131,7 +150,15 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let started = Instant::now();
     // The reference does not matter for planning alone.
     let supervisor = supervisor(planner, &args.planner, regroup_sim::ReferenceKind::Step);
-    let (plan, change) = supervisor.plan(&scenario)?;
+    note_if_slow(args.planner.planner, scenario.survivor_count());
+    let spinner = crate::progress::spinner(format!(
+        "planning {} survivors with {}",
+        scenario.survivor_count(),
+        args.planner.planner
+    ));
+    let planned = supervisor.plan(&scenario);
+    spinner.finish_and_clear();
+    let (plan, change) = planned?;
     if let Some(change) = &change {
         eprintln!("regroup: --safe: {change}");
     }
@@ -144,7 +171,36 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         print_text(&to_text(&plan, scenario.name(), seconds))?;
     }
     warn_if_invalid(&plan);
-    Ok(ExitCode::SUCCESS)
+    Ok(if plan.valid() {
+        ExitCode::SUCCESS
+    } else {
+        // Printed in full, so the user sees what is wrong, but not a plan to use.
+        ExitCode::from(crate::EXIT_UNACCEPTABLE)
+    })
+}
+
+/// Tells the user, before a long wait, that the paper's planners do not scale: TPS anneals a
+/// dense spline over all survivors (measured on 2 cores: 0.3 s at 45 survivors, 1.8 s at 90,
+/// 8.6 s at 180, so about n^2.4, and minutes from some 500), and doa and toa search
+/// exponentially many chains (a 2,700-survivor grid exhausts the 10^7-node budget after 142 s).
+pub fn note_if_slow(kind: PlannerKind, survivors: usize) {
+    let slow = match kind {
+        PlannerKind::Tps => survivors > 300,
+        PlannerKind::Doa | PlannerKind::Toa => survivors > 50,
+        _ => false,
+    };
+    if slow {
+        crate::note!(
+            "regroup: note: {kind} on {survivors} survivors can take minutes (it is one of the \
+             paper's planners, which grow {} with the swarm); min-total, min-max and capt plan \
+             this in well under a second",
+            if kind == PlannerKind::Tps {
+                "as about n^2.4"
+            } else {
+                "exponentially"
+            }
+        );
+    }
 }
 
 /// The mission's policy for `planner` with the fill policy and `--safe` of `args`.
@@ -343,11 +399,11 @@ fn to_text(plan: &Plan, scenario: &str, seconds: f64) -> String {
         for m in &plan.moves {
             table.row(vec![
                 number(m.drone).to_string(),
-                format!("{:.3}", m.from.x),
-                format!("{:.3}", m.from.y),
-                format!("{:.3}", m.from.z),
+                fixed(m.from.x, 3),
+                fixed(m.from.y, 3),
+                fixed(m.from.z, 3),
                 number(m.slot).to_string(),
-                format!("{:.4}", m.distance),
+                fixed(m.distance, 4),
             ]);
         }
         out.push_str(&table.render());

@@ -11,7 +11,8 @@ use crate::table::{Table, wrap};
 /// Arguments of `regroup show`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// A built-in scenario name (`regroup scenarios` lists them) or a .toml or .json file.
+    /// A built-in scenario name (`regroup scenarios` lists them), a .toml or .json file, or `-`
+    /// for standard input.
     #[arg(value_name = "SCENARIO")]
     scenario: String,
     /// Print JSON on stdout instead of text.

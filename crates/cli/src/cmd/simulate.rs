@@ -10,10 +10,12 @@ use regroup_mission::SimWorld;
 use regroup_sim::{ReferenceKind, SimError, SimParams, Trace};
 use serde::Serialize;
 
-use super::plan::{PlannerArgs, SeparationJson, TargetJson, choose, supervisor, warn_if_invalid};
+use super::plan::{
+    PlannerArgs, SeparationJson, TargetJson, choose, note_if_slow, supervisor, warn_if_invalid,
+};
 use super::{print_json, print_text, write_atomically};
 use crate::UsageError;
-use crate::table::Table;
+use crate::table::{Table, fixed};
 
 /// The reference, as a command-line value.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -27,7 +29,8 @@ pub enum Reference {
 /// Arguments of `regroup simulate`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// A built-in scenario name (`regroup scenarios` lists them) or a .toml or .json file.
+    /// A built-in scenario name (`regroup scenarios` lists them), a .toml or .json file, or `-`
+    /// for standard input.
     #[arg(value_name = "SCENARIO")]
     scenario: String,
     #[command(flatten)]
@@ -36,9 +39,10 @@ pub struct Args {
     /// synchronized with --safe, whose check is for synchronized moves].
     #[arg(long, value_enum)]
     reference: Option<Reference>,
-    /// Peak reference speed of the longest move with `--reference synchronized`, m/s.
-    #[arg(long, value_name = "M_PER_S", default_value_t = 1.0)]
-    max_speed: f64,
+    /// Peak reference speed of the longest move with `--reference synchronized`, m/s
+    /// [default: 1]. Refused with `step`, whose references do not move.
+    #[arg(long, value_name = "M_PER_S")]
+    max_speed: Option<f64>,
     /// RK4 step, s.
     #[arg(long, value_name = "SECONDS", default_value_t = 1e-3)]
     dt: f64,
@@ -59,6 +63,7 @@ pub struct Args {
     pairs_within: Option<f64>,
     /// Write every drone's samples to this CSV file: t,drone,slot,x,y,z,vx,vy,vz,power (slot:
     /// the one it is flying to, which changes when a failure during the flight is replanned).
+    /// `-` writes it to stdout, and the summary to stderr.
     #[arg(long, value_name = "FILE.csv")]
     trace: Option<PathBuf>,
     /// Print JSON on stdout instead of text.
@@ -108,9 +113,13 @@ struct MetricsJson {
     pairs_within: Option<f64>,
     min_separation: Option<f64>,
     min_separation_pair: Option<[usize; 2]>,
+    /// When the closest pair was closest, s.
+    min_separation_time_s: Option<f64>,
     pair_min_distance: Vec<PairJson>,
     distance_flown: f64,
+    /// Summed over the plans of every phase (the first, then one per replan).
     distance_planned: f64,
+    distance_planned_by_phase: Vec<f64>,
     max_distance: f64,
     kinetic_energy: f64,
     energy: f64,
@@ -124,6 +133,7 @@ impl MetricsJson {
             pairs_within: m.pairs_within,
             min_separation: m.min_separation.map(|p| p.distance),
             min_separation_pair: m.min_separation.map(|p| [number(p.p), number(p.q)]),
+            min_separation_time_s: m.min_separation.map(|p| p.time_s),
             pair_min_distance: m
                 .pairs
                 .iter()
@@ -135,6 +145,7 @@ impl MetricsJson {
                 .collect(),
             distance_flown: m.distance_flown,
             distance_planned: m.distance_planned,
+            distance_planned_by_phase: m.distance_planned_by_phase.clone(),
             max_distance: m.max_distance,
             kinetic_energy: m.kinetic_energy,
             energy: m.energy,
@@ -161,11 +172,29 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         (None, true) => Reference::Synchronized,
         (None, false) => Reference::Step,
     };
+    let trace_to_stdout = args
+        .trace
+        .as_ref()
+        .is_some_and(|p| p.as_os_str() == regroup_core::STDIN);
+    if trace_to_stdout && args.json {
+        return Err(UsageError(
+            "--trace - and --json both write to stdout; give --trace a file name".into(),
+        )
+        .into());
+    }
     let params = SimParams {
-        reference: match reference {
-            Reference::Step => ReferenceKind::Step,
-            Reference::Synchronized => ReferenceKind::Synchronized {
-                max_speed: args.max_speed,
+        reference: match (reference, args.max_speed) {
+            (Reference::Step, Some(_)) => {
+                return Err(UsageError(
+                    "--max-speed sets the speed of synchronized references; under --reference \
+                     step every reference jumps to its slot at t = 0, so it would be ignored"
+                        .into(),
+                )
+                .into());
+            }
+            (Reference::Step, None) => ReferenceKind::Step,
+            (Reference::Synchronized, speed) => ReferenceKind::Synchronized {
+                max_speed: speed.unwrap_or(1.0),
             },
         },
         dt: args.dt,
@@ -182,24 +211,24 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     // The mission layer plans at t = 0 and replans after every failure during the flight,
     // with the same planner, fill policy and `--safe`.
     let supervisor = supervisor(planner, &args.planner, params.reference);
-    // A progress bar in simulated seconds, for long flights; indicatif draws nothing when
-    // stderr is not a terminal. Its length is a guess of 20 s that is stretched if the flight
-    // runs longer.
-    let bar = indicatif::ProgressBar::new(200);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:40}] t = {msg} s simulated",
-        )
-        .expect("a valid template")
-        .progress_chars("=> "),
-    );
+    // A progress bar in simulated seconds, for long flights. Its length is a guess of 20 s
+    // that is stretched if the flight runs longer.
+    note_if_slow(args.planner.planner, scenario.survivor_count());
+    let bar = crate::progress::bar(200, "{elapsed_precise} [{bar:40}] {msg}");
+    // Until the flight starts, the planner runs: the bar's clock keeps ticking meanwhile.
+    bar.set_message(format!(
+        "planning {} survivors with {}",
+        scenario.survivor_count(),
+        args.planner.planner
+    ));
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
     let mut world = SimWorld::new(&scenario, &params, &controller).with_progress(|t| {
         let tenths = (t * 10.0).round() as u64;
         if tenths > bar.length().unwrap_or(0) {
             bar.set_length(tenths);
         }
         bar.set_position(tenths);
-        bar.set_message(format!("{t:.1}"));
+        bar.set_message(format!("t = {t:.1} s simulated"));
     });
     let flown = supervisor.run(&scenario, &mut world);
     bar.finish_and_clear();
@@ -215,18 +244,11 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         let replanned = &decision.plan;
         let failed: Vec<usize> = decision.failed.iter().map(|d| d.drone).collect();
         eprintln!(
-            "regroup: t = {} s: drone(s) {} failed; replanned with {}: {} drones to slots {}",
+            "regroup: t = {} s: drone(s) {} failed; replanned with {}: {}",
             decision.time_s,
             super::number_list(&failed),
             replanned.planner,
-            replanned.assignment.len(),
-            super::number_list(
-                &replanned
-                    .assignment
-                    .iter()
-                    .map(|t| t.slot)
-                    .collect::<Vec<_>>()
-            )
+            drone_to_slot(replanned)
         );
         warn_if_invalid(replanned);
     }
@@ -240,16 +262,19 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     }
     let pairs_within = args.pairs_within.or_else(|| {
         (plan.assignment.len() > 200).then(|| {
-            eprintln!(
+            crate::note!(
                 "regroup: listing D_C only for the pairs that came within 10 m (--pairs-within)"
             );
             10.0
         })
     });
-    let metrics = regroup_metrics::evaluate(plan, &trace, pairs_within);
+    let plans: Vec<&regroup_plan::Plan> = log.decisions.iter().map(|d| &d.plan).collect();
+    let metrics = regroup_metrics::evaluate_phases(&plans, &trace, pairs_within);
     if let Some(path) = &args.trace {
         write_atomically(path, |out| write_trace_csv(&trace, out))?;
-        eprintln!("regroup: wrote the trace to {}", path.display());
+        if !trace_to_stdout {
+            crate::note!("regroup: wrote the trace to {}", path.display());
+        }
     }
     if !trace.settled {
         eprintln!(
@@ -290,15 +315,54 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             metrics: MetricsJson::new(&metrics),
         })?;
     } else {
-        print_text(&to_text(
+        let text = to_text(
             scenario.name(),
             plan.planner.name(),
             params.reference.name(),
             &metrics,
             scenario.min_separation(),
-        ))?;
+        );
+        if trace_to_stdout {
+            eprint!("{text}");
+        } else {
+            print_text(&text)?;
+        }
+    }
+    if let Some(worst) = metrics
+        .min_separation
+        .filter(|p| p.distance <= scenario.min_separation())
+    {
+        eprintln!(
+            "regroup: warning: collision: drones {} and {} came within {} m of each other at \
+             t = {} s (2 r_d = {} m)",
+            number(worst.p),
+            number(worst.q),
+            fixed(worst.distance, 4),
+            fixed(worst.time_s, 2),
+            scenario.min_separation()
+        );
+        return Ok(ExitCode::from(crate::EXIT_UNACCEPTABLE));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Which drone takes which slot, for the replan line on stderr: `2->1, 3->2` (1-based), the
+/// first 20 and a count of the rest.
+fn drone_to_slot(plan: &regroup_plan::Plan) -> String {
+    const SHOWN: usize = 20;
+    let mut pairs: Vec<String> = plan
+        .assignment
+        .iter()
+        .take(SHOWN)
+        .map(|t| format!("{}->{}", number(t.drone), number(t.slot)))
+        .collect();
+    if plan.assignment.len() > SHOWN {
+        pairs.push(format!(
+            "... and {} more (--json lists them all)",
+            plan.assignment.len() - SHOWN
+        ));
+    }
+    format!("drone->slot {}", pairs.join(", "))
 }
 
 /// One row per drone per sample; refuses a non-finite number rather than write it.
@@ -359,7 +423,7 @@ fn to_text(scenario: &str, planner: &str, reference: &str, m: &Metrics, required
         table.row(vec![
             number(p.p).to_string(),
             number(p.q).to_string(),
-            format!("{:.4}", p.distance),
+            fixed(p.distance, 4),
         ]);
     }
     if !m.pairs.is_empty() {
@@ -368,11 +432,11 @@ fn to_text(scenario: &str, planner: &str, reference: &str, m: &Metrics, required
     }
     if let Some(worst) = m.min_separation {
         out.push_str(&format!(
-            "min separation D_C   {:.4} m (drones {} and {} at t = {:.2} s); 2 r_d = {} m: {}\n",
-            worst.distance,
+            "min separation D_C   {} m (drones {} and {} at t = {} s); 2 r_d = {} m: {}\n",
+            fixed(worst.distance, 4),
             number(worst.p),
             number(worst.q),
-            worst.time_s,
+            fixed(worst.time_s, 2),
             required,
             if worst.distance > required {
                 "no collision"
@@ -381,16 +445,30 @@ fn to_text(scenario: &str, planner: &str, reference: &str, m: &Metrics, required
             }
         ));
     }
+    // With replans, the planned distance of each phase and their sum.
+    let by_phase = if m.distance_planned_by_phase.len() > 1 {
+        format!(
+            " ({} phases: {})",
+            m.distance_planned_by_phase.len(),
+            m.distance_planned_by_phase
+                .iter()
+                .map(|d| fixed(*d, 4))
+                .collect::<Vec<_>>()
+                .join(" + ")
+        )
+    } else {
+        String::new()
+    };
     out.push_str(&format!(
-        "D_T planned          {:.4} m\nD_T flown            {:.4} m\nD_M                  {:.4} m\n\
-         KE                   {:.4} J\nE                    {:.4} J\nsettled              {}\n",
-        m.distance_planned,
-        m.distance_flown,
-        m.max_distance,
-        m.kinetic_energy,
-        m.energy,
+        "D_T planned          {} m{by_phase}\nD_T flown            {} m\nD_M                  {} m\n\
+         KE                   {} J\nE                    {} J\nsettled              {}\n",
+        fixed(m.distance_planned, 4),
+        fixed(m.distance_flown, 4),
+        fixed(m.max_distance, 4),
+        fixed(m.kinetic_energy, 4),
+        fixed(m.energy, 4),
         m.settle_time_s
-            .map_or("no (time limit)".to_owned(), |t| format!("at {t:.2} s")),
+            .map_or("no (time limit)".to_owned(), |t| format!("at {} s", fixed(t, 2))),
     ));
     out
 }
