@@ -41,7 +41,8 @@ pub const EXIT_UNACCEPTABLE: u8 = 3;
 #[derive(Debug, Parser)]
 #[command(name = "regroup", version, after_help = EXAMPLES, after_long_help = format!("{EXAMPLES}\n\n{EXIT_CODES}"))]
 struct Cli {
-    /// No progress bars and no notes on stderr (warnings and errors are still printed).
+    /// No progress bars and no notes on stderr. Still printed: warnings, errors, what a run
+    /// changed (`--safe` repairs, replans after failures) and `paper`'s summary line.
     #[arg(long, short, global = true)]
     quiet: bool,
     #[command(subcommand)]
@@ -142,7 +143,16 @@ macro_rules! note {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    use clap::{CommandFactory, FromArgMatches};
+    // Every subcommand's --help ends with the exit codes too (a script author reads that page).
+    let command = Cli::command().mut_subcommands(|sub| {
+        let examples = sub
+            .get_after_help()
+            .map(|h| format!("{h}\n\n"))
+            .unwrap_or_default();
+        sub.after_long_help(format!("{examples}{EXIT_CODES}"))
+    });
+    let cli = Cli::from_arg_matches(&command.get_matches()).unwrap_or_else(|e| e.exit());
     QUIET.store(cli.quiet, std::sync::atomic::Ordering::Relaxed);
     match run(cli) {
         Ok(code) => code,

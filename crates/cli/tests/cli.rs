@@ -616,8 +616,9 @@ fn generate_writes_a_valid_scenario_that_show_reads() {
         path.to_str().unwrap(),
     ]);
     assert_eq!(output.status.code(), Some(2));
+    // Said in terms of the flag, not of the keys of a file the user never wrote.
     assert!(
-        stderr(&output).contains("formation.slots"),
+        stderr(&output).contains("--spacing must be more than 1 m"),
         "{}",
         stderr(&output)
     );
@@ -867,7 +868,7 @@ fn rotors_that_cannot_lift_the_drone_exit_2_and_a_long_step_settles() {
     let refused = regroup(&["simulate", file, "--thrust-to-weight", "0.9"]);
     assert_eq!(refused.status.code(), Some(2), "{}", stderr(&refused));
     assert!(
-        stderr(&refused).contains("thrust_to_weight") && stderr(&refused).contains("lift"),
+        stderr(&refused).contains("--thrust-to-weight") && stderr(&refused).contains("lift"),
         "{}",
         stderr(&refused)
     );
@@ -885,11 +886,11 @@ fn negative_values_are_refused_by_their_own_rule() {
     for (args, rule) in [
         (
             &["plan", "paper-s1-c1", "--planner", "tps", "--lambda", "-1"][..],
-            "lambda: must be a non-negative number, not -1",
+            "--lambda must be a finite number >= 0, not -1",
         ),
         (
             &["simulate", "paper-s1-c1", "--dt", "-0.001"][..],
-            "dt: must be in (0, 0.005]",
+            "--dt must be in (0, 0.005]",
         ),
     ] {
         let output = regroup(args);

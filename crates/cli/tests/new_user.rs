@@ -233,6 +233,8 @@ fn zero_prints_as_zero_and_sample_times_as_their_decimals() {
         let k: f64 = t.parse::<f64>().unwrap() * 100.0;
         assert_eq!(t, (k.round() / 100.0).to_string(), "{line}");
         assert!(t.len() <= 6, "{t}");
+        // Tiny values in exponent form, not as dozens of zeros (-3.009e-35 printed 35).
+        assert!(line.split(',').all(|field| field.len() <= 24), "{line}");
         times += 1;
     }
     assert!(times > 400, "{times} rows");
@@ -406,4 +408,206 @@ fn dash_is_stdin_and_stdout() {
     ]);
     assert!(quiet.status.success());
     assert!(stderr(&quiet).is_empty(), "{}", stderr(&quiet));
+}
+
+/// From a review of the fixes above, with fresh eyes: each of these was found still broken.
+mod second_look {
+    use super::*;
+
+    fn refused(args: &[&str], needle: &str) {
+        let output = regroup(args);
+        let message = stderr(&output);
+        assert_eq!(output.status.code(), Some(2), "{args:?}: {message}");
+        assert!(
+            message.contains(needle),
+            "{args:?}: {needle:?} not in {message}"
+        );
+        assert!(!message.contains("panicked"), "{message}");
+    }
+
+    /// A collision was hidden, and the run exited 0, when `--pairs-within` listed fewer pairs.
+    #[test]
+    fn the_collision_check_sees_every_pair_whatever_is_listed() {
+        let output = regroup(&[
+            "simulate",
+            "paper-s2-c1",
+            "--planner",
+            "min-total",
+            "--pairs-within",
+            "0.1",
+        ]);
+        assert_eq!(output.status.code(), Some(3), "{}", stderr(&output));
+        assert!(stderr(&output).contains("collision: drones 5 and 6"));
+    }
+
+    /// Out-of-range flags are refused by name, before any planning or flying; negative values
+    /// in every form reach the option's own rule; huge counts do not panic.
+    #[test]
+    fn flags_are_refused_by_their_own_names_and_rules() {
+        refused(
+            &["simulate", "paper-s1-c1", "--sample-rate", "0.01"],
+            "--sample-rate must be at least 1 Hz",
+        );
+        refused(
+            &["simulate", "paper-s1-c1", "--sample-rate", "1e-300"],
+            "--sample-rate",
+        );
+        refused(
+            &["simulate", "paper-s1-c1", "--time-limit", "inf"],
+            "--time-limit must be a positive",
+        );
+        refused(
+            &["simulate", "paper-s1-c1", "--dt", "-1e-3"],
+            "--dt must be in (0, 0.005]",
+        );
+        refused(
+            &["plan", "paper-s1-c1", "-p", "tps", "--lambda", "-.5"],
+            "--lambda must be",
+        );
+        refused(
+            &["plan", "paper-s1-c1", "-p", "tps", "--lambda", "inf"],
+            "--lambda must be",
+        );
+        refused(
+            &["plan", "paper-s6-c1", "-p", "doa", "--budget", "0"],
+            "--budget must be at least 1",
+        );
+        refused(&["bench", "--n", "-5"], "'-5'");
+        refused(
+            &[
+                "generate",
+                "grid",
+                "--n",
+                "18446744073709551615",
+                "-o",
+                "q.toml",
+            ],
+            "--n must be at most",
+        );
+        refused(
+            &["bench", "--n", "18446744073709551615"],
+            "--n must be at most",
+        );
+        refused(
+            &[
+                "generate",
+                "random",
+                "--n",
+                "400",
+                "--spacing",
+                "1.7",
+                "-o",
+                "r.toml",
+            ],
+            "--spacing must be more than 2.5 m",
+        );
+        refused(
+            &[
+                "generate",
+                "sphere",
+                "--n",
+                "10",
+                "--spacing",
+                "1e300",
+                "-o",
+                "r.toml",
+            ],
+            "1e300 m puts",
+        );
+        // Options that would be ignored are refused.
+        refused(
+            &["plan", "--list", "--planner", "tps"],
+            "cannot be used with",
+        );
+        refused(
+            &["bench", "--scenario", "paper-s1-c1", "--seed", "7"],
+            "cannot be used with",
+        );
+        // A bad trace path is refused before the flight, and a file is not a folder.
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("afile");
+        std::fs::write(&file, "").unwrap();
+        let inside = file.join("x.csv");
+        refused(
+            &[
+                "simulate",
+                "paper-s1-c1",
+                "--trace",
+                inside.to_str().unwrap(),
+            ],
+            "is a file, not a directory",
+        );
+    }
+
+    /// `paper --out` replaced whatever folder it was given: a user's folder lost its files.
+    #[test]
+    fn the_report_never_replaces_a_file_or_a_folder_of_the_users() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("afile");
+        std::fs::write(&file, "mine").unwrap();
+        let folder = dir.path().join("mydata");
+        std::fs::create_dir(&folder).unwrap();
+        std::fs::write(folder.join("important.txt"), "mine").unwrap();
+        for out in [file.to_str().unwrap(), folder.to_str().unwrap(), "-"] {
+            refused(&["paper", "--cases", "paper-s1-c1", "--out", out], "--out");
+        }
+        assert_eq!(
+            std::fs::read_to_string(folder.join("important.txt")).unwrap(),
+            "mine"
+        );
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), "mine");
+    }
+
+    /// `--lambda -0` printed `lambda = -0`; a slot typed -0.0 showed as -0.000; huge numbers in
+    /// messages printed with hundreds of digits.
+    #[test]
+    fn no_negative_zero_and_no_three_hundred_digits() {
+        let output = regroup(&[
+            "plan",
+            "paper-s1-c1",
+            "-p",
+            "tps",
+            "--lambda",
+            "-0",
+            "--json",
+        ]);
+        assert!(output.status.success(), "{}", stderr(&output));
+        assert!(!stdout(&output).contains("-0"), "{}", stdout(&output));
+        let (_dir, path) = write_scenario(
+            "nz.toml",
+            "[formation]\nslots = [[-0.0, 0], [3, -0.0]]\n[failure]\nfailed = []\n",
+        );
+        for args in [vec!["show"], vec!["show", "--json"]] {
+            let mut args = args;
+            args.insert(1, path.to_str().unwrap());
+            let shown = stdout(&regroup(&args));
+            assert!(!shown.contains("-0"), "{shown}");
+        }
+        let (_dir, big) = write_scenario(
+            "big.toml",
+            "[formation]\nslots = [[0, 0], [3, 0]]\naltitude = 1e12\n",
+        );
+        let message = stderr(&regroup(&["show", big.to_str().unwrap()]));
+        assert!(message.contains("not 1e12"), "{message}");
+    }
+
+    /// Every subcommand's `--help` names the exit codes.
+    #[test]
+    fn every_help_page_lists_the_exit_codes() {
+        for sub in [
+            "paper",
+            "scenarios",
+            "show",
+            "plan",
+            "simulate",
+            "generate",
+            "bench",
+        ] {
+            let help = stdout(&regroup(&[sub, "--help"]));
+            assert!(
+                help.contains("3  ran, but the result is invalid or unsafe"),
+                "{sub}"
+            );
+        }
+    }
 }

@@ -81,7 +81,7 @@ pub enum ScenarioError {
     },
     /// A generated formation's options were refused.
     #[error("generate: {0}")]
-    Generate(#[from] crate::generate::GenerateError),
+    Generate(crate::generate::GenerateError),
     /// The file is well-formed but a value is not acceptable.
     #[error("{origin}: {key}: {reason}")]
     Invalid {
@@ -92,6 +92,13 @@ pub enum ScenarioError {
         /// Why it is not acceptable.
         reason: String,
     },
+}
+
+// Not `#[from]`, which would also make it the error's source and print it twice in a chain.
+impl From<crate::generate::GenerateError> for ScenarioError {
+    fn from(error: crate::generate::GenerateError) -> Self {
+        ScenarioError::Generate(error)
+    }
 }
 
 impl ScenarioError {

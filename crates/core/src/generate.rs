@@ -62,7 +62,8 @@ pub struct GenerateOptions {
     /// Number of slots (drones before the failure), at least 1.
     pub drones: usize,
     /// Distance between the closest two slots, m (for `random`: the width of the jittered
-    /// grid's cells, whose slots keep at least 0.4 of it). Must be more than 2 r_d.
+    /// grid's cells, whose slots keep at least 0.4 of it). Positive; a scenario also needs it
+    /// above [`least_spacing`].
     pub spacing: f64,
     /// Fraction of the drones that fail, in [0, 1); at least one drone survives.
     pub fail_fraction: f64,
@@ -93,6 +94,20 @@ impl GenerateError {
     }
 }
 
+/// The smallest spacing at which `shape`'s slots stay more than 2 `drone_radius` apart, as a
+/// scenario's must: 2 r_d, and 5 r_d for `random`, whose jittered grid keeps only 0.4 of its
+/// spacing between slots. ([`generate`] itself takes any positive spacing: the benchmark
+/// instances set their own, smaller r_d.)
+pub fn least_spacing(shape: Shape, drone_radius: f64) -> f64 {
+    match shape {
+        Shape::Random => 2.0 * drone_radius / 0.4,
+        _ => 2.0 * drone_radius,
+    }
+}
+
+/// The most slots [`generate`] makes: ten million (about 1 GB as a file).
+pub const MAX_GENERATED: usize = 10_000_000;
+
 fn invalid(option: &'static str, reason: String) -> GenerateError {
     GenerateError::InvalidOption { option, reason }
 }
@@ -103,6 +118,12 @@ pub fn generate(options: &GenerateOptions) -> Result<ScenarioSpec, GenerateError
     let s = options.spacing;
     if n == 0 {
         return Err(invalid("drones", "must be at least 1".into()));
+    }
+    if n > MAX_GENERATED {
+        return Err(invalid(
+            "drones",
+            format!("must be at most {MAX_GENERATED} (ten million), not {n}"),
+        ));
     }
     if !(s.is_finite() && s > 0.0) {
         return Err(invalid(
@@ -193,6 +214,16 @@ pub fn generate(options: &GenerateOptions) -> Result<ScenarioSpec, GenerateError
                 .collect()
         }
     };
+    let reach = slots.iter().flatten().fold(0.0_f64, |m, x| m.max(x.abs()));
+    if reach > crate::scenario::MAX_COORDINATE_M {
+        return Err(invalid(
+            "spacing",
+            format!(
+                "{} m puts {n} slots up to {reach:e} m out, beyond the +-1e7 m a scenario may hold",
+                crate::scenario::shown(s)
+            ),
+        ));
+    }
     let failures = ((options.fail_fraction * n as f64).round() as usize).min(n - 1);
     let mut order: Vec<i64> = (1..=n as i64).collect();
     for i in (1..order.len()).rev() {

@@ -47,5 +47,5 @@ pub use error::{Location, ScenarioError};
 pub use finite::{NonFinite, check_finite};
 pub use geometry::Point;
 pub use load::{STDIN, load, load_file, load_text};
-pub use scenario::{FailureEvent, Formation, MAX_COORDINATE_M, Scenario, number};
+pub use scenario::{FailureEvent, Formation, MAX_COORDINATE_M, Scenario, number, shown};
 pub use spec::{Format, ScenarioSpec};

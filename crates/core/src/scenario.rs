@@ -72,7 +72,7 @@ fn validate_events(
                 format!(
                     "must be a positive number of seconds, not {} (failures at t = 0 go in \
                      failure.failed)",
-                    event.time
+                    shown(event.time)
                 ),
             ));
         }
@@ -172,7 +172,8 @@ impl Scenario {
             return Err(invalid(
                 "formation.altitude".into(),
                 format!(
-                    "must be a finite number of metres within +-{MAX_COORDINATE_M:e}, not {altitude}"
+                    "must be a finite number of metres within +-{MAX_COORDINATE_M:e}, not {}",
+                    shown(altitude)
                 ),
             ));
         }
@@ -182,7 +183,10 @@ impl Scenario {
         if !(drone_radius.is_finite() && drone_radius > 0.0 && drone_radius <= 1000.0) {
             return Err(invalid(
                 "safety.drone_radius".into(),
-                format!("must be a positive number of metres up to 1000, not {drone_radius}"),
+                format!(
+                    "must be a positive number of metres up to 1000, not {}",
+                    shown(drone_radius)
+                ),
             ));
         }
         let separation = 2.0 * drone_radius;
@@ -388,6 +392,16 @@ impl Scenario {
     }
 }
 
+/// A number as a message shows it: as typed for everyday sizes, in exponent form when very
+/// large or small (`1e300`, not three hundred digits).
+pub fn shown(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e7).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        x.to_string()
+    }
+}
+
 /// `[x, y]` or `[x, y, z]` to a point, or the key and reason it is not acceptable.
 fn to_point(xyz: &[f64], altitude: f64, key: &str) -> Result<Point, (String, String)> {
     if !(2..=3).contains(&xyz.len()) {
@@ -409,18 +423,15 @@ fn to_point(xyz: &[f64], altitude: f64, key: &str) -> Result<Point, (String, Str
             format!("{key}[{j}]"),
             format!(
                 "must be a finite number of metres within +-{MAX_COORDINATE_M:e}, not {}",
-                if value.abs() >= MAX_COORDINATE_M {
-                    format!("{value:e}")
-                } else {
-                    value.to_string()
-                }
+                shown(*value)
             ),
         ));
     }
+    // + 0.0 turns a typed -0.0 into 0.0, so that no output shows "-0".
     Ok(Point::new(
-        xyz[0],
-        xyz[1],
-        xyz.get(2).copied().unwrap_or(altitude),
+        xyz[0] + 0.0,
+        xyz[1] + 0.0,
+        xyz.get(2).copied().unwrap_or(altitude) + 0.0,
     ))
 }
 

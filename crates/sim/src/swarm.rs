@@ -591,6 +591,14 @@ impl Flight {
     }
 }
 
+impl SimParams {
+    /// Checks the parameters as a flight does before anything is flown: for callers that want
+    /// to refuse bad ones before other long work (planning a large swarm).
+    pub fn validate(&self) -> Result<(), SimError> {
+        check(self)
+    }
+}
+
 /// Checks the parameters before anything is flown.
 fn check(params: &SimParams) -> Result<(), SimError> {
     let invalid = |parameter, reason: String| SimError::InvalidParameter { parameter, reason };
@@ -603,18 +611,35 @@ fn check(params: &SimParams) -> Result<(), SimError> {
             ),
         ));
     }
-    let steps_per_sample_real = 1.0 / (params.sample_rate_hz * params.dt);
+    // At least one sample a second: settling is judged and D_C interpolated between samples,
+    // which a coarser grid would make meaningless (and 1e-300 Hz would never end).
+    let rate = params.sample_rate_hz;
+    if !(rate.is_finite() && rate >= 1.0) {
+        return Err(invalid(
+            "sample_rate_hz",
+            format!("must be at least 1 Hz, not {rate}"),
+        ));
+    }
+    let steps_per_sample_real = 1.0 / (rate * params.dt);
     let steps_per_sample = steps_per_sample_real.round();
     if !(steps_per_sample >= 1.0 && (steps_per_sample - steps_per_sample_real).abs() < 1e-9) {
         return Err(invalid(
             "sample_rate_hz",
             format!(
-                "1 / (sample rate x dt) must be a whole number of steps; got {steps_per_sample_real}"
+                "1 / (sample rate x dt) must be a whole number of steps, not \
+                 {steps_per_sample_real} (sample rate {rate} Hz, dt {} s)",
+                params.dt
             ),
         ));
     }
     if !(params.time_limit_s > 0.0 && params.time_limit_s.is_finite()) {
-        return Err(invalid("time_limit_s", "must be positive".into()));
+        return Err(invalid(
+            "time_limit_s",
+            format!(
+                "must be a positive, finite number of seconds, not {}",
+                params.time_limit_s
+            ),
+        ));
     }
     let ttw = params.quad.thrust_to_weight;
     if !(ttw > 1.0 && ttw.is_finite()) {

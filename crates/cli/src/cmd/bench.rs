@@ -22,17 +22,22 @@ fn parse_planner(name: &str) -> Result<PlannerKind, String> {
 pub struct Args {
     /// Numbers of drones, comma-separated: each instance is n drones at random points of a 1 km
     /// square (a jittered grid) to n other random points.
-    #[arg(long, value_delimiter = ',', default_value = "100,1000")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "100,1000",
+        allow_hyphen_values = true
+    )]
     n: Vec<usize>,
     /// Time these scenarios (files or built-in names, comma-separated) instead of generated
     /// instances.
-    #[arg(long, value_delimiter = ',', conflicts_with = "n")]
+    #[arg(long, value_delimiter = ',', conflicts_with_all = ["n", "seed"])]
     scenario: Vec<String>,
     /// Planners, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "min-total,min-max,capt", value_parser = parse_planner)]
     planner: Vec<PlannerKind>,
     /// Timed runs per instance; the median is reported.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 3, allow_hyphen_values = true)]
     repeat: usize,
     /// Seed of the instances.
     #[arg(long, default_value_t = 42)]
@@ -61,6 +66,12 @@ struct Row {
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     if args.repeat == 0 || args.n.contains(&0) {
         return Err(UsageError("--repeat and every --n must be at least 1".into()).into());
+    }
+    let most = regroup_core::generate::MAX_GENERATED;
+    if let Some(n) = args.n.iter().find(|&&n| n > most) {
+        return Err(
+            UsageError(format!("--n must be at most {most} (ten million), not {n}")).into(),
+        );
     }
     let scenarios: Vec<Scenario> = if args.scenario.is_empty() {
         args.n

@@ -3,7 +3,8 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use regroup_core::generate::{GenerateError, GenerateOptions, Shape, generate};
+use regroup_core::generate::{GenerateError, GenerateOptions, Shape, generate, least_spacing};
+use regroup_core::spec::DEFAULT_DRONE_RADIUS;
 use regroup_core::{Format, Scenario};
 
 use super::write_atomically;
@@ -21,14 +22,14 @@ pub struct Args {
     #[arg(value_parser = parse_shape)]
     shape: Shape,
     /// Number of drones (slots).
-    #[arg(long, short)]
+    #[arg(long, short, allow_hyphen_values = true)]
     n: usize,
     /// Distance between the closest two slots, m (random: the width of the jittered grid's
     /// cells; its slots keep at least 0.4 of it).
-    #[arg(long, short, default_value_t = 4.0)]
+    #[arg(long, short, default_value_t = 4.0, allow_hyphen_values = true)]
     spacing: f64,
     /// Fraction of the drones that fail, in [0, 1).
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = 0.1, allow_hyphen_values = true)]
     fail_fraction: f64,
     /// Seed of the random choices.
     #[arg(long, default_value_t = 1)]
@@ -46,6 +47,27 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     } else {
         Format::of_path(&args.output)?
     };
+    // The slots must be more than 2 r_d apart; said in terms of the flag rather than of the
+    // keys of a file the user never wrote.
+    let least = least_spacing(args.shape, DEFAULT_DRONE_RADIUS);
+    if args.spacing.is_finite() && args.spacing > 0.0 && args.spacing <= least {
+        return Err(UsageError(format!(
+            "--spacing must be more than {least} m for {}: slots must stay more than 2 r_d = {} m \
+             apart{}, not {}",
+            args.shape.name(),
+            2.0 * DEFAULT_DRONE_RADIUS,
+            if args.shape == Shape::Random {
+                ", and a jittered grid keeps only 0.4 of its spacing"
+            } else {
+                ""
+            },
+            args.spacing
+        ))
+        .into());
+    }
+    if let Some(path) = (!to_stdout).then_some(&args.output) {
+        super::check_output_path(path)?;
+    }
     let spec = generate(&GenerateOptions {
         shape: args.shape,
         drones: args.n,

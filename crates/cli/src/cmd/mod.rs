@@ -43,16 +43,8 @@ pub fn write_atomically(
             path.display()
         )))
     };
-    if path.is_dir() {
-        return Err(refuse("it is a directory".into()));
-    }
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => std::path::Path::new("."),
-    };
-    if !dir.is_dir() {
-        return Err(refuse(format!("there is no directory {}", dir.display())));
-    }
+    check_output_path(path)?;
+    let dir = output_folder(path);
     let mut builder = tempfile::Builder::new();
     builder.prefix(".regroup-");
     #[cfg(unix)]
@@ -71,6 +63,42 @@ pub fn write_atomically(
     }
     file.persist(path)
         .map_err(|e| refuse(io_reason(&e.error)))?;
+    Ok(())
+}
+
+/// The folder an output file goes into.
+fn output_folder(path: &std::path::Path) -> &std::path::Path {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => std::path::Path::new("."),
+    }
+}
+
+/// Refuses, before any long work, an output path that cannot be written: a folder, or a file
+/// in a folder that does not exist (exit 2, naming the path as typed). `-` (stdout) passes.
+pub fn check_output_path(path: &std::path::Path) -> anyhow::Result<()> {
+    if path.as_os_str() == regroup_core::STDIN {
+        return Ok(());
+    }
+    let refuse = |reason: String| {
+        anyhow::Error::from(crate::UsageError(format!(
+            "cannot write {}: {reason}",
+            path.display()
+        )))
+    };
+    if path.is_dir() {
+        return Err(refuse("it is a directory".into()));
+    }
+    let dir = output_folder(path);
+    if dir.exists() && !dir.is_dir() {
+        return Err(refuse(format!(
+            "{} is a file, not a directory",
+            dir.display()
+        )));
+    }
+    if !dir.is_dir() {
+        return Err(refuse(format!("there is no directory {}", dir.display())));
+    }
     Ok(())
 }
 

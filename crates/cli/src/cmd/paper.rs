@@ -34,6 +34,7 @@ pub fn run_paper(args: &Args) -> anyhow::Result<ExitCode> {
             .into());
         }
     }
+    check_report_folder(&args.out)?;
     let command = std::iter::once("regroup".to_owned())
         .chain(std::env::args().skip(1))
         .collect::<Vec<_>>()
@@ -111,4 +112,32 @@ pub fn run_paper(args: &Args) -> anyhow::Result<ExitCode> {
         args.out.join("index.html").display()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// The report replaces `out` whole, so `out` must be new, empty, or an earlier report (it has
+/// `results.json` and `index.html`): never a file, stdout, or a folder of the user's own.
+fn check_report_folder(out: &std::path::Path) -> anyhow::Result<()> {
+    let refuse =
+        |reason: &str| Err(UsageError(format!("--out {}: {reason}", out.display())).into());
+    if out.as_os_str() == regroup_core::STDIN {
+        return refuse(
+            "the report is a folder of files; give a folder name (--json prints results.json on stdout)",
+        );
+    }
+    if !out.exists() {
+        return Ok(());
+    }
+    if !out.is_dir() {
+        return refuse("is a file; the report is written as a folder");
+    }
+    let empty = std::fs::read_dir(out).is_ok_and(|mut entries| entries.next().is_none());
+    let earlier_report = out.join("results.json").is_file() && out.join("index.html").is_file();
+    if empty || earlier_report {
+        Ok(())
+    } else {
+        refuse(
+            "is a folder that is not a regroup report; the report replaces its folder whole, so \
+             give a new or empty folder (or an earlier report's)",
+        )
+    }
 }

@@ -50,17 +50,17 @@ pub struct PlannerArgs {
     #[arg(long, value_enum, default_value = "first")]
     pub fill: Fill,
     /// TPS regularisation lambda (>= 0; tps only).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub lambda: Option<f64>,
     /// Line-of-sight clearance in metres for doa and toa [default: 0.5].
-    #[arg(long, value_name = "METRES")]
+    #[arg(long, value_name = "METRES", allow_hyphen_values = true)]
     pub los_clearance: Option<f64>,
     /// Search budget (explored nodes) for doa and toa [default: 10000000].
-    #[arg(long, value_name = "NODES")]
+    #[arg(long, value_name = "NODES", allow_hyphen_values = true)]
     pub budget: Option<u64>,
     /// Never return a plan that fails the separation check (synchronized straight moves, every
     /// pair more than 2 r_d + 0.25 m apart; docs/SAFETY.md): replace it by the capt plan when
-    /// that passes, else stop with an error. What was changed is printed on stderr.
+    /// that passes, else stop with exit code 3. What was changed is printed on stderr.
     #[arg(long)]
     pub safe: bool,
 }
@@ -78,7 +78,10 @@ pub struct Args {
     #[arg(long)]
     json: bool,
     /// List the planners with one line each, and exit.
-    #[arg(long, conflicts_with = "scenario")]
+    #[arg(
+        long,
+        conflicts_with_all = ["scenario", "planner", "fill", "lambda", "los_clearance", "budget", "safe"]
+    )]
     list: bool,
 }
 
@@ -91,12 +94,26 @@ pub fn choose(args: &PlannerArgs) -> Result<PlannerChoice, UsageError> {
             args.planner
         ))
     };
+    let kind = args.planner;
+    let non_negative = |flag: &str, value: Option<f64>| match value {
+        Some(x) if !(x.is_finite() && x >= 0.0) => Err(UsageError(format!(
+            "{flag} must be a finite number >= 0, not {x}"
+        ))),
+        // -0 is 0 (and prints as 0 in the plan's parameters).
+        other => Ok(other.map(|x| x + 0.0)),
+    };
+    let lambda = non_negative("--lambda", args.lambda)?;
+    let los_clearance = non_negative("--los-clearance", args.los_clearance)?;
+    if args.budget == Some(0) {
+        return Err(UsageError(
+            "--budget must be at least 1 explored node, not 0".into(),
+        ));
+    }
     let chain = |base: ChainSearch| ChainSearch {
-        los_clearance: args.los_clearance.unwrap_or(base.los_clearance),
+        los_clearance: los_clearance.unwrap_or(base.los_clearance),
         budget: args.budget.unwrap_or(base.budget),
         ..base
     };
-    let kind = args.planner;
     if args.lambda.is_some() && kind != PlannerKind::Tps {
         return Err(misplaced("--lambda", "tps"));
     }
@@ -109,7 +126,7 @@ pub fn choose(args: &PlannerArgs) -> Result<PlannerChoice, UsageError> {
         }
     }
     Ok(match kind {
-        PlannerKind::Tps => PlannerChoice::Tps(Tps::with_lambda(args.lambda.unwrap_or(0.0))),
+        PlannerKind::Tps => PlannerChoice::Tps(Tps::with_lambda(lambda.unwrap_or(0.0))),
         PlannerKind::Doa => PlannerChoice::Doa(chain(ChainSearch::doa())),
         PlannerKind::Toa => PlannerChoice::Toa(chain(ChainSearch::toa())),
         other => other.with_defaults(),

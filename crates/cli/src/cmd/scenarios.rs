@@ -54,7 +54,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             ]);
         }
         print_text(&table.render())?;
-        eprintln!(
+        crate::note!(
             "{} built-in scenarios (Tahir et al., Table 2); `regroup show NAME` prints one.",
             scenarios.len()
         );

@@ -6,7 +6,7 @@ use regroup_core::{Point, Scenario, number};
 use serde::Serialize;
 
 use super::{number_list, print_json, print_text};
-use crate::table::{Table, wrap};
+use crate::table::{Table, fixed, wrap};
 
 /// Arguments of `regroup show`.
 #[derive(Debug, clap::Args)]
@@ -125,17 +125,13 @@ fn to_text(s: &Scenario) -> String {
         let status = if s.is_failed(k) { "failed" } else { "survives" };
         let mut row = vec![
             number(k).to_string(),
-            format!("{:.3}", slot.x),
-            format!("{:.3}", slot.y),
-            format!("{:.3}", slot.z),
+            fixed(slot.x, 3),
+            fixed(slot.y, 3),
+            fixed(slot.z, 3),
             format!("{} {status}", number(k)),
         ];
         if moved {
-            row.extend([
-                format!("{:.3}", at.x),
-                format!("{:.3}", at.y),
-                format!("{:.3}", at.z),
-            ]);
+            row.extend([fixed(at.x, 3), fixed(at.y, 3), fixed(at.z, 3)]);
         }
         table.row(row);
     }

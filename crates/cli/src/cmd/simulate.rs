@@ -41,25 +41,45 @@ pub struct Args {
     reference: Option<Reference>,
     /// Peak reference speed of the longest move with `--reference synchronized`, m/s
     /// [default: 1]. Refused with `step`, whose references do not move.
-    #[arg(long, value_name = "M_PER_S")]
+    #[arg(long, value_name = "M_PER_S", allow_hyphen_values = true)]
     max_speed: Option<f64>,
     /// RK4 step, s.
-    #[arg(long, value_name = "SECONDS", default_value_t = 1e-3)]
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 1e-3,
+        allow_hyphen_values = true
+    )]
     dt: f64,
     /// Thrust-to-weight ratio of each drone: each rotor gives between 0 and this times its
     /// share of the weight (must exceed 1; docs/FLIGHT.md).
-    #[arg(long, value_name = "RATIO", default_value_t = 2.0)]
+    #[arg(
+        long,
+        value_name = "RATIO",
+        default_value_t = 2.0,
+        allow_hyphen_values = true
+    )]
     thrust_to_weight: f64,
     /// Stop here if the swarm has not settled, s.
-    #[arg(long, value_name = "SECONDS", default_value_t = 120.0)]
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 120.0,
+        allow_hyphen_values = true
+    )]
     time_limit: f64,
     /// Samples kept per second (1 / (rate x dt) must be a whole number). A sample costs about
     /// 100 bytes per drone: lower it for very large swarms.
-    #[arg(long, value_name = "HZ", default_value_t = 100.0)]
+    #[arg(
+        long,
+        value_name = "HZ",
+        default_value_t = 100.0,
+        allow_hyphen_values = true
+    )]
     sample_rate: f64,
     /// List D_C only for the pairs that came within this many metres (default: every pair for
     /// up to 200 survivors, 10 m beyond, where the full list has n^2 / 2 entries).
-    #[arg(long, value_name = "METRES")]
+    #[arg(long, value_name = "METRES", allow_hyphen_values = true)]
     pairs_within: Option<f64>,
     /// Write every drone's samples to this CSV file: t,drone,slot,x,y,z,vx,vy,vz,power (slot:
     /// the one it is flying to, which changes when a failure during the flight is replanned).
@@ -206,6 +226,20 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         },
         ..SimParams::default()
     };
+    // Everything that can be refused is refused before the planning and the flight, which
+    // take minutes on large swarms.
+    params.validate().map_err(sim_flag)?;
+    if let Some(h) = args.pairs_within
+        && !(h.is_finite() && h > 0.0)
+    {
+        return Err(UsageError(format!(
+            "--pairs-within must be a positive number of metres, not {h}"
+        ))
+        .into());
+    }
+    if let Some(path) = &args.trace {
+        super::check_output_path(path)?;
+    }
     let controller = regroup_sim::Controller::design(&params.quad, &params.weights)
         .map_err(|e| crate::InputOr::classify(SimError::from(e)))?;
     // The mission layer plans at t = 0 and replans after every failure during the flight,
@@ -252,14 +286,6 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         );
         warn_if_invalid(replanned);
     }
-    if let Some(h) = args.pairs_within
-        && !(h.is_finite() && h > 0.0)
-    {
-        return Err(UsageError(format!(
-            "--pairs-within must be a positive number of metres, not {h}"
-        ))
-        .into());
-    }
     let pairs_within = args.pairs_within.or_else(|| {
         (plan.assignment.len() > 200).then(|| {
             crate::note!(
@@ -287,7 +313,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             "regroup: warning: the failure of drone(s) {} at t = {} s did not happen: the flight \
              ended first (--time-limit {} s)",
             super::number_list(&event.drones),
-            event.time_s,
+            regroup_core::shown(event.time_s),
             args.time_limit
         );
     }
@@ -328,10 +354,16 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             print_text(&text)?;
         }
     }
-    if let Some(worst) = metrics
-        .min_separation
-        .filter(|p| p.distance <= scenario.min_separation())
-    {
+    // The collision check looks at every pair that came within 2 r_d, whatever
+    // `--pairs-within` listed.
+    let required = scenario.min_separation();
+    let closest = match metrics.pairs_within {
+        Some(h) if h < required => regroup_metrics::min_separation(
+            &regroup_metrics::pair_min_distances_within(&trace, required),
+        ),
+        _ => metrics.min_separation,
+    };
+    if let Some(worst) = closest.filter(|p| p.distance <= required) {
         eprintln!(
             "regroup: warning: collision: drones {} and {} came within {} m of each other at \
              t = {} s (2 r_d = {} m)",
@@ -344,6 +376,24 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::from(crate::EXIT_UNACCEPTABLE));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A simulator parameter's error, naming the command-line flag rather than the field.
+fn sim_flag(error: SimError) -> anyhow::Error {
+    match error {
+        SimError::InvalidParameter { parameter, reason } => {
+            let flag = match parameter {
+                "dt" => "--dt",
+                "sample_rate_hz" => "--sample-rate",
+                "time_limit_s" => "--time-limit",
+                "thrust_to_weight" => "--thrust-to-weight",
+                "max_speed" => "--max-speed",
+                other => other,
+            };
+            UsageError(format!("{flag} {reason}")).into()
+        }
+        other => crate::InputOr::classify(other),
+    }
 }
 
 /// Which drone takes which slot, for the replan line on stderr: `2->1, 3->2` (1-based), the
@@ -397,23 +447,29 @@ fn write_trace_csv(trace: &Trace, out: &mut dyn Write) -> anyhow::Result<()> {
                     number(d.drone)
                 );
             }
+            let [t, x, y, z, vx, vy, vz, power] = values.map(csv_number);
             writeln!(
                 out,
-                "{},{},{},{},{},{},{},{},{},{}",
-                values[0],
+                "{t},{},{},{x},{y},{z},{vx},{vy},{vz},{power}",
                 number(d.drone),
                 number(slot),
-                values[1],
-                values[2],
-                values[3],
-                values[4],
-                values[5],
-                values[6],
-                values[7]
             )?;
         }
     }
     Ok(())
+}
+
+/// A trace value in the CSV: the shortest text that reads back as the same number, in
+/// exponent form when tiny or huge (`-3.009e-35`, where plain decimals would print 35 zeros),
+/// and 0 for either zero.
+fn csv_number(x: f64) -> String {
+    if x == 0.0 {
+        "0".to_owned()
+    } else if (1e-5..1e16).contains(&x.abs()) {
+        x.to_string()
+    } else {
+        format!("{x:e}")
+    }
 }
 
 fn to_text(scenario: &str, planner: &str, reference: &str, m: &Metrics, required: f64) -> String {
