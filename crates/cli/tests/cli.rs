@@ -943,3 +943,30 @@ fn late_events_are_reported_and_safe_json_says_what_was_repaired() {
     let json: serde_json::Value = serde_json::from_slice(&plain.stdout).unwrap();
     assert!(json.get("repair").is_none(), "no --safe, no repair key");
 }
+
+/// Issue 15: the coarse-to-fine start (capt) and the staying survivors (min-total) on a
+/// formation that must close ranks give the same plan with 1 and 2 threads.
+#[test]
+fn fill_first_plans_are_identical_with_one_and_two_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("grid.toml");
+    let file = file.to_str().unwrap();
+    let output = regroup(&["generate", "grid", "--n", "3000", "-o", file]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    for planner in ["capt", "min-total"] {
+        let run = |threads: &str| {
+            let output = Command::new(env!("CARGO_BIN_EXE_regroup"))
+                .args(["plan", file, "--planner", planner, "--json"])
+                .env("RAYON_NUM_THREADS", threads)
+                .output()
+                .unwrap();
+            assert!(output.status.success(), "{}", stderr(&output));
+            let mut json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+            json.as_object_mut().unwrap().remove("planning_time_s");
+            json
+        };
+        let one = run("1");
+        assert_eq!(one["assignment"].as_array().unwrap().len(), 2700);
+        assert_eq!(one, run("2"), "{planner}");
+    }
+}

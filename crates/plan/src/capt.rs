@@ -61,7 +61,7 @@ impl Planner for Capt {
     }
 
     fn solve(&self, problem: &Problem<'_>) -> Result<Solution, PlanError> {
-        let column_of = crate::sparse::assign_by_distance(problem, |d| d * d, "capt")?;
+        let column_of = crate::sparse::assign_by_distance(problem, |d| d * d, false, "capt")?;
         let goals: Vec<_> = column_of.iter().map(|&c| problem.targets[c]).collect();
         Ok(Solution {
             diagnostics: crate::Diagnostics::Capt(CaptCertificate::new(

@@ -16,7 +16,7 @@ impl Planner for MinTotal {
     }
 
     fn solve(&self, problem: &Problem<'_>) -> Result<Solution, PlanError> {
-        let column_of = crate::sparse::assign_by_distance(problem, |d| d, "min-total")?;
+        let column_of = crate::sparse::assign_by_distance(problem, |d| d, true, "min-total")?;
         Ok(Solution {
             column_of,
             ..Solution::default()

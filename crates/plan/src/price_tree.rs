@@ -125,6 +125,87 @@ impl PriceTree {
     }
 }
 
+impl PriceTree {
+    /// The `count` columns of least `cost_of(|column - from|) - price(column)`, least first
+    /// (ties by column), found by best-first search: a node is opened only while its bound
+    /// `cost(box distance) - max price` is below the `count`-th best so far. Gives the sparse
+    /// solver's candidates when prices are known (a coarser problem's, see `sparse`).
+    pub(crate) fn lowest(
+        &self,
+        from: Point,
+        count: usize,
+        cost_of: &impl Fn(f64) -> f64,
+    ) -> Vec<(usize, f64)> {
+        use std::cmp::Reverse;
+        use std::collections::BinaryHeap;
+        let p = [from.x, from.y, from.z];
+        let bound = |i: usize| {
+            let node = &self.nodes[i];
+            let mut gap2 = 0.0;
+            for ((&x, &low), &high) in p.iter().zip(&node.low).zip(&node.high) {
+                let gap = (low - x).max(x - high);
+                if gap > 0.0 {
+                    gap2 += gap * gap;
+                }
+            }
+            cost_of(gap2.sqrt()) - self.max_price[i]
+        };
+        // The best `count` so far, worst on top; and the nodes to open, best bound first.
+        let mut best: BinaryHeap<(Key, usize)> = BinaryHeap::new();
+        let mut open: BinaryHeap<Reverse<(Key, usize)>> = BinaryHeap::new();
+        if count == 0 || self.nodes.is_empty() {
+            return Vec::new();
+        }
+        open.push(Reverse((Key(bound(0)), 0)));
+        while let Some(Reverse((Key(b), i))) = open.pop() {
+            // Strictly above: a node whose bound ties the worst may hold a tie of lower column.
+            if best.len() == count && best.peek().is_some_and(|&(Key(w), _)| b > w) {
+                break;
+            }
+            match self.nodes[i].children {
+                Some((l, r)) => {
+                    open.push(Reverse((Key(bound(l)), l)));
+                    open.push(Reverse((Key(bound(r)), r)));
+                }
+                None => {
+                    for t in self.nodes[i].start..self.nodes[i].end {
+                        let q = self.points[t];
+                        let d = Point::new(q[0] - p[0], q[1] - p[1], q[2] - p[2]).norm();
+                        let entry = (Key(cost_of(d) - self.prices[t]), self.order[t]);
+                        if best.len() < count {
+                            best.push(entry);
+                        } else if best.peek().is_some_and(|top| entry < *top) {
+                            best.pop();
+                            best.push(entry);
+                        }
+                    }
+                }
+            }
+        }
+        let mut out: Vec<(usize, f64)> = best.into_iter().map(|(Key(v), c)| (c, v)).collect();
+        out.sort_unstable_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+        out
+    }
+}
+
+/// An `f64` ordered by `total_cmp`, for the heaps of [`PriceTree::lowest`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Key(f64);
+
+impl Eq for Key {}
+
+impl PartialOrd for Key {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Key {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&other.0)
+    }
+}
+
 /// Builds the subtree of `order[start..end]`, pushing its nodes (parent before children).
 fn build(
     nodes: &mut Vec<Node>,
@@ -208,5 +289,33 @@ mod tests {
         }
         // Neither nothing nor everything below the thresholds: the pruning was put to work.
         assert!(some > 0 && some < all / 4, "{some} of {all}");
+    }
+
+    /// Against brute force: the `count` least reduced costs, in order.
+    #[test]
+    fn lowest_are_the_least_reduced_costs() {
+        let columns = scatter(700, 100.0, 10.0, 5);
+        let rows = scatter(40, 100.0, 10.0, 6);
+        let mut tree = PriceTree::new(&columns);
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        let prices: Vec<f64> = (0..columns.len())
+            .map(|_| -rng.random_range(0.0..500.0))
+            .collect();
+        tree.set_prices(&prices);
+        for squared in [false, true] {
+            let cost_of = |d: f64| if squared { d * d } else { d };
+            for (r, &p) in rows.iter().enumerate() {
+                let count = 1 + r % 17;
+                let got = tree.lowest(p, count, &cost_of);
+                let mut all: Vec<(usize, f64)> = (0..columns.len())
+                    .map(|c| (c, cost_of((columns[c] - p).norm()) - prices[c]))
+                    .collect();
+                all.sort_unstable_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+                all.truncate(count);
+                assert_eq!(got, all, "row {r}, squared {squared}");
+            }
+        }
+        assert!(tree.lowest(rows[0], 0, &|d| d).is_empty());
+        assert_eq!(tree.lowest(rows[0], 5000, &|d| d).len(), columns.len());
     }
 }

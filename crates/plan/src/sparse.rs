@@ -10,8 +10,16 @@
 //! of each region finds, for each row, every pair below `-tolerance` without visiting the
 //! regions that cannot hold one (`cost(box distance) - max price` is already too high); the most
 //! violated such pairs (at most 8 per row and round) are added to the candidates and the problem
-//! solved again, until none is left. (4) When a row cannot be matched within its candidates, `k`
-//! doubles.
+//! solved again, until none is left. (4) When a row cannot be matched within its candidates,
+//! the survivors must close ranks over distances (fill-first after failures: whole regions
+//! shift), and more nearest candidates would only grow the graph: the solve restarts from the
+//! prices of a coarser problem (one in four rows and columns, solved the same way, so
+//! recursively), whose candidates per row are the columns of least reduced cost under those
+//! prices; only problems where that cannot be done double `k`.
+//!
+//! For the distance itself (min-total) a survivor sitting on a target slot may stay
+//! ([`solve_metric`]), so only the displaced survivors and the free slots are solved, and the
+//! certificate is rebuilt over every pair.
 
 use std::cmp::{Ordering, Reverse};
 use std::collections::BinaryHeap;
@@ -45,6 +53,8 @@ pub struct SparseAssignment {
     /// How often a certificate round found more violating pairs for a row than it adds at once
     /// (8, the most violated), summed over rounds and rows.
     pub capped_rows: usize,
+    /// Whether the solve restarted from a coarser problem's prices (see `coarse_start`).
+    pub coarse_start: bool,
 }
 
 /// A heap entry ordered by distance, then column (so ties pop deterministically).
@@ -212,6 +222,19 @@ pub fn solve_nearest(
     k: usize,
     tolerance: f64,
 ) -> Result<SparseAssignment, SparseError> {
+    solve_nearest_from(starts, targets, cost_of, k, tolerance, MULTISCALE_FROM_ROWS)
+}
+
+/// [`solve_nearest`], starting square problems of at least `multiscale_from` rows from a
+/// coarser one's prices (a parameter so that the tests reach that path on small problems).
+fn solve_nearest_from(
+    starts: &[Point],
+    targets: &[Point],
+    cost_of: impl Fn(f64) -> f64 + Sync,
+    k: usize,
+    tolerance: f64,
+    multiscale_from: usize,
+) -> Result<SparseAssignment, SparseError> {
     let (rows, columns) = (starts.len(), targets.len());
     assert!(rows <= columns, "more rows than columns");
     if rows == 0 {
@@ -224,6 +247,7 @@ pub fn solve_nearest(
             rounds: 0,
             worst_reduced_cost: 0.0,
             capped_rows: 0,
+            coarse_start: false,
         });
     }
     let tree = NearestTree::new(targets).map_err(SparseError::KdTree)?;
@@ -243,14 +267,53 @@ pub fn solve_nearest(
             })
             .collect()
     };
-    // Each row's k nearest, then the pairs the certificate adds.
-    let mut adjacency = nearest(k);
+    // Each row's k nearest, then the pairs the certificate adds; large square problems whose k
+    // nearest hold no complete matching restart from the prices of a coarser problem.
+    // Set when the k nearest do not hold a complete matching (below).
+    let mut coarse_prices: Option<Vec<f64>> = None;
+    let mut coarse_tried = false;
+    let mut priced = PRICED_CANDIDATES;
+    // The candidates from the coarse prices (see `priced_candidates`), with the k nearest as
+    // well, so that the graph is a superset of the plain start's; and the greedy start on it.
+    let first_k = k;
+    let priced_start = |priced: usize, v: &[f64]| {
+        let mut adjacency = priced_candidates(starts, targets, v, priced, &cost_of);
+        for (row, near) in adjacency.iter_mut().zip(nearest(first_k)) {
+            for (c, cost) in near {
+                if !row.iter().any(|e| e.0 == c) {
+                    row.push((c, cost));
+                }
+            }
+        }
+        let warm = greedy_tight_matching(&adjacency, v.to_vec(), columns);
+        (adjacency, Some(warm))
+    };
+    let (mut adjacency, mut warm) = (nearest(k), None);
     let mut rounds = 0;
     let mut capped_rows = 0;
-    let mut warm = None;
     loop {
         rounds += 1;
         let Some((column_of, u, v)) = solve_graph(rows, columns, &adjacency, warm.take()) else {
+            // Only before the first certificate (see below). The k nearest hold no complete
+            // matching: the survivors must close ranks over distances (see `coarse_start`), and
+            // more nearest ones would only grow the graph. So, once, the coarse start; then
+            // more priced candidates, keeping the prices; and without coarse prices (a
+            // non-square or small problem), or once they reach every column, more nearest ones.
+            if !coarse_tried {
+                coarse_tried = true;
+                coarse_prices = coarse_start(starts, targets, &cost_of, tolerance, multiscale_from);
+                if let Some(v) = &coarse_prices {
+                    (adjacency, warm) = priced_start(priced, v);
+                    continue;
+                }
+            }
+            if let Some(v) = &coarse_prices
+                && priced < columns
+            {
+                priced = (2 * priced).min(columns);
+                (adjacency, warm) = priced_start(priced, v);
+                continue;
+            }
             if k == columns {
                 return Err(SparseError::NoCompleteAssignment);
             }
@@ -314,9 +377,138 @@ pub fn solve_nearest(
                 rounds,
                 worst_reduced_cost: worst,
                 capped_rows,
+                coarse_start: coarse_prices.is_some(),
             });
         }
     }
+}
+
+/// Square problems with at least this many rows start from a coarser problem's prices.
+pub const MULTISCALE_FROM_ROWS: usize = 2_000;
+
+/// One in this many rows and columns makes the coarser problem.
+const COARSENING: usize = 4;
+
+/// Candidates per row taken from the coarse prices: the columns of least reduced cost.
+/// Measured on the fill-first grid of 100,000 (90,000 survivors, 2 cores): 8 leave some rows
+/// of the coarser levels unmatched, so those solve twice (24.7 s in all); 16 take 9.4 s, 24
+/// take 8.6 s, 32 9.2 s. At 24 the first certificate round finds almost no pair missing.
+const PRICED_CANDIDATES: usize = 24;
+
+/// The start of a large square problem from a coarser one: the problem on one in
+/// [`COARSENING`] rows and columns (by index, so a stratified sample of a formation numbered
+/// row by row, and a random one otherwise), solved the same way (so recursively coarser again),
+/// gives column prices, which are spread to every column from its nearest coarse column. Each
+/// row's candidates are then the columns of least reduced cost under those prices, found over
+/// all columns by the price tree.
+///
+/// Why: when the survivors must close ranks (fill-first after failures), optimal moves shift
+/// whole regions, and a drone's slot is far from its nearest few; with prices near the final
+/// ones, the candidates are the right ones and each augmenting path is short. The prices are
+/// those of the assignment's dual (Kantorovich potentials), which depend on where the points
+/// are, not on how many there are, so a sample's prices approximate the whole's. Exactness does
+/// not rest on them: the solve and the certificate over all pairs follow as for any start.
+///
+/// Returns the candidate graph and the fine column prices, or `None` below
+/// [`MULTISCALE_FROM_ROWS`], for non-square problems, or when the coarse problem fails.
+fn coarse_start(
+    starts: &[Point],
+    targets: &[Point],
+    // A trait object: the coarse problem calls `solve_nearest` again, which with a generic
+    // cost would instantiate itself without end.
+    cost_of: &(dyn Fn(f64) -> f64 + Sync),
+    tolerance: f64,
+    multiscale_from: usize,
+) -> Option<Vec<f64>> {
+    let n = starts.len();
+    if n < multiscale_from || targets.len() != n {
+        return None;
+    }
+    let sample =
+        |points: &[Point]| -> Vec<Point> { points.iter().step_by(COARSENING).copied().collect() };
+    let (coarse_starts, coarse_targets) = (sample(starts), sample(targets));
+    let coarse = solve_nearest_from(
+        &coarse_starts,
+        &coarse_targets,
+        cost_of,
+        initial_candidates(coarse_starts.len()),
+        tolerance,
+        multiscale_from,
+    )
+    .ok()?;
+    // Each column's price is the c-transform of the coarse row prices,
+    // v(y) = min over coarse rows s of cost(|x_s - y|) - u_s: the largest price every coarse
+    // row can pay, so that no coarse pair's reduced cost is negative. It follows the coarse
+    // duals exactly where the coarse problem has a column and interpolates them in between
+    // (copying the nearest coarse column's price does not: for squared costs prices change by
+    // 2 x displacement per metre, which over a coarse cell is more than the cost differences
+    // among a row's candidates).
+    let mut coarse_rows = PriceTree::new(&coarse_starts);
+    coarse_rows.set_prices(&coarse.row_price);
+    let v: Vec<f64> = targets
+        .par_iter()
+        .map(|t| {
+            coarse_rows
+                .lowest(*t, 1, &cost_of)
+                .first()
+                .map_or(0.0, |&(_, price)| price)
+        })
+        .collect();
+    Some(v)
+}
+
+/// Each row's `count` columns of least reduced cost `cost - v` over all columns (the price
+/// tree's best-first search), by ascending column.
+fn priced_candidates(
+    starts: &[Point],
+    targets: &[Point],
+    v: &[f64],
+    count: usize,
+    cost_of: &(impl Fn(f64) -> f64 + Sync),
+) -> Vec<Vec<(usize, f64)>> {
+    let mut prices = PriceTree::new(targets);
+    prices.set_prices(v);
+    starts
+        .par_iter()
+        .map(|s| {
+            let mut row: Vec<(usize, f64)> = prices
+                .lowest(*s, count, cost_of)
+                .into_iter()
+                .map(|(c, _)| (c, cost_of((targets[c] - *s).norm())))
+                .collect();
+            row.sort_unstable_by_key(|e| e.0);
+            row
+        })
+        .collect()
+}
+
+/// A start for [`solve_graph`] from column prices `v`: each row's price is its least reduced
+/// cost over its candidates, and, row by row, a row takes the column of that least cost when
+/// it is still free. Every pair so matched is tight (reduced cost 0), as the solver requires.
+/// With prices near the final ones most rows are matched here, and only the rest need an
+/// augmenting path (the first phase of Jonker and Volgenant's method, on a sparse graph).
+fn greedy_tight_matching(adjacency: &[Vec<(usize, f64)>], v: Vec<f64>, columns: usize) -> Warm {
+    let mut column_of = vec![NONE; adjacency.len()];
+    let mut taken = vec![false; columns];
+    let mut u = vec![f64::INFINITY; adjacency.len()];
+    for (r, row) in adjacency.iter().enumerate() {
+        // The least reduced cost, ties to the lowest column, computed as `solve_graph` does.
+        let mut best: Option<(f64, usize)> = None;
+        for &(c, cost) in row {
+            let reduced = cost - v[c];
+            if best.is_none_or(|(b, bc)| reduced.total_cmp(&b).then(c.cmp(&bc)).is_lt()) {
+                best = Some((reduced, c));
+            }
+        }
+        if let Some((price, c)) = best {
+            u[r] = price;
+            if !taken[c] {
+                taken[c] = true;
+                column_of[r] = c;
+            }
+        }
+    }
+    (column_of, u, v)
 }
 
 /// Most pairs one certificate round adds to a row's candidates (the most violated ones).
@@ -336,10 +528,13 @@ fn initial_candidates(rows: usize) -> usize {
 }
 
 /// The optimal assignment of `problem` for the cost `cost_of(distance)` (a distance, or its
-/// square): dense for small problems, sparse with its certificate for large ones.
+/// square): dense for small problems, sparse with its certificate for large ones. `metric`
+/// says that the cost is the distance itself, so that survivors on their slots may stay
+/// ([`solve_metric`]).
 pub fn assign_by_distance(
     problem: &crate::Problem<'_>,
     cost_of: impl Fn(f64) -> f64 + Sync,
+    metric: bool,
     planner: &'static str,
 ) -> Result<Vec<usize>, crate::PlanError> {
     if problem.rows() < SPARSE_FROM_ROWS {
@@ -356,20 +551,148 @@ pub fn assign_by_distance(
         .zip(&problem.targets)
         .map(|(a, b)| cost_of((a - b).norm()))
         .fold(1.0, f64::max);
-    solve_nearest(
-        &problem.starts,
-        &problem.targets,
-        cost_of,
-        initial_candidates(problem.rows()),
-        1e-9 * scale,
-    )
-    .map(|a| a.column_of)
-    .map_err(|e| match e {
+    let k = initial_candidates(problem.rows());
+    let solved = if metric {
+        solve_metric(&problem.starts, &problem.targets, k, 1e-9 * scale)
+    } else {
+        solve_nearest(&problem.starts, &problem.targets, cost_of, k, 1e-9 * scale)
+    };
+    solved.map(|a| a.column_of).map_err(|e| match e {
         SparseError::NoCompleteAssignment => crate::PlanError::Infeasible { planner },
         SparseError::KdTree(_) => crate::PlanError::Numerical {
             planner,
             reason: e.to_string(),
         },
+    })
+}
+
+/// Below this many survivors to move, [`solve_metric`] solves the reduced problem dense. Its
+/// displaced survivors and free slots lie far apart (a band at the end of the slot order and
+/// holes everywhere), which suits the dense solver better than the nearest-neighbour graph:
+/// measured on fill-first grids (2 cores), 900 of them take 0.27 s dense and 2.7 s sparse,
+/// 2,700 take 2.7 s and 3.8 s, 9,000 take 39 s and 16 s.
+const DENSE_REDUCED_BELOW: usize = 3_000;
+
+/// The optimal assignment for the distance itself (min-total), solving only what must move.
+///
+/// With a metric cost, a survivor that already sits exactly on a target slot can stay there in
+/// some optimal assignment: if an optimal one sends it to c' and another survivor r'' to its
+/// slot, swapping gives r'' the move to c', at most d(r'', slot) + d(slot, c') by the triangle
+/// inequality, which is what the two moves cost before. After failures most survivors sit on
+/// their slots, so the problem that is left pairs the displaced survivors with the free slots:
+/// a tenth of the size when a tenth failed. (Squared distances are not a metric: there, shifting
+/// many drones a little beats moving few far, and nobody may stay; capt solves it whole.)
+///
+/// The optimality is not taken on trust: the reduced problem's prices are extended to every
+/// pair (a staying survivor at p gets the price phi(p) = min over the free slots y_j of
+/// |p - y_j| - v_j, and its slot -phi(p): phi is 1-Lipschitz, so no pair's reduced cost is
+/// negative), and the same certificate as [`solve_nearest`]'s checks every pair. Should it
+/// fail (it cannot, up to rounding), the whole problem is solved as usual.
+pub fn solve_metric(
+    starts: &[Point],
+    targets: &[Point],
+    k: usize,
+    tolerance: f64,
+) -> Result<SparseAssignment, SparseError> {
+    let (rows, columns) = (starts.len(), targets.len());
+    assert!(rows <= columns, "more rows than columns");
+    let key = |p: &Point| [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
+    let mut free: std::collections::HashMap<[u64; 3], Vec<usize>> =
+        std::collections::HashMap::new();
+    for (c, t) in targets.iter().enumerate().rev() {
+        free.entry(key(t)).or_default().push(c);
+    }
+    // Each survivor on a slot keeps it (the lowest such column, if several coincide).
+    let staying: Vec<Option<usize>> = starts
+        .iter()
+        .map(|s| free.get_mut(&key(s)).and_then(Vec::pop))
+        .collect();
+    let moving: Vec<usize> = (0..rows).filter(|&r| staying[r].is_none()).collect();
+    let mut taken = vec![false; columns];
+    for c in staying.iter().flatten() {
+        taken[*c] = true;
+    }
+    let open: Vec<usize> = (0..columns).filter(|&c| !taken[c]).collect();
+    let distance = |d: f64| d;
+    let moving_points: Vec<Point> = moving.iter().map(|&r| starts[r]).collect();
+    let open_points: Vec<Point> = open.iter().map(|&c| targets[c]).collect();
+    let reduced = if moving.len() < DENSE_REDUCED_BELOW {
+        let dense = crate::lsap::solve(moving.len(), open.len(), |r, c| {
+            (open_points[c] - moving_points[r]).norm()
+        })
+        .map_err(|_| SparseError::NoCompleteAssignment)?;
+        SparseAssignment {
+            column_of: dense.column_of,
+            total: dense.total,
+            row_price: dense.row_price,
+            column_price: dense.column_price,
+            candidates_per_row: open.len(),
+            rounds: 1,
+            worst_reduced_cost: 0.0,
+            capped_rows: 0,
+            coarse_start: false,
+        }
+    } else {
+        solve_nearest(&moving_points, &open_points, distance, k, tolerance)?
+    };
+    if moving.len() == rows {
+        // Nobody sits on a slot: the reduced problem was the whole one, already certified.
+        return Ok(reduced);
+    }
+    // The prices over the whole problem.
+    let mut column_of = vec![NONE; rows];
+    let mut u = vec![0.0; rows];
+    let mut v = vec![0.0; columns];
+    for (i, &r) in moving.iter().enumerate() {
+        column_of[r] = open[reduced.column_of[i]];
+        u[r] = reduced.row_price[i];
+    }
+    for (j, &c) in open.iter().enumerate() {
+        v[c] = reduced.column_price[j];
+    }
+    let mut open_prices = PriceTree::new(&open_points);
+    open_prices.set_prices(&reduced.column_price);
+    let phi: Vec<(usize, f64)> = staying
+        .par_iter()
+        .enumerate()
+        .filter_map(|(r, c)| c.map(|c| (r, c)))
+        .map(|(r, _)| {
+            // With no free slot at all nobody moves, and every price may be 0.
+            let price = open_prices
+                .lowest(starts[r], 1, &distance)
+                .first()
+                .map_or(0.0, |&(_, price)| price);
+            (r, price)
+        })
+        .collect();
+    for &(r, price) in &phi {
+        let c = staying[r].expect("a staying row");
+        column_of[r] = c;
+        u[r] = price;
+        v[c] = -price;
+    }
+    // The certificate over every pair, as in `solve_nearest`.
+    let mut prices = PriceTree::new(targets);
+    prices.set_prices(&v);
+    let worst = (0..rows)
+        .into_par_iter()
+        .map(|r| prices.below(starts[r], u[r], -tolerance, &distance, |_, _| {}))
+        .reduce(|| f64::INFINITY, f64::min);
+    if worst < -tolerance {
+        return solve_nearest(starts, targets, distance, k, tolerance);
+    }
+    let total = column_of
+        .iter()
+        .enumerate()
+        .map(|(r, &c)| (targets[c] - starts[r]).norm())
+        .sum();
+    Ok(SparseAssignment {
+        column_of,
+        total,
+        row_price: u,
+        column_price: v,
+        worst_reduced_cost: worst.min(0.0),
+        ..reduced
     })
 }
 
@@ -448,5 +771,98 @@ mod tests {
         let dense =
             crate::lsap::solve(60, 60, |r, c| (targets[c] - starts[r]).norm_squared()).unwrap();
         assert!((sparse.total - dense.total).abs() <= 1e-9 * dense.total);
+    }
+
+    /// The coarse-to-fine start (see `coarse_start`), reached on small problems by lowering
+    /// its threshold: 700-slot formations whose survivors must close ranks (fill-first after
+    /// 10 % and 30 % failed, grid and ring) and uniform points, against the dense solver, for
+    /// both costs. 630 rows go down to 158 and 40 with the threshold at 100.
+    #[test]
+    fn the_coarse_start_gives_the_dense_optimum() {
+        use regroup_core::generate::{GenerateOptions, Shape, generate_scenario};
+        let mut instances = Vec::new();
+        for (shape, fail_fraction) in [(Shape::Grid, 0.1), (Shape::Grid, 0.3), (Shape::Ring, 0.1)] {
+            let scenario = generate_scenario(&GenerateOptions {
+                shape,
+                drones: 700,
+                spacing: 4.0,
+                fail_fraction,
+                seed: 3,
+            })
+            .unwrap();
+            let problem = crate::Problem::new(&scenario, crate::FillPolicy::First);
+            instances.push((problem.starts.clone(), problem.targets.clone()));
+        }
+        instances.push((scatter(640, 200.0, 0.0, 21), scatter(640, 200.0, 0.0, 22)));
+        for (starts, targets) in &instances {
+            let n = starts.len();
+            for squared in [false, true] {
+                let cost_of = |d: f64| if squared { d * d } else { d };
+                // One nearest column per row holds no complete matching, so the solve takes
+                // the coarse start.
+                let coarse = solve_nearest_from(starts, targets, cost_of, 1, 1e-9, 100).unwrap();
+                assert!(coarse.coarse_start);
+                let dense =
+                    crate::lsap::solve(n, n, |r, c| cost_of((targets[c] - starts[r]).norm()))
+                        .unwrap();
+                assert!(
+                    (coarse.total - dense.total).abs() <= 1e-9 * dense.total.max(1.0),
+                    "n {n}, squared {squared}: {} vs {}",
+                    coarse.total,
+                    dense.total
+                );
+                assert!(coarse.worst_reduced_cost >= -1e-9);
+                let mut used = coarse.column_of.clone();
+                used.sort_unstable();
+                used.dedup();
+                assert_eq!(used.len(), n, "a permutation");
+            }
+        }
+    }
+
+    /// Survivors on their slots stay (min-total): the same optimum as the dense solver on the
+    /// whole problem, square (fill-first) and rectangular (fill-best), with a certificate over
+    /// every pair; and a problem where nobody sits on a slot is solved whole.
+    #[test]
+    fn staying_survivors_give_the_dense_optimum() {
+        use regroup_core::generate::{GenerateOptions, Shape, generate_scenario};
+        for (shape, drones, fail_fraction, fill) in [
+            (Shape::Grid, 900, 0.1, crate::FillPolicy::First),
+            (Shape::Grid, 700, 0.3, crate::FillPolicy::First),
+            (Shape::Ring, 500, 0.2, crate::FillPolicy::First),
+            (Shape::Grid, 500, 0.2, crate::FillPolicy::Best),
+        ] {
+            let scenario = generate_scenario(&GenerateOptions {
+                shape,
+                drones,
+                spacing: 4.0,
+                fail_fraction,
+                seed: 5,
+            })
+            .unwrap();
+            let problem = crate::Problem::new(&scenario, fill);
+            let (rows, columns) = (problem.rows(), problem.columns());
+            let metric = solve_metric(&problem.starts, &problem.targets, 8, 1e-9).unwrap();
+            let dense = crate::lsap::solve(rows, columns, |r, c| problem.distance(r, c)).unwrap();
+            assert!(
+                (metric.total - dense.total).abs() <= 1e-9 * dense.total,
+                "{shape:?} {fill:?}: {} vs {}",
+                metric.total,
+                dense.total
+            );
+            assert!(metric.worst_reduced_cost >= -1e-9);
+            // Every survivor on a target slot kept it.
+            for (r, &c) in metric.column_of.iter().enumerate() {
+                if problem.targets.contains(&problem.starts[r]) {
+                    assert_eq!(problem.targets[c], problem.starts[r]);
+                }
+            }
+        }
+        // Nobody on a slot: the whole problem.
+        let starts = scatter(450, 100.0, 0.0, 31);
+        let targets = scatter(450, 100.0, 0.0, 32);
+        let metric = solve_metric(&starts, &targets, 8, 1e-9).unwrap();
+        let dense = crate::lsap::solve(450, 450, |r, c| (targets[c] - starts[r]).norm()).unwrap();
+        assert!((metric.total - dense.total).abs() <= 1e-9 * dense.total);
     }
 }
