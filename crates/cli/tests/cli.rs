@@ -531,21 +531,23 @@ fn large_plans_are_identical_with_one_and_two_threads() {
     ]);
     assert!(output.status.success(), "{}", stderr(&output));
     for planner in ["min-total", "capt", "min-max"] {
-        let run = |threads: &str| {
-            let output = Command::new(env!("CARGO_BIN_EXE_regroup"))
-                .args(["plan", file, "--planner", planner, "--json"])
-                .env("RAYON_NUM_THREADS", threads)
-                .output()
-                .unwrap();
-            assert!(output.status.success(), "{}", stderr(&output));
-            let mut json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
-            json.as_object_mut().unwrap().remove("planning_time_s");
-            json
-        };
-        let one = run("1");
+        let one = plan_with_threads(file, planner, "1");
         assert_eq!(one["assignment"].as_array().unwrap().len(), 630);
-        assert_eq!(one, run("2"), "{planner}");
+        assert_eq!(one, plan_with_threads(file, planner, "2"), "{planner}");
     }
+}
+
+/// `regroup plan FILE --planner P --json` with `threads` rayon threads, without its timing.
+fn plan_with_threads(file: &str, planner: &str, threads: &str) -> serde_json::Value {
+    let output = Command::new(env!("CARGO_BIN_EXE_regroup"))
+        .args(["plan", file, "--planner", planner, "--json"])
+        .env("RAYON_NUM_THREADS", threads)
+        .output()
+        .unwrap();
+    assert!(output.status.success(), "{}", stderr(&output));
+    let mut json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    json.as_object_mut().unwrap().remove("planning_time_s");
+    json
 }
 
 #[test]
@@ -954,19 +956,8 @@ fn fill_first_plans_are_identical_with_one_and_two_threads() {
     let output = regroup(&["generate", "grid", "--n", "3000", "-o", file]);
     assert!(output.status.success(), "{}", stderr(&output));
     for planner in ["capt", "min-total"] {
-        let run = |threads: &str| {
-            let output = Command::new(env!("CARGO_BIN_EXE_regroup"))
-                .args(["plan", file, "--planner", planner, "--json"])
-                .env("RAYON_NUM_THREADS", threads)
-                .output()
-                .unwrap();
-            assert!(output.status.success(), "{}", stderr(&output));
-            let mut json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
-            json.as_object_mut().unwrap().remove("planning_time_s");
-            json
-        };
-        let one = run("1");
+        let one = plan_with_threads(file, planner, "1");
         assert_eq!(one["assignment"].as_array().unwrap().len(), 2700);
-        assert_eq!(one, run("2"), "{planner}");
+        assert_eq!(one, plan_with_threads(file, planner, "2"), "{planner}");
     }
 }

@@ -91,16 +91,9 @@ impl PriceTree {
         let mut stack = vec![0usize];
         while let Some(i) = stack.pop() {
             let node = &self.nodes[i];
-            let mut gap2 = 0.0;
-            for ((&x, &low), &high) in p.iter().zip(&node.low).zip(&node.high) {
-                let gap = (low - x).max(x - high);
-                if gap > 0.0 {
-                    gap2 += gap * gap;
-                }
-            }
             // The box distance is at most every member's distance (the same rounded operations
             // on smaller magnitudes), so this bound is sound.
-            if cost_of(gap2.sqrt()) - row_price - self.max_price[i] >= threshold {
+            if cost_of(self.box_distance(i, &p)) - row_price - self.max_price[i] >= threshold {
                 continue;
             }
             match node.children {
@@ -126,6 +119,19 @@ impl PriceTree {
 }
 
 impl PriceTree {
+    /// The distance from `p` to node `i`'s bounding box (0 inside it), metres.
+    fn box_distance(&self, i: usize, p: &[f64; 3]) -> f64 {
+        let node = &self.nodes[i];
+        let mut gap2 = 0.0;
+        for ((&x, &low), &high) in p.iter().zip(&node.low).zip(&node.high) {
+            let gap = (low - x).max(x - high);
+            if gap > 0.0 {
+                gap2 += gap * gap;
+            }
+        }
+        gap2.sqrt()
+    }
+
     /// The `count` columns of least `cost_of(|column - from|) - price(column)`, least first
     /// (ties by column), found by best-first search: a node is opened only while its bound
     /// `cost(box distance) - max price` is below the `count`-th best so far. Gives the sparse
@@ -139,17 +145,7 @@ impl PriceTree {
         use std::cmp::Reverse;
         use std::collections::BinaryHeap;
         let p = [from.x, from.y, from.z];
-        let bound = |i: usize| {
-            let node = &self.nodes[i];
-            let mut gap2 = 0.0;
-            for ((&x, &low), &high) in p.iter().zip(&node.low).zip(&node.high) {
-                let gap = (low - x).max(x - high);
-                if gap > 0.0 {
-                    gap2 += gap * gap;
-                }
-            }
-            cost_of(gap2.sqrt()) - self.max_price[i]
-        };
+        let bound = |i: usize| cost_of(self.box_distance(i, &p)) - self.max_price[i];
         // The best `count` so far, worst on top; and the nodes to open, best bound first.
         let mut best: BinaryHeap<(Key, usize)> = BinaryHeap::new();
         let mut open: BinaryHeap<Reverse<(Key, usize)>> = BinaryHeap::new();
@@ -256,18 +252,22 @@ mod tests {
 
     use crate::test_points::scatter;
 
+    /// `n` random columns with random prices in [-spread, 0], and the tree over them.
+    fn priced(n: usize, seed: u64, spread: f64) -> (Vec<Point>, Vec<f64>, PriceTree) {
+        let columns = scatter(n, 100.0, 10.0, seed);
+        let mut tree = PriceTree::new(&columns);
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed + 100);
+        let prices: Vec<f64> = (0..n).map(|_| -rng.random_range(0.0..spread)).collect();
+        tree.set_prices(&prices);
+        (columns, prices, tree)
+    }
+
     /// Against brute force: the same columns below the threshold, for random prices, rows and
     /// both cost functions.
     #[test]
     fn finds_exactly_the_pairs_brute_force_finds() {
-        let columns = scatter(500, 100.0, 10.0, 3);
+        let (columns, prices, tree) = priced(500, 3, 60.0);
         let rows = scatter(60, 100.0, 10.0, 4);
-        let mut tree = PriceTree::new(&columns);
-        let mut rng = rand::rngs::StdRng::seed_from_u64(9);
-        let prices: Vec<f64> = (0..columns.len())
-            .map(|_| -rng.random_range(0.0..60.0))
-            .collect();
-        tree.set_prices(&prices);
         let (mut some, mut all) = (0, 0);
         for squared in [false, true] {
             let cost_of = |d: f64| if squared { d * d } else { d };
@@ -294,14 +294,8 @@ mod tests {
     /// Against brute force: the `count` least reduced costs, in order.
     #[test]
     fn lowest_are_the_least_reduced_costs() {
-        let columns = scatter(700, 100.0, 10.0, 5);
+        let (columns, prices, tree) = priced(700, 5, 500.0);
         let rows = scatter(40, 100.0, 10.0, 6);
-        let mut tree = PriceTree::new(&columns);
-        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
-        let prices: Vec<f64> = (0..columns.len())
-            .map(|_| -rng.random_range(0.0..500.0))
-            .collect();
-        tree.set_prices(&prices);
         for squared in [false, true] {
             let cost_of = |d: f64| if squared { d * d } else { d };
             for (r, &p) in rows.iter().enumerate() {

@@ -41,7 +41,8 @@ pub struct SparseAssignment {
     pub total: f64,
     /// Row prices.
     pub row_price: Vec<f64>,
-    /// Column prices (non-positive; 0 on unassigned columns).
+    /// Column prices. For rectangular problems non-positive and 0 on unassigned columns (what
+    /// optimality needs there); square problems may have any sign.
     pub column_price: Vec<f64>,
     /// Candidate pairs per row in the last round.
     pub candidates_per_row: usize,
@@ -373,7 +374,11 @@ fn solve_nearest_from(
                 total,
                 row_price: u,
                 column_price: v,
-                candidates_per_row: k,
+                candidates_per_row: if coarse_prices.is_some() {
+                    priced + first_k
+                } else {
+                    k
+                },
                 rounds,
                 worst_reduced_cost: worst,
                 capped_rows,
@@ -398,9 +403,10 @@ const PRICED_CANDIDATES: usize = 24;
 /// The start of a large square problem from a coarser one: the problem on one in
 /// [`COARSENING`] rows and columns (by index, so a stratified sample of a formation numbered
 /// row by row, and a random one otherwise), solved the same way (so recursively coarser again),
-/// gives column prices, which are spread to every column from its nearest coarse column. Each
-/// row's candidates are then the columns of least reduced cost under those prices, found over
-/// all columns by the price tree.
+/// gives row prices; every fine column's price is their c-transform (the largest price that
+/// leaves no coarse row a negative reduced cost). Each row's candidates are then the columns of
+/// least reduced cost under those prices ([`priced_candidates`]), found over all columns by the
+/// price tree.
 ///
 /// Why: when the survivors must close ranks (fill-first after failures), optimal moves shift
 /// whole regions, and a drone's slot is far from its nearest few; with prices near the final
@@ -409,8 +415,9 @@ const PRICED_CANDIDATES: usize = 24;
 /// are, not on how many there are, so a sample's prices approximate the whole's. Exactness does
 /// not rest on them: the solve and the certificate over all pairs follow as for any start.
 ///
-/// Returns the candidate graph and the fine column prices, or `None` below
-/// [`MULTISCALE_FROM_ROWS`], for non-square problems, or when the coarse problem fails.
+/// Returns the fine column prices, or `None` below `multiscale_from` rows
+/// ([`MULTISCALE_FROM_ROWS`] outside the tests), for non-square problems, or when the coarse
+/// problem fails.
 fn coarse_start(
     starts: &[Point],
     targets: &[Point],
@@ -585,14 +592,30 @@ const DENSE_REDUCED_BELOW: usize = 3_000;
 ///
 /// The optimality is not taken on trust: the reduced problem's prices are extended to every
 /// pair (a staying survivor at p gets the price phi(p) = min over the free slots y_j of
-/// |p - y_j| - v_j, and its slot -phi(p): phi is 1-Lipschitz, so no pair's reduced cost is
-/// negative), and the same certificate as [`solve_nearest`]'s checks every pair. Should it
-/// fail (it cannot, up to rounding), the whole problem is solved as usual.
+/// |p - y_j| - v_j, and its slot -phi(p)), and the same certificate as [`solve_nearest`]'s
+/// checks every pair. No reduced cost is negative: a moving survivor and a free slot by the
+/// reduced problem's certificate; a staying survivor and a free slot by phi's definition; a
+/// moving survivor x and a staying slot p because u(x) <= phi(x) (the reduced certificate) and
+/// phi(x) <= |x - p| + phi(p) (the triangle inequality); two staying points because phi is
+/// 1-Lipschitz. Should the check fail all the same (rounding), the whole problem is solved as
+/// usual.
 pub fn solve_metric(
     starts: &[Point],
     targets: &[Point],
     k: usize,
     tolerance: f64,
+) -> Result<SparseAssignment, SparseError> {
+    solve_metric_with(starts, targets, k, tolerance, DENSE_REDUCED_BELOW)
+}
+
+/// [`solve_metric`], the reduced problem dense below `dense_below` rows (a parameter so that
+/// the tests reach the sparse one on small problems).
+fn solve_metric_with(
+    starts: &[Point],
+    targets: &[Point],
+    k: usize,
+    tolerance: f64,
+    dense_below: usize,
 ) -> Result<SparseAssignment, SparseError> {
     let (rows, columns) = (starts.len(), targets.len());
     assert!(rows <= columns, "more rows than columns");
@@ -608,6 +631,10 @@ pub fn solve_metric(
         .map(|s| free.get_mut(&key(s)).and_then(Vec::pop))
         .collect();
     let moving: Vec<usize> = (0..rows).filter(|&r| staying[r].is_none()).collect();
+    if moving.len() == rows {
+        // Nobody sits on a slot: the whole problem, as for any cost.
+        return solve_nearest(starts, targets, |d| d, k, tolerance);
+    }
     let mut taken = vec![false; columns];
     for c in staying.iter().flatten() {
         taken[*c] = true;
@@ -616,7 +643,7 @@ pub fn solve_metric(
     let distance = |d: f64| d;
     let moving_points: Vec<Point> = moving.iter().map(|&r| starts[r]).collect();
     let open_points: Vec<Point> = open.iter().map(|&c| targets[c]).collect();
-    let reduced = if moving.len() < DENSE_REDUCED_BELOW {
+    let reduced = if moving.len() < dense_below {
         let dense = crate::lsap::solve(moving.len(), open.len(), |r, c| {
             (open_points[c] - moving_points[r]).norm()
         })
@@ -635,10 +662,6 @@ pub fn solve_metric(
     } else {
         solve_nearest(&moving_points, &open_points, distance, k, tolerance)?
     };
-    if moving.len() == rows {
-        // Nobody sits on a slot: the reduced problem was the whole one, already certified.
-        return Ok(reduced);
-    }
     // The prices over the whole problem.
     let mut column_of = vec![NONE; rows];
     let mut u = vec![0.0; rows];
@@ -774,9 +797,9 @@ mod tests {
     }
 
     /// The coarse-to-fine start (see `coarse_start`), reached on small problems by lowering
-    /// its threshold: 700-slot formations whose survivors must close ranks (fill-first after
-    /// 10 % and 30 % failed, grid and ring) and uniform points, against the dense solver, for
-    /// both costs. 630 rows go down to 158 and 40 with the threshold at 100.
+    /// its threshold to 100 rows: 700-slot formations whose survivors must close ranks
+    /// (fill-first after 10 % and 30 % failed, so 630 and 490 rows; grid and ring) and uniform
+    /// points, against the dense solver, for both costs.
     #[test]
     fn the_coarse_start_gives_the_dense_optimum() {
         use regroup_core::generate::{GenerateOptions, Shape, generate_scenario};
@@ -821,18 +844,21 @@ mod tests {
     }
 
     /// Survivors on their slots stay (min-total): the same optimum as the dense solver on the
-    /// whole problem, square (fill-first) and rectangular (fill-best), with a certificate over
-    /// every pair; and a problem where nobody sits on a slot is solved whole.
+    /// whole problem, square (fill-first) and rectangular (fill-best, with every seventh
+    /// survivor displaced 2 m off its slot, so that some must move and some slots stay free),
+    /// the reduced problem solved dense and sparse, with a certificate over every pair; and a
+    /// problem where nobody sits on a slot is solved whole.
     #[test]
     fn staying_survivors_give_the_dense_optimum() {
-        use regroup_core::generate::{GenerateOptions, Shape, generate_scenario};
-        for (shape, drones, fail_fraction, fill) in [
-            (Shape::Grid, 900, 0.1, crate::FillPolicy::First),
-            (Shape::Grid, 700, 0.3, crate::FillPolicy::First),
-            (Shape::Ring, 500, 0.2, crate::FillPolicy::First),
-            (Shape::Grid, 500, 0.2, crate::FillPolicy::Best),
+        use regroup_core::generate::{GenerateOptions, Shape, generate};
+        for (shape, drones, fail_fraction, fill, displaced) in [
+            (Shape::Grid, 900, 0.1, crate::FillPolicy::First, false),
+            (Shape::Grid, 700, 0.3, crate::FillPolicy::First, false),
+            (Shape::Ring, 500, 0.2, crate::FillPolicy::First, false),
+            (Shape::Grid, 500, 0.2, crate::FillPolicy::Best, true),
+            (Shape::Grid, 600, 0.1, crate::FillPolicy::First, true),
         ] {
-            let scenario = generate_scenario(&GenerateOptions {
+            let mut spec = generate(&GenerateOptions {
                 shape,
                 drones,
                 spacing: 4.0,
@@ -840,13 +866,24 @@ mod tests {
                 seed: 5,
             })
             .unwrap();
+            if displaced {
+                let mut positions = spec.formation.slots.clone();
+                for p in positions.iter_mut().step_by(7) {
+                    p[0] += 2.0;
+                    p[1] += 2.0;
+                }
+                spec.failure.positions = Some(positions);
+            }
+            let scenario = regroup_core::Scenario::from_spec(spec, "test", "metric").unwrap();
             let problem = crate::Problem::new(&scenario, fill);
             let (rows, columns) = (problem.rows(), problem.columns());
-            let metric = solve_metric(&problem.starts, &problem.targets, 8, 1e-9).unwrap();
+            let dense_below = if displaced { 40 } else { DENSE_REDUCED_BELOW };
+            let metric =
+                solve_metric_with(&problem.starts, &problem.targets, 8, 1e-9, dense_below).unwrap();
             let dense = crate::lsap::solve(rows, columns, |r, c| problem.distance(r, c)).unwrap();
             assert!(
                 (metric.total - dense.total).abs() <= 1e-9 * dense.total,
-                "{shape:?} {fill:?}: {} vs {}",
+                "{shape:?} {fill:?} displaced {displaced}: {} vs {}",
                 metric.total,
                 dense.total
             );
