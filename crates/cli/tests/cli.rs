@@ -961,3 +961,42 @@ fn fill_first_plans_are_identical_with_one_and_two_threads() {
         assert_eq!(one, plan_with_threads(file, planner, "2"), "{planner}");
     }
 }
+
+/// Issue 15: `generate --failure cluster` fails one contiguous region (the core's test checks
+/// the region against brute force); the file says so and reads back.
+#[test]
+fn generate_can_fail_one_cluster() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("cluster.toml");
+    let file = file.to_str().unwrap();
+    let output = regroup(&[
+        "generate",
+        "grid",
+        "--n",
+        "100",
+        "--failure",
+        "cluster",
+        "-o",
+        file,
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let shown = regroup(&["show", file, "--json"]);
+    let json: serde_json::Value = serde_json::from_slice(&shown.stdout).unwrap();
+    assert_eq!(json["failed"].as_array().unwrap().len(), 10);
+    assert!(
+        std::fs::read_to_string(file)
+            .unwrap()
+            .contains("in one cluster")
+    );
+    let bad = regroup(&[
+        "generate",
+        "grid",
+        "--n",
+        "9",
+        "--failure",
+        "everywhere",
+        "-o",
+        file,
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+}

@@ -241,6 +241,33 @@ pub fn generate(options: &GenerateOptions) -> Result<ScenarioSpec, GenerateError
     Ok(spec)
 }
 
+/// Makes the failures of a generated `spec` one contiguous region instead of a random set: the
+/// same number of drones, those whose slots are nearest to one slot drawn with `seed` (ties by
+/// slot number). A swarm hit in one place (a gust, a jammer) leaves a hole that the survivors
+/// around it must close, the hard case for the planners at scale (issue 15).
+pub fn cluster_failures(spec: &mut ScenarioSpec, seed: u64) {
+    let slots = &spec.formation.slots;
+    let count = spec.failure.failed.len();
+    if count == 0 || slots.is_empty() {
+        return;
+    }
+    let point = |s: &Vec<f64>| Point::new(s[0], s[1], s.get(2).copied().unwrap_or(0.0));
+    let mut rng = StdRng::seed_from_u64(seed ^ 0x0063_6c75_7374_6572); // "cluster"
+    let centre = point(&slots[rng.random_range(0..slots.len())]);
+    let mut order: Vec<(f64, usize)> = slots
+        .iter()
+        .enumerate()
+        .map(|(k, s)| ((point(s) - centre).norm(), k))
+        .collect();
+    order.select_nth_unstable_by(count - 1, |a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let mut failed: Vec<i64> = order[..count].iter().map(|&(_, k)| k as i64 + 1).collect();
+    failed.sort_unstable();
+    spec.failure.failed = failed;
+    if let Some(description) = &mut spec.description {
+        description.push_str(", the failed ones in one cluster");
+    }
+}
+
 /// [`generate`], validated.
 pub fn generate_scenario(options: &GenerateOptions) -> Result<Scenario, ScenarioError> {
     let spec = generate(options)?;
@@ -357,6 +384,43 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn clustered_failures_are_the_slots_nearest_one_centre() {
+        let mut spec = generate(&GenerateOptions {
+            fail_fraction: 0.2,
+            ..options(Shape::Grid, 400)
+        })
+        .unwrap();
+        let random = spec.failure.failed.clone();
+        cluster_failures(&mut spec, 7);
+        let failed = &spec.failure.failed;
+        assert_eq!(failed.len(), random.len());
+        assert_ne!(failed, &random);
+        // Brute force: some slot is the centre, and every failed slot is at least as near to
+        // it as every surviving one.
+        let slots: Vec<Point> = spec
+            .formation
+            .slots
+            .iter()
+            .map(|s| Point::new(s[0], s[1], 0.0))
+            .collect();
+        let is_failed = |k: usize| failed.contains(&(k as i64 + 1));
+        let nearest_first = slots.iter().any(|&centre| {
+            let far_failed = (0..slots.len())
+                .filter(|&k| is_failed(k))
+                .map(|k| (slots[k] - centre).norm())
+                .fold(0.0, f64::max);
+            let near_alive = (0..slots.len())
+                .filter(|&k| !is_failed(k))
+                .map(|k| (slots[k] - centre).norm())
+                .fold(f64::INFINITY, f64::min);
+            far_failed <= near_alive
+        });
+        assert!(nearest_first, "{failed:?}");
+        let scenario = Scenario::from_spec(spec, "test", "cluster").unwrap();
+        assert_eq!(scenario.failed().len(), 80);
     }
 
     #[test]

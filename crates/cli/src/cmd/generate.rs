@@ -15,6 +15,15 @@ fn parse_shape(name: &str) -> Result<Shape, String> {
         .ok_or_else(|| format!("unknown shape {name:?}: grid, ring, random, sphere or lattice"))
 }
 
+/// Where the failures are, as a command-line value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Failure {
+    /// Drones anywhere in the formation.
+    Random,
+    /// One contiguous region of the formation.
+    Cluster,
+}
+
 /// Arguments of `regroup generate`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -31,6 +40,10 @@ pub struct Args {
     /// Fraction of the drones that fail, in [0, 1).
     #[arg(long, default_value_t = 0.1, allow_hyphen_values = true)]
     fail_fraction: f64,
+    /// Which drones fail: `random` (anywhere) or `cluster` (one contiguous region: the slots
+    /// nearest to one drawn at random).
+    #[arg(long, value_enum, default_value = "random")]
+    failure: Failure,
     /// Seed of the random choices.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -88,6 +101,10 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             other => UsageError(other.to_string()),
         }
     })?;
+    let mut spec = spec;
+    if args.failure == Failure::Cluster {
+        regroup_core::generate::cluster_failures(&mut spec, args.seed);
+    }
     // The same validation as any file gets, before anything is written.
     let name = spec.name.clone().unwrap_or_default();
     let scenario = Scenario::from_spec(spec.clone(), "generate", &name)?;
