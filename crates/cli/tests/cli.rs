@@ -1000,3 +1000,29 @@ fn generate_can_fail_one_cluster() {
     ]);
     assert_eq!(bad.status.code(), Some(2));
 }
+
+/// Issue 15: `bench --layout` times formations whose survivors must close ranks.
+#[test]
+fn bench_times_the_closing_ranks_layouts() {
+    for (layout, name) in [("fill-first", "fill-first-500"), ("cluster", "cluster-500")] {
+        let output = regroup(&[
+            "bench",
+            "--layout",
+            layout,
+            "--n",
+            "500",
+            "--planner",
+            "capt",
+            "--repeat",
+            "1",
+            "--json",
+        ]);
+        assert!(output.status.success(), "{}", stderr(&output));
+        let rows: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+        assert_eq!(rows[0]["scenario"], name);
+        // 10 % of 500 failed: 450 survivors fill slots 1..450.
+        assert_eq!(rows[0]["n"], 450);
+    }
+    let both = regroup(&["bench", "--layout", "cluster", "--scenario", "paper-s1-c1"]);
+    assert_eq!(both.status.code(), Some(2));
+}

@@ -17,11 +17,41 @@ fn parse_planner(name: &str) -> Result<PlannerKind, String> {
     PlannerKind::from_name(name).ok_or_else(|| format!("unknown planner {name:?}"))
 }
 
+/// The generated instances of `regroup bench`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Layout {
+    /// n drones to n slots, both at random points of a 1 km square.
+    Random,
+    /// A grid 4 m apart with 10 % failed anywhere; the survivors fill slots 1..N.
+    FillFirst,
+    /// The same grid with the 10 % failed in one region.
+    Cluster,
+}
+
+/// A fill-first instance of `n` slots (see [`Layout`]).
+fn closing_ranks(n: usize, seed: u64, clustered: bool) -> anyhow::Result<Scenario> {
+    use regroup_core::generate::{GenerateOptions, Shape, cluster_failures, generate};
+    let mut spec = generate(&GenerateOptions {
+        shape: Shape::Grid,
+        drones: n,
+        spacing: 4.0,
+        fail_fraction: 0.1,
+        seed,
+    })?;
+    if clustered {
+        cluster_failures(&mut spec, seed);
+    }
+    let name = format!("{}-{n}", if clustered { "cluster" } else { "fill-first" });
+    spec.name = Some(name.clone());
+    Ok(Scenario::from_spec(spec, "bench", &name)?)
+}
+
 /// Arguments of `regroup bench`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Numbers of drones, comma-separated: each instance is n drones at random points of a 1 km
-    /// square (a jittered grid) to n other random points.
+    /// square (a jittered grid) to n other random points, or with `--layout` a formation of n
+    /// slots whose survivors must close ranks.
     #[arg(
         long,
         value_delimiter = ',',
@@ -29,9 +59,14 @@ pub struct Args {
         allow_hyphen_values = true
     )]
     n: Vec<usize>,
+    /// The generated instances: `random` (drones to slots at random points), `fill-first` (a
+    /// grid 4 m apart with 10 % failed anywhere, the survivors filling slots 1..N) or `cluster`
+    /// (the same with the 10 % in one region).
+    #[arg(long, value_enum, default_value = "random")]
+    layout: Layout,
     /// Time these scenarios (files or built-in names, comma-separated) instead of generated
     /// instances.
-    #[arg(long, value_delimiter = ',', conflicts_with_all = ["n", "seed"])]
+    #[arg(long, value_delimiter = ',', conflicts_with_all = ["n", "seed", "layout"])]
     scenario: Vec<String>,
     /// Planners, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "min-total,min-max,capt", value_parser = parse_planner)]
@@ -76,8 +111,12 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let scenarios: Vec<Scenario> = if args.scenario.is_empty() {
         args.n
             .iter()
-            .map(|&n| random_pairing(n, args.seed))
-            .collect::<Result<_, _>>()?
+            .map(|&n| match args.layout {
+                Layout::Random => Ok(random_pairing(n, args.seed)?),
+                Layout::FillFirst => closing_ranks(n, args.seed, false),
+                Layout::Cluster => closing_ranks(n, args.seed, true),
+            })
+            .collect::<anyhow::Result<_>>()?
     } else {
         args.scenario
             .iter()
