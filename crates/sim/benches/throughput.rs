@@ -6,26 +6,14 @@
 //! Run: `cargo bench -p regroup-sim --bench throughput` (medians go in BENCHMARKS.md).
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use regroup_core::Point;
-use regroup_sim::{Leg, SimParams, simulate};
+use regroup_sim::{SimParams, simulate};
+
+// The test suite's swarms (one definition for the tests and what is timed).
+#[path = "../tests/common/mod.rs"]
+mod common;
+use common::displaced_grid;
 
 const STEPS: usize = 1000;
-
-fn displaced_grid(n: usize) -> Vec<Leg> {
-    let side = (n as f64).sqrt().ceil() as usize;
-    // Drone k back to slot k, given rather than planned: planning is not what is timed.
-    (0..n)
-        .map(|k| {
-            let to = Point::new(4.0 * (k % side) as f64, 4.0 * (k / side) as f64, 10.0);
-            Leg {
-                drone: k,
-                slot: k,
-                from: to + Point::new(1.0, 0.0, 0.0),
-                to,
-            }
-        })
-        .collect()
-}
 
 fn throughput(c: &mut Criterion) {
     let params = SimParams {

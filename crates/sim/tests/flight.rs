@@ -6,6 +6,9 @@
 use regroup_core::Point;
 use regroup_sim::{Leg, SimParams, simulate};
 
+mod common;
+use common::{displaced_grid, move_east};
+
 /// Drone 2 of two slots 2 sqrt 2 m apart on the diagonal steps from (2, 2) to slot 1 at (0, 0)
 /// (the case where drone 1 failed), at the default altitude of 10 m.
 fn diagonal_step() -> Leg {
@@ -77,22 +80,6 @@ fn diagonal_step_matches_the_paper_reading() {
         .map(|p| (p - d.target).dot(&direction))
         .fold(f64::NEG_INFINITY, f64::max);
     assert!(beyond < 0.01, "overshoot {beyond} m");
-}
-
-/// Drones on a 4 m grid, each displaced 1 m east of its slot (the throughput bench's swarm).
-fn displaced_grid(n: usize) -> Vec<Leg> {
-    let side = (n as f64).sqrt().ceil() as usize;
-    (0..n)
-        .map(|k| {
-            let to = Point::new(4.0 * (k % side) as f64, 4.0 * (k / side) as f64, 10.0);
-            Leg {
-                drone: k,
-                slot: k,
-                from: to + Point::new(1.0, 0.0, 0.0),
-                to,
-            }
-        })
-        .collect()
 }
 
 #[test]
@@ -216,12 +203,7 @@ fn moves_of_any_length_settle_with_both_references() {
                 sample_rate_hz: 10.0,
                 ..SimParams::default()
             };
-            let leg = Leg {
-                drone: 0,
-                slot: 0,
-                from: Point::new(0.0, 0.0, 10.0),
-                to: Point::new(length, 0.0, 10.0),
-            };
+            let leg = move_east(length);
             let what = format!("{length} m, {}", reference.name());
             let trace = simulate(&[leg], &params).unwrap_or_else(|e| panic!("{what}: {e}"));
             assert!(trace.settled, "{what}: not settled");
@@ -257,12 +239,7 @@ fn a_drone_with_little_spare_thrust_still_flies_a_long_step() {
         sample_rate_hz: 10.0,
         ..SimParams::default()
     };
-    let leg = Leg {
-        drone: 0,
-        slot: 0,
-        from: Point::new(0.0, 0.0, 10.0),
-        to: Point::new(25.0, 0.0, 10.0),
-    };
+    let leg = move_east(25.0);
     let trace = simulate(&[leg], &params).unwrap();
     assert!(trace.settled);
     let d = &trace.drones[0];
