@@ -96,6 +96,17 @@ enum Command {
         after_help = "Examples:\n  regroup bench\n  regroup bench --n 1000,5000,10000 --planner min-total,capt --json"
     )]
     Bench(cmd::bench::Args),
+    /// Fly real vehicles over MAVLink: wait for them, hold, and on failures (lost heartbeat,
+    /// critical status, lost position) replan from where the survivors are, certified, and
+    /// stream the new setpoints (docs/LIVE.md).
+    #[command(
+        allow_negative_numbers = true,
+        after_help = "Examples:\n  regroup live swarm.toml --connect udpin:0.0.0.0:14550 --log run.jsonl\n  \
+                      regroup live swarm.toml --connect udpin:127.0.0.1:14550 --dry-run --duration 60\n\n\
+                      Every vehicle reports LOCAL_POSITION_NED in one shared local frame; scenario x, y, z\n\
+                      are north, east and up. regroup never arms, takes off, lands or changes modes."
+    )]
+    Live(cmd::live::Args),
 }
 
 /// Sorts a library error into bad input (exit 2) or an internal failure (exit 1).
@@ -174,6 +185,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Simulate(args) => cmd::simulate::run(&args),
         Command::Generate(args) => cmd::generate::run(&args),
         Command::Bench(args) => cmd::bench::run(&args),
+        Command::Live(args) => cmd::live::run(&args),
     }
 }
 
@@ -197,6 +209,8 @@ fn exit_code_for(error: &anyhow::Error) -> ExitCode {
                 .is_some_and(regroup_plan::PlanError::is_input_error)
             || e.downcast_ref::<regroup_mission::MissionError>()
                 .is_some_and(regroup_mission::MissionError::is_input_error)
+            || e.downcast_ref::<regroup_live::LiveError>()
+                .is_some_and(regroup_live::LiveError::is_input_error)
     };
     if error.chain().any(is_input) {
         ExitCode::from(2)

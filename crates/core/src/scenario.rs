@@ -141,6 +141,8 @@ pub struct Scenario {
     drone_radius: f64,
     /// Failures during the flight, by ascending time.
     events: Vec<FailureEvent>,
+    /// Each drone's MAVLink system id, from the `[vehicles]` table.
+    system_ids: Option<Vec<u8>>,
 }
 
 /// Drones that fail during the reconfiguration (`[[failure.events]]`).
@@ -287,7 +289,16 @@ impl Scenario {
         let events = validate_events(&spec.failure.events, &failed, drones)
             .map_err(|(key, reason)| invalid(key, reason))?;
 
+        let system_ids = match &spec.vehicles {
+            None => None,
+            Some(vehicles) => Some(
+                validate_system_ids(&vehicles.system_ids, drones)
+                    .map_err(|(key, reason)| invalid(key, reason))?,
+            ),
+        };
+
         Ok(Scenario {
+            system_ids,
             name: spec.name.unwrap_or_else(|| default_name.to_owned()),
             description: spec.description,
             formation: Formation { slots },
@@ -320,7 +331,13 @@ impl Scenario {
             positions,
             drone_radius: self.drone_radius,
             events: Vec::new(),
+            system_ids: self.system_ids.clone(),
         }
+    }
+
+    /// Each drone's MAVLink system id, by drone, when the scenario has a `[vehicles]` table.
+    pub fn system_ids(&self) -> Option<&[u8]> {
+        self.system_ids.as_deref()
     }
 
     /// Failures during the flight, by ascending time (empty for most scenarios).
@@ -433,6 +450,37 @@ fn to_point(xyz: &[f64], altitude: f64, key: &str) -> Result<Point, (String, Str
         xyz[1] + 0.0,
         xyz.get(2).copied().unwrap_or(altitude) + 0.0,
     ))
+}
+
+/// The `[vehicles]` table's system ids: one per drone, each 1-255 (MAVLink's range; 0 is
+/// broadcast), no id twice.
+fn validate_system_ids(ids: &[i64], drones: usize) -> Result<Vec<u8>, (String, String)> {
+    if ids.len() != drones {
+        return Err((
+            "vehicles.system_ids".into(),
+            format!(
+                "has {} entries, but it must give the MAVLink system id of all {drones} drones \
+                 (failed ones included), in drone order",
+                ids.len()
+            ),
+        ));
+    }
+    let mut seen = BTreeSet::new();
+    let mut out = Vec::with_capacity(ids.len());
+    for (i, &id) in ids.iter().enumerate() {
+        let key = format!("vehicles.system_ids[{i}]");
+        let Some(id8) = u8::try_from(id).ok().filter(|&v| v >= 1) else {
+            return Err((
+                key,
+                format!("{id} is not a MAVLink system id: they run from 1 to 255"),
+            ));
+        };
+        if !seen.insert(id8) {
+            return Err((key, format!("system id {id} is given to two drones")));
+        }
+        out.push(id8);
+    }
+    Ok(out)
 }
 
 #[cfg(test)]

@@ -51,6 +51,19 @@ pub struct ScenarioSpec {
     /// The `[safety]` table; may be left out.
     #[serde(default)]
     pub safety: SafetySpec,
+    /// The `[vehicles]` table, for `regroup live`; may be left out (drone k is the vehicle
+    /// with MAVLink system id k).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vehicles: Option<VehiclesSpec>,
+}
+
+/// The `[vehicles]` table: which live vehicle each drone is.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehiclesSpec {
+    /// The MAVLink system id (1-255) of every drone, in drone order. Signed and wide, so that 0,
+    /// negatives and ids above 255 reach validation and get a message of regroup's own.
+    pub system_ids: Vec<i64>,
 }
 
 /// The `[formation]` table.
@@ -176,6 +189,7 @@ impl ScenarioSpec {
                 events: Vec::new(),
             },
             safety: SafetySpec::default(),
+            vehicles: None,
         }
     }
 

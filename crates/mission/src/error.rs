@@ -56,6 +56,9 @@ pub enum MissionError {
         /// The drone, 1-based.
         drone: usize,
     },
+    /// The world (a live bridge: its sockets, its log) failed.
+    #[error(transparent)]
+    World(Box<dyn std::error::Error + Send + Sync>),
     /// A scenario with failures during the flight was flown without a supervisor.
     #[error(
         "{scenario} has failures during the flight ([[failure.events]]); flying it needs a \
@@ -80,6 +83,7 @@ impl MissionError {
             | MissionError::UnknownDrone { .. }
             | MissionError::NotCommanded
             | MissionError::Protocol(_)
+            | MissionError::World(_)
             | MissionError::NotFinite { .. } => false,
         }
     }

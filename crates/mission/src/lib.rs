@@ -36,7 +36,7 @@ pub mod supervisor;
 pub mod world;
 
 pub use error::MissionError;
-pub use supervisor::{Decision, Detection, FailureCause, MissionEnd, MissionLog, Supervisor};
+pub use supervisor::{Decision, Detection, FailureCause, Hold, MissionEnd, MissionLog, Supervisor};
 pub use world::{Advance, SimWorld, Until, World};
 
 use regroup_core::Scenario;

@@ -4,7 +4,7 @@ use std::time::Instant;
 
 use regroup_core::{FailureEvent, Point, Scenario};
 use regroup_plan::{FillPolicy, Plan, PlanError, Planner, PlannerChoice};
-use regroup_sim::{ReferenceKind, Timing};
+use regroup_sim::{Leg, ReferenceKind, Timing};
 
 use crate::error::MissionError;
 use crate::legs_of;
@@ -80,18 +80,32 @@ enum Replanned {
     Nothing,
     /// No drone is left flying.
     NoneLeft,
+    /// No acceptable plan (with [`Supervisor::hold_without_plan`]): hold, for this reason.
+    Hold(String),
 }
 
 /// What a mission did: every decision in order, and how it ended.
 #[derive(Debug, Clone)]
 pub struct MissionLog {
-    /// The first plan, then one per replan.
+    /// The first plan, then one per replan (none at t = 0 when the mission began with a hold).
     pub decisions: Vec<Decision>,
     /// How it ended.
     pub end: MissionEnd,
+    /// Every time the drones were told to hold where they were instead of following a plan
+    /// (with [`Supervisor::hold_at_start`] or [`Supervisor::hold_without_plan`]), in order.
+    pub holds: Vec<Hold>,
     /// Scripted failures that never happened: those after the world's end, and those still to
     /// come when the mission ended (every drone lost, or the world ended early), by time.
     pub unreached_events: Vec<FailureEvent>,
+}
+
+/// A hold: every flying drone told to stay where it was, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Hold {
+    /// When, s since the mission began.
+    pub time_s: f64,
+    /// Why, in words (for logs).
+    pub reason: String,
 }
 
 /// The mission's policy: which planner and fill policy every plan and replan uses, whether
@@ -107,6 +121,15 @@ pub struct Supervisor {
     pub safe: bool,
     /// How the references move between slots.
     pub reference: ReferenceKind,
+    /// Whether a mission whose scenario lists no failed drones starts by holding every drone
+    /// where it is, planning only after the first failure (a live mission: the swarm is flying
+    /// its formation). Default: false (plan at t = 0).
+    pub hold_at_start: bool,
+    /// Whether a failed plan or replan that has no acceptable result (no certified plan under
+    /// `safe`, the search budget exhausted: [`PlanError::is_no_acceptable_result`]) holds every
+    /// drone where it is and goes on, instead of ending the mission with the error. Default:
+    /// false.
+    pub hold_without_plan: bool,
 }
 
 impl Supervisor {
@@ -117,6 +140,8 @@ impl Supervisor {
             fill: FillPolicy::First,
             safe: false,
             reference,
+            hold_at_start: false,
+            hold_without_plan: false,
         }
     }
 
@@ -144,15 +169,33 @@ impl Supervisor {
             .iter()
             .cloned()
             .partition(|e| world.reaches(e.time_s));
-        let first = self.decide(scenario, 0.0, Vec::new())?;
-        world
-            .command(legs_of(scenario, &first.plan), self.timing(&first.plan))
-            .map_err(Into::into)?;
         let mut log = MissionLog {
-            decisions: vec![first],
+            decisions: Vec::new(),
             end: MissionEnd::Ended,
             unreached_events,
+            holds: Vec::new(),
         };
+        // Each flying drone's slot under the plan it flies (before any plan: drone k's own
+        // slot, where it hovers before failures), for holds.
+        let mut slots: Vec<usize> = (0..scenario.drone_count()).collect();
+        if self.hold_at_start && scenario.failed().is_empty() {
+            self.hold(world, &slots, "start", &mut log)?;
+        } else {
+            match self.decide(scenario, 0.0, Vec::new()) {
+                Ok(first) => {
+                    world
+                        .command(legs_of(scenario, &first.plan), self.timing(&first.plan))
+                        .map_err(Into::into)?;
+                    world.decided(&first);
+                    note_slots(&mut slots, &first.plan);
+                    log.decisions.push(first);
+                }
+                Err(error) if self.holds_on(&error) => {
+                    self.hold(world, &slots, &error.to_string(), &mut log)?;
+                }
+                Err(error) => return Err(error),
+            }
+        }
         let mut failed_so_far: Vec<usize> = scenario.failed().to_vec();
         let mut next_event = 0;
         loop {
@@ -185,7 +228,12 @@ impl Supervisor {
             };
             // (Scripted failures still to come when the mission ends are reported below.)
             match self.replan(scenario, world, &mut failed_so_far, detected)? {
-                Replanned::Decision(decision) => log.decisions.push(*decision),
+                Replanned::Decision(decision) => {
+                    world.decided(&decision);
+                    note_slots(&mut slots, &decision.plan);
+                    log.decisions.push(*decision);
+                }
+                Replanned::Hold(reason) => self.hold(world, &slots, &reason, &mut log)?,
                 Replanned::Nothing => {}
                 Replanned::NoneLeft => {
                     log.end = MissionEnd::NoneLeft;
@@ -245,11 +293,50 @@ impl Supervisor {
             *p = d.position;
         }
         let now = scenario.mid_flight(failed_so_far, positions);
-        let decision = self.decide(&now, time_s, detected)?;
+        let decision = match self.decide(&now, time_s, detected) {
+            Ok(decision) => decision,
+            Err(error) if self.holds_on(&error) => return Ok(Replanned::Hold(error.to_string())),
+            Err(error) => return Err(error),
+        };
         world
             .command(legs_of(&now, &decision.plan), self.timing(&decision.plan))
             .map_err(Into::into)?;
         Ok(Replanned::Decision(Box::new(decision)))
+    }
+
+    /// Whether `error` is one to hold on rather than end the mission with.
+    fn holds_on(&self, error: &MissionError) -> bool {
+        self.hold_without_plan && error.is_no_acceptable_result()
+    }
+
+    /// Tells every flying drone to hold where it is now (its leg's slot: its slot under the
+    /// last plan), and records why.
+    fn hold<W: World>(
+        &self,
+        world: &mut W,
+        slots: &[usize],
+        reason: &str,
+        log: &mut MissionLog,
+    ) -> Result<(), MissionError> {
+        let legs = world
+            .drones()
+            .iter()
+            .map(|d| Leg {
+                drone: d.drone,
+                slot: slots.get(d.drone).copied().unwrap_or(d.drone),
+                from: d.position,
+                to: d.position,
+            })
+            .collect();
+        world
+            .command(legs, Timing::new(self.reference, 0.0))
+            .map_err(Into::into)?;
+        world.held(reason);
+        log.holds.push(Hold {
+            time_s: world.now_s(),
+            reason: reason.to_owned(),
+        });
+        Ok(())
     }
 
     /// Plans `scenario` at `time_s`, makes the plan safe if asked, and checks that it can be
@@ -295,5 +382,14 @@ pub(crate) fn check_valid(plan: &Plan, time_s: Option<f64>) -> Result<(), Missio
             time_s,
             problems: plan.problems.join("; "),
         })
+    }
+}
+
+/// Records each drone's slot under `plan`.
+fn note_slots(slots: &mut [usize], plan: &Plan) {
+    for t in &plan.assignment {
+        if let Some(s) = slots.get_mut(t.drone) {
+            *s = t.slot;
+        }
     }
 }

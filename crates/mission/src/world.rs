@@ -4,7 +4,7 @@ use regroup_core::Scenario;
 use regroup_sim::{Controller, DroneSnapshot, Flight, FlightStatus, Leg, SimParams, Timing, Trace};
 
 use crate::error::MissionError;
-use crate::supervisor::Detection;
+use crate::supervisor::{Decision, Detection};
 
 /// How long [`World::advance`] is to go on.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -61,6 +61,14 @@ pub trait World {
     /// Lets time pass (a simulation flies; a live world waits and listens) until `until`, the
     /// world's end, or a failure it detects.
     fn advance(&mut self, until: Until) -> Result<Advance, Self::Error>;
+
+    /// The supervisor has just commanded `decision`'s plan (for a world that records as it
+    /// goes, such as a live bridge's log). Default: nothing.
+    fn decided(&mut self, _decision: &Decision) {}
+
+    /// The supervisor has just commanded every flying drone to hold where it is, for `reason`
+    /// (a live mission's start, or no certified plan). Default: nothing.
+    fn held(&mut self, _reason: &str) {}
 }
 
 /// The simulated world: the scenario's survivors in `regroup-sim`'s nonlinear model, each

@@ -86,6 +86,27 @@ impl Timing {
         }
     }
 
+    /// The rate of [`Timing::progress`] at time `t`, 1/s: `ds/dτ / duration` with
+    /// `ds/dτ = 30τ²(1 - τ)²`; 0 before and after the move, and for a step.
+    pub fn progress_rate(&self, t: f64) -> f64 {
+        match self.kind {
+            ReferenceKind::Step => 0.0,
+            ReferenceKind::Synchronized { .. } => {
+                if self.duration <= 0.0 || t <= 0.0 || t >= self.duration {
+                    0.0
+                } else {
+                    let tau = t / self.duration;
+                    30.0 * tau * tau * (1.0 - tau) * (1.0 - tau) / self.duration
+                }
+            }
+        }
+    }
+
+    /// The reference's velocity at time `t` for a drone moving from `start` to `target`, m/s.
+    pub fn velocity(&self, start: &Point, target: &Point, t: f64) -> Point {
+        (target - start) * self.progress_rate(t)
+    }
+
     /// The reference at time `t` for a drone moving from `start` to `target`.
     pub fn position(&self, start: &Point, target: &Point, t: f64) -> Point {
         start + (target - start) * self.progress(t)
@@ -108,6 +129,13 @@ mod tests {
         let mid = timing.duration / 2.0;
         let speed = 4.0 * (timing.progress(mid + h) - timing.progress(mid - h)) / (2.0 * h);
         assert!((speed - 2.0).abs() < 1e-6);
+        // The closed-form rate against a central difference along the whole move.
+        for k in 1..40 {
+            let t = timing.duration * f64::from(k) / 40.0;
+            let numeric = (timing.progress(t + h) - timing.progress(t - h)) / (2.0 * h);
+            assert!((timing.progress_rate(t) - numeric).abs() < 1e-6, "t = {t}");
+        }
+        assert!(timing.progress_rate(timing.duration + 1.0).abs() < 1e-15);
     }
 
     #[test]

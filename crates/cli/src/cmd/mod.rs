@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod generate;
+pub mod live;
 pub mod paper;
 pub mod plan;
 pub mod scenarios;

@@ -31,7 +31,7 @@ impl From<Fill> for FillPolicy {
 
 /// `--planner`'s values: the registry's names (so `--help` and the error for a wrong name list
 /// them all).
-fn planner_parser() -> impl clap::builder::TypedValueParser<Value = PlannerKind> {
+pub fn planner_parser() -> impl clap::builder::TypedValueParser<Value = PlannerKind> {
     use clap::builder::TypedValueParser;
     clap::builder::PossibleValuesParser::new(PlannerKind::ALL.iter().map(|k| k.name())).try_map(
         |name: String| {

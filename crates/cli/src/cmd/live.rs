@@ -1,0 +1,222 @@
+//! `regroup live`: fly the scenario's vehicles over MAVLink, detect failures, replan, command.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use regroup_live::{LiveParams, LiveWorld, observed_positions, parse_connect};
+use regroup_mission::{MissionEnd, Supervisor};
+use regroup_plan::PlannerKind;
+use regroup_sim::ReferenceKind;
+
+use super::check_output_path;
+use super::plan::{Fill, PlannerArgs, choose, planner_parser};
+use crate::UsageError;
+
+/// Arguments of `regroup live`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The formation and its vehicles: a built-in scenario name, a .toml or .json file, or `-`.
+    /// Drone k is the vehicle with MAVLink system id k unless the file's `[vehicles]` table
+    /// gives `system_ids`; drones listed as failed are not waited for.
+    #[arg(value_name = "SCENARIO")]
+    scenario: String,
+    /// Where to listen for the vehicles' MAVLink (UDP), as udpin:HOST:PORT; repeat for several.
+    /// Each vehicle is answered at the address its packets come from.
+    #[arg(long, value_name = "udpin:HOST:PORT", required = true)]
+    connect: Vec<String>,
+    /// A vehicle whose heartbeat (or position) has been missing this long has failed, s.
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 1.5,
+        allow_hyphen_values = true
+    )]
+    heartbeat_timeout: f64,
+    /// Setpoints per second to each vehicle (SET_POSITION_TARGET_LOCAL_NED), Hz.
+    #[arg(
+        long,
+        value_name = "HZ",
+        default_value_t = 20.0,
+        allow_hyphen_values = true
+    )]
+    rate: f64,
+    /// End the run after this many seconds, with exit code 0 [default: run until Ctrl-C].
+    #[arg(long, value_name = "SECONDS", allow_hyphen_values = true)]
+    duration: Option<f64>,
+    /// At the start, wait at most this long for a heartbeat and a position from every vehicle, s.
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 30.0,
+        allow_hyphen_values = true
+    )]
+    wait: f64,
+    /// Write every event as a JSON line to this file (written as it happens).
+    #[arg(long, value_name = "FILE.jsonl")]
+    log: Option<PathBuf>,
+    /// Plan and log, but send no setpoints (the bridge's own heartbeat is still sent).
+    #[arg(long)]
+    dry_run: bool,
+    /// The planner for every replan (`regroup plan --list`); its plan is always made safe
+    /// (`--safe`): certified, or replaced by the certified capt plan, or everyone holds.
+    #[arg(long, short, default_value = "capt", value_parser = planner_parser())]
+    planner: PlannerKind,
+    /// Which slots to fill: `first` (slots 1..N) or `best`.
+    #[arg(long, value_enum, default_value = "first")]
+    fill: Fill,
+    /// Peak reference speed of the longest move, m/s (the synchronized minimum-jerk profile).
+    #[arg(
+        long,
+        value_name = "M_PER_S",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    max_speed: f64,
+    /// A vehicle has arrived when it is this close to its slot, m.
+    #[arg(
+        long,
+        value_name = "METRES",
+        default_value_t = 0.3,
+        allow_hyphen_values = true
+    )]
+    arrival_tolerance: f64,
+}
+
+/// Runs `regroup live`.
+pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    let scenario = regroup_core::load(&args.scenario)?;
+    let planner = choose(&PlannerArgs {
+        planner: args.planner,
+        fill: args.fill,
+        lambda: None,
+        los_clearance: None,
+        budget: None,
+        safe: true,
+    })?;
+    if !(args.max_speed.is_finite() && args.max_speed > 0.0) {
+        return Err(UsageError(format!(
+            "--max-speed must be a positive number of m/s, not {}",
+            args.max_speed
+        ))
+        .into());
+    }
+    let listen = args
+        .connect
+        .iter()
+        .map(|c| parse_connect(c).map_err(|e| UsageError(format!("--connect {e}"))))
+        .collect::<Result<Vec<_>, _>>()?;
+    let params = LiveParams {
+        heartbeat_timeout_s: args.heartbeat_timeout,
+        rate_hz: args.rate,
+        duration_s: args.duration,
+        wait_s: args.wait,
+        dry_run: args.dry_run,
+        arrival_tolerance_m: args.arrival_tolerance,
+        ..LiveParams::new(listen)
+    };
+    params.validate()?;
+    if let Some(log) = &args.log {
+        check_output_path(log)?;
+    }
+
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        // Ctrl-C stops commanding: each vehicle keeps its last setpoint, which is a hold.
+        ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))?;
+    }
+    let expected = scenario.survivor_count();
+    crate::note!(
+        "regroup live: listening on {}; waiting up to {} s for {expected} vehicles{}",
+        args.connect.join(", "),
+        args.wait,
+        if args.dry_run {
+            " (dry run: no setpoints will be sent)"
+        } else {
+            ""
+        }
+    );
+    let spinner = crate::progress::spinner(format!("waiting for {expected} vehicles"));
+    let world = LiveWorld::connect(&scenario, &params, args.log.as_deref(), stop.clone());
+    let world = match world {
+        Ok(world) => world,
+        Err(regroup_live::LiveError::Stopped) => {
+            spinner.finish_and_clear();
+            eprintln!(
+                "regroup live: stopped before every vehicle was heard from; nothing was sent"
+            );
+            return Ok(ExitCode::SUCCESS);
+        }
+        Err(e) => {
+            spinner.finish_and_clear();
+            return Err(e.into());
+        }
+    };
+    let status_bar = spinner.clone();
+    let event_bar = spinner.clone();
+    let mut world = world
+        .with_status(move |s| {
+            status_bar.set_message(format!(
+                "t {:.1} s  {} flying  {} failed  {} plans  {}  {} setpoint rounds  {} datagrams",
+                s.t_s,
+                s.flying,
+                s.failed,
+                s.plans,
+                if s.arrived { "holding" } else { "moving" },
+                s.traffic.setpoint_rounds,
+                s.traffic.datagrams
+            ))
+        })
+        .with_events(move |line| {
+            if line.contains("WARNING") || !crate::quiet() {
+                event_bar.suspend(|| eprintln!("regroup live: {line}"));
+            }
+        });
+    let start = scenario.mid_flight(scenario.failed(), observed_positions(&scenario, &world));
+    let supervisor = Supervisor {
+        fill: args.fill.into(),
+        safe: true,
+        hold_at_start: true,
+        hold_without_plan: true,
+        ..Supervisor::new(
+            planner,
+            ReferenceKind::Synchronized {
+                max_speed: args.max_speed,
+            },
+        )
+    };
+    let outcome = supervisor.run(&start, &mut world);
+    let interrupted = stop.load(Ordering::Relaxed);
+    let reason = match &outcome {
+        Err(_) => "error",
+        Ok(log) if log.end == MissionEnd::NoneLeft => "none_left",
+        Ok(_) if interrupted => "interrupted",
+        Ok(_) => "duration",
+    };
+    let finished = world.finish(reason);
+    spinner.finish_and_clear();
+    let log = outcome?;
+    finished?;
+    let traffic = world.traffic();
+    let failed: usize = log.decisions.iter().map(|d| d.failed.len()).sum();
+    eprintln!(
+        "regroup live: {} after {:.1} s: {failed} failures handled, {} plans, {} holds; {} \
+         setpoint rounds ({} late), {} datagrams ({} bad bytes, {} bad checksums)",
+        match reason {
+            "none_left" => "every vehicle has failed; stopped",
+            "interrupted" => "stopped (Ctrl-C; each vehicle keeps its last setpoint)",
+            _ => "done",
+        },
+        regroup_mission::World::now_s(&world),
+        log.decisions.len(),
+        log.holds.len(),
+        traffic.setpoint_rounds,
+        traffic.late_rounds,
+        traffic.datagrams,
+        traffic.damage.stray_bytes,
+        traffic.damage.crc_errors
+    );
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,156 @@
+//! `regroup live` end to end: against simulated vehicles written with pymavlink (the reference
+//! Python MAVLink implementation, an independent peer: tests/live/test_live.py says what each
+//! case checks), and its refusals of bad input.
+//!
+//! The Python cases need a Python with pymavlink: `REGROUP_TEST_PYTHON` (set by `.ci/run` to
+//! its venv, built from tests/live/requirements.txt), else `python3`. Without one they are
+//! skipped locally, with a message, and fail under CI.
+
+use std::path::PathBuf;
+use std::process::Command;
+use std::sync::Mutex;
+
+mod common;
+use common::{regroup, stderr, write_scenario};
+
+/// The Python cases run one at a time: each times a bridge and its vehicles in real time.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+fn python_with_pymavlink() -> Option<String> {
+    let python = std::env::var("REGROUP_TEST_PYTHON").unwrap_or_else(|_| "python3".into());
+    let ok = Command::new(&python)
+        .args(["-c", "import pymavlink"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    ok.then_some(python)
+}
+
+fn run_case(case: &str) {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(python) = python_with_pymavlink() else {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must have pymavlink: .ci/run installs tests/live/requirements.txt"
+        );
+        eprintln!(
+            "SKIPPED the pymavlink case {case}: no Python with pymavlink (pip install -r \
+             crates/cli/tests/live/requirements.txt, or set REGROUP_TEST_PYTHON)"
+        );
+        return;
+    };
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/live/test_live.py");
+    let output = Command::new(python)
+        .arg(script)
+        .args(["--regroup", env!("CARGO_BIN_EXE_regroup"), case])
+        .output()
+        .unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    );
+    assert!(output.status.success(), "case {case}:\n{text}");
+    assert!(text.contains("ok "), "case {case} checked nothing:\n{text}");
+}
+
+#[test]
+fn twelve_vehicles_two_silenced_mid_flight_ten_take_slots_1_to_10_safely() {
+    run_case("flight");
+}
+
+#[test]
+fn a_hundred_vehicles_get_setpoints_at_20_hz() {
+    run_case("rate");
+}
+
+#[test]
+fn a_second_vehicle_claiming_a_known_id_stops_its_commands_until_it_is_silent() {
+    run_case("rival");
+}
+
+const THREE: &str = "[formation]\nslots = [[0, 0], [4, 0], [8, 0]]\n";
+
+#[test]
+fn only_udpin_is_accepted_and_the_error_says_how_to_write_it() {
+    let (_dir, path) = write_scenario("three.toml", THREE);
+    let path = path.to_str().unwrap();
+    let out = regroup(&["live", path, "--connect", "tcp:127.0.0.1:5760"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("only udpin:HOST:PORT"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn nobody_answering_within_wait_is_an_error_naming_the_missing_vehicles() {
+    let (dir, path) = write_scenario("three.toml", THREE);
+    let log = dir.path().join("run.jsonl");
+    let out = regroup(&[
+        "live",
+        path.to_str().unwrap(),
+        "--connect",
+        "udpin:127.0.0.1:0",
+        "--wait",
+        "0.3",
+        "--log",
+        log.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    let err = stderr(&out);
+    assert!(
+        err.contains("no heartbeat from drone 1 (system id 1), drone 2 (system id 2), drone 3"),
+        "{err}"
+    );
+    let first = std::fs::read_to_string(&log).unwrap();
+    assert!(
+        first.starts_with("{\"t\":0"),
+        "the log has its start line: {first}"
+    );
+}
+
+#[test]
+fn bad_flags_and_vehicle_tables_are_refused_with_their_names() {
+    let (_dir, path) = write_scenario("three.toml", THREE);
+    let path = path.to_str().unwrap();
+    for (flag, value, says) in [
+        ("--rate", "0", "--rate must be 1 to 1000"),
+        (
+            "--heartbeat-timeout",
+            "-1",
+            "--heartbeat-timeout must be a positive",
+        ),
+        ("--max-speed", "nan", "--max-speed must be a positive"),
+    ] {
+        let out = regroup(&["live", path, "--connect", "udpin:127.0.0.1:0", flag, value]);
+        assert_eq!(out.status.code(), Some(2), "{flag}");
+        assert!(stderr(&out).contains(says), "{flag}: {}", stderr(&out));
+    }
+    let tables = [
+        ("[vehicles]\nsystem_ids = [1, 2]\n", "has 2 entries"),
+        (
+            "[vehicles]\nsystem_ids = [1, 2, 2]\n",
+            "system id 2 is given to two drones",
+        ),
+        (
+            "[vehicles]\nsystem_ids = [1, 2, 256]\n",
+            "256 is not a MAVLink system id",
+        ),
+        ("[vehicles]\nsystem_ids = [1, 2, 255]\n", "the bridge's own"),
+    ];
+    for (table, says) in tables {
+        let (_dir, path) = write_scenario("v.toml", &format!("{THREE}{table}"));
+        let path = path.to_str().unwrap();
+        let out = regroup(&[
+            "live",
+            path,
+            "--connect",
+            "udpin:127.0.0.1:0",
+            "--wait",
+            "0.2",
+        ]);
+        assert_eq!(out.status.code(), Some(2), "{table}");
+        assert!(stderr(&out).contains(says), "{table}: {}", stderr(&out));
+    }
+}

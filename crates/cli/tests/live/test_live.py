@@ -1,0 +1,308 @@
+"""`regroup live` against simulated pymavlink vehicles (vehicles.py), checked from the vehicles'
+own positions and the bridge's log. Run by crates/cli/tests/live.rs (so by `cargo test`), or by
+hand:
+
+    python crates/cli/tests/live/test_live.py --regroup target/debug/regroup flight
+    python crates/cli/tests/live/test_live.py --regroup target/debug/regroup rate
+    python crates/cli/tests/live/test_live.py --regroup target/debug/regroup rival
+
+Cases:
+  flight  12 vehicles on a 4 x 3 grid; two are silenced mid-flight. The ten survivors must end
+          within 0.3 m of ten distinct slots (1..10: fill first), every pair of live vehicles must
+          stay more than 2 r_d = 1 m apart all along, each failure must be detected within
+          heartbeat timeout + 0.5 s of the silence, and the log must hold the events. Meanwhile
+          a rogue socket sends garbage datagrams and good frames from system id 200: it must get
+          nothing back, and the bridge must count it.
+  rate    100 vehicles holding: every vehicle must receive setpoints at --rate 20 (at least
+          19 per second over a 3 s window).
+  rival   3 vehicles; a second socket claims system id 2 for 2 s: the log must say so, drone 2
+          must get no setpoints during the claim and get them again after it, and the rival
+          nothing.
+Exit 0 when every check passes; the failed checks are printed otherwise.
+"""
+import argparse
+import json
+import os
+import random
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from pymavlink import mavutil  # noqa: E402
+
+from vehicles import Swarm  # noqa: E402
+
+TIMEOUT = 1.5  # the bridge's --heartbeat-timeout, s
+failures = []
+
+
+def check(ok, what):
+    print(("ok    " if ok else "FAIL  ") + what, flush=True)
+    if not ok:
+        failures.append(what)
+
+
+def free_port():
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def grid(columns, rows, spacing, altitude=10.0):
+    return [[spacing * c, spacing * r, altitude] for r in range(rows) for c in range(columns)]
+
+
+def write_scenario(path, slots, radius=0.5, extra=""):
+    with open(path, "w") as f:
+        f.write('name = "live-test"\n[formation]\nslots = [\n')
+        for s in slots:
+            f.write(f"  [{s[0]}, {s[1]}, {s[2]}],\n")
+        f.write(f"]\n[safety]\ndrone_radius = {radius}\n{extra}")
+
+
+def ned(slot):
+    return [slot[0], slot[1], -slot[2]]
+
+
+class Log:
+    """The bridge's JSON-lines log, read as it grows; `seen[event]` is the wall time each event
+    line was first read."""
+
+    def __init__(self, path):
+        self.path = path
+        self.offset = 0
+        self.events = []
+        self.seen = []
+
+    def poll(self, now):
+        try:
+            with open(self.path) as f:
+                f.seek(self.offset)
+                chunk = f.read()
+        except FileNotFoundError:
+            return
+        complete = chunk[: chunk.rfind("\n") + 1]
+        self.offset += len(complete.encode())
+        for line in complete.splitlines():
+            event = json.loads(line)
+            self.events.append(event)
+            self.seen.append(now)
+
+    def of(self, kind):
+        return [e for e in self.events if e["event"] == kind]
+
+
+def start_bridge(regroup, scenario, port, log, duration, extra=()):
+    command = [regroup, "live", scenario, "--connect", f"udpin:127.0.0.1:{port}",
+               "--heartbeat-timeout", str(TIMEOUT), "--rate", "20", "--duration", str(duration),
+               "--wait", "20", "--log", log, *extra]
+    print("$ " + " ".join(command), flush=True)
+    return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def finish(bridge, swarm, on_tick=None):
+    """Keeps the vehicles flying until the bridge's --duration ends it."""
+    deadline = time.monotonic() + 30
+    while bridge.poll() is None and time.monotonic() < deadline:
+        swarm.run_for(0.1, on_tick)
+    try:
+        out, err = bridge.communicate(timeout=5)
+    except subprocess.TimeoutExpired:
+        bridge.kill()
+        out, err = bridge.communicate()
+    print(err, end="", flush=True)
+    check(bridge.returncode == 0, f"regroup live exits 0 (got {bridge.returncode})")
+
+
+def case_flight(regroup, tmp):
+    slots = grid(4, 3, 4.0)
+    scenario = os.path.join(tmp, "flight.toml")
+    write_scenario(scenario, slots)
+    port, log_path = free_port(), os.path.join(tmp, "flight.jsonl")
+    bridge = start_bridge(regroup, scenario, port, log_path, 22, ["--max-speed", "2"])
+    swarm = Swarm([ned(s) for s in slots], f"127.0.0.1:{port}")
+    log = Log(log_path)
+    rogue = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    rogue.bind(("127.0.0.1", 0))
+    rogue.setblocking(False)
+    stranger = mavutil.mavlink.MAVLink(None, srcSystem=200, srcComponent=1)
+    rng = random.Random(7)
+    rogue_sent = [0]
+
+    def tick(now):
+        log.poll(now)
+        if rng.random() < 0.2:  # about 10 datagrams a second of each
+            junk = bytes(rng.randrange(256) for _ in range(rng.randrange(1, 300)))
+            if rng.random() < 0.3:
+                junk = b"\xfd" + junk  # noise that starts like a frame
+            rogue.sendto(junk, ("127.0.0.1", port))
+            hb = stranger.heartbeat_encode(mavutil.mavlink.MAV_TYPE_QUADROTOR,
+                                           mavutil.mavlink.MAV_AUTOPILOT_GENERIC, 0, 0,
+                                           mavutil.mavlink.MAV_STATE_ACTIVE)
+            rogue.sendto(hb.pack(stranger), ("127.0.0.1", port))
+            rogue_sent[0] += 2
+
+    # Hold until the bridge has seen everyone and held them, plus a little.
+    deadline = time.monotonic() + 20
+    while not log.of("hold") and time.monotonic() < deadline:
+        swarm.run_for(0.2, tick)
+    check(bool(log.of("hold")), "the bridge heard every vehicle and held them")
+    swarm.run_for(2.0, tick)
+    victims = [3, 8]  # system ids (= drones) of slots 3 and 8
+    silenced_at = time.monotonic()
+    for v in swarm.vehicles:
+        if v.system_id in victims:
+            v.silence(silenced_at)
+    swarm.run_for(15.0, tick)
+    finish(bridge, swarm, tick)
+    log.poll(time.monotonic())
+
+    got_back = 0
+    while True:
+        try:
+            rogue.recv(65536)
+            got_back += 1
+        except BlockingIOError:
+            break
+    check(got_back == 0, f"the rogue socket got nothing back ({got_back} datagrams)")
+
+    detected = {e["drone"]: (e, t) for e, t in zip(log.events, log.seen)
+                if e["event"] == "failure_detected"}
+    check(sorted(detected) == victims, f"failures detected: drones {sorted(detected)}")
+    for drone, (event, seen_at) in detected.items():
+        latency = seen_at - silenced_at
+        check(latency <= TIMEOUT + 0.5,
+              f"drone {drone} detected {latency:.2f} s after it fell silent "
+              f"(<= {TIMEOUT + 0.5} s; cause {event['cause']})")
+        check(event["cause"] == "heartbeat_timeout" or event["cause"] == "position_timeout",
+              f"drone {drone}'s cause is a timeout ({event['cause']})")
+    plans = log.of("plan")
+    check(len(plans) >= 1 and all(p["certified"] for p in plans),
+          f"{len(plans)} plan(s) after the failures, all certified")
+    if plans:
+        last = plans[-1]
+        check(sorted(a["slot"] for a in last["assignment"]) == list(range(1, 11)),
+              "the last plan fills slots 1..10")
+        check(all(a["drone"] not in victims for a in last["assignment"]),
+              "the last plan assigns no failed drone")
+    seen = sorted(e["drone"] for e in log.of("vehicle_seen"))
+    check(seen == list(range(1, 13)), f"vehicle_seen for drones 1..12 ({seen})")
+    check(bool(log.of("arrived")), "an arrived event")
+    end = log.of("end")
+    check(len(end) == 1 and end[0]["reason"] == "duration", "one end event, reason duration")
+    if end:
+        traffic = end[0]["traffic"]
+        check(traffic["other_system_ids"] > 0 and traffic["stray_bytes"] > 0,
+              f"the rogue's traffic is counted: {traffic['other_system_ids']} frames from other "
+              f"system ids, {traffic['stray_bytes']} stray bytes, {traffic['crc_errors']} bad "
+              f"checksums ({rogue_sent[0]} datagrams sent)")
+
+    survivors = [v for v in swarm.vehicles if v.system_id not in victims]
+    taken = set()
+    worst = 0.0
+    for v in survivors:
+        distance, slot = min((_dist(v.p, ned(s)), k + 1) for k, s in enumerate(slots))
+        worst = max(worst, distance)
+        taken.add(slot)
+    check(worst <= 0.3 and taken == set(range(1, 11)),
+          f"the ten survivors are within 0.3 m of slots 1..10 (worst {worst:.3f} m, slots "
+          f"{sorted(taken)})")
+    check(swarm.closest > 1.0,
+          f"every pair of live vehicles stayed more than 2 r_d = 1 m apart "
+          f"(closest {swarm.closest:.3f} m)")
+
+
+def _dist(a, b):
+    return sum((x - y) ** 2 for x, y in zip(a, b)) ** 0.5
+
+
+def case_rate(regroup, tmp):
+    slots = grid(10, 10, 4.0)
+    scenario = os.path.join(tmp, "rate.toml")
+    write_scenario(scenario, slots)
+    port, log_path = free_port(), os.path.join(tmp, "rate.jsonl")
+    bridge = start_bridge(regroup, scenario, port, log_path, 12)
+    swarm = Swarm([ned(s) for s in slots], f"127.0.0.1:{port}", track_separation=False)
+    log = Log(log_path)
+    deadline = time.monotonic() + 20
+    while not log.of("hold") and time.monotonic() < deadline:
+        swarm.run_for(0.2, log.poll)
+    check(bool(log.of("hold")), "the bridge heard all 100 vehicles and held them")
+    swarm.run_for(1.0)
+    window_start = time.monotonic()
+    swarm.run_for(3.0)
+    window_end = time.monotonic()
+    rates = [sum(window_start <= t < window_end for t in v.setpoints) / (window_end - window_start)
+             for v in swarm.vehicles]
+    finish(bridge, swarm)
+    check(min(rates) >= 19.0,
+          f"every one of 100 vehicles got >= 19 setpoints/s over 3 s (lowest {min(rates):.1f}, "
+          f"median {sorted(rates)[50]:.1f})")
+    check(all(v.foreign == 0 for v in swarm.vehicles), "no vehicle got another's setpoints")
+
+
+def case_rival(regroup, tmp):
+    slots = grid(3, 1, 4.0)
+    scenario = os.path.join(tmp, "rival.toml")
+    write_scenario(scenario, slots)
+    port, log_path = free_port(), os.path.join(tmp, "rival.jsonl")
+    bridge = start_bridge(regroup, scenario, port, log_path, 10)
+    swarm = Swarm([ned(s) for s in slots], f"127.0.0.1:{port}")
+    log = Log(log_path)
+    deadline = time.monotonic() + 20
+    while not log.of("hold") and time.monotonic() < deadline:
+        swarm.run_for(0.2, log.poll)
+    swarm.run_for(1.0)
+    rival = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=2,
+                                       source_component=1, dialect="common")
+    claim_start = time.monotonic()
+    next_hb = [0.0]
+
+    def claim(now):
+        log.poll(now)
+        if now >= next_hb[0]:
+            rival.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_QUADROTOR,
+                                     mavutil.mavlink.MAV_AUTOPILOT_GENERIC, 0, 0,
+                                     mavutil.mavlink.MAV_STATE_ACTIVE)
+            next_hb[0] = now + 0.2
+
+    swarm.run_for(2.0, claim)
+    claim_end = time.monotonic()
+    swarm.run_for(4.0, log.poll)
+    finish(bridge, swarm, log.poll)
+    log.poll(time.monotonic())
+    rival_got = 0
+    while rival.recv_msg() is not None:
+        rival_got += 1
+    drone2 = swarm.vehicles[1].setpoints
+    # From 0.3 s after the claim began (the bridge's reaction) to its end + the timeout.
+    during = [t for t in drone2 if claim_start + 0.3 <= t < claim_end + TIMEOUT - 0.1]
+    after = [t for t in drone2 if t >= claim_end + TIMEOUT + 0.5]
+    check(bool(log.of("id_conflict")), "the log has an id_conflict event")
+    check(bool(log.of("id_conflict_resolved")), "the log has an id_conflict_resolved event")
+    check(not during, f"drone 2 got no setpoints during the claim ({len(during)})")
+    check(len(after) > 10, f"drone 2 gets setpoints again after it ({len(after)})")
+    check(rival_got == 0, f"the rival got nothing ({rival_got} messages)")
+    check(not log.of("failure_detected"), "no failure was declared")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--regroup", required=True)
+    parser.add_argument("case", choices=["flight", "rate", "rival"])
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        {"flight": case_flight, "rate": case_rate, "rival": case_rival}[args.case](
+            os.path.abspath(args.regroup), tmp)
+    if failures:
+        print(f"{len(failures)} check(s) failed", flush=True)
+        sys.exit(1)
+
+
+if __name__ == "__main__":
+    main()
