@@ -217,7 +217,7 @@ impl EventLog {
         };
         let mut line = format!(
             "{{\"t\":{},\"event\":{}",
-            json!(round_ms(t_s)),
+            json!(round_us(t_s)),
             json!(event)
         );
         for (key, value) in fields {
@@ -233,9 +233,9 @@ impl EventLog {
     }
 }
 
-/// Seconds to the millisecond (the log's resolution; the clock's own is finer).
-fn round_ms(t_s: f64) -> f64 {
-    (t_s * 1000.0).round() / 1000.0
+/// Seconds to the microsecond (the log's resolution).
+fn round_us(t_s: f64) -> f64 {
+    (t_s * 1e6).round() / 1e6
 }
 
 /// Counts of the run's traffic, for the log and the status line.
@@ -823,7 +823,7 @@ impl World for LiveWorld {
                     "vehicles",
                     json!(self.command.as_ref().map_or(0, |c| c.legs.len())),
                 ),
-                ("duration_s", json!(round_ms(timing.duration))),
+                ("duration_s", json!(round_us(timing.duration))),
                 ("sent", json!(!self.params.dry_run)),
             ],
         )
