@@ -64,6 +64,16 @@ fn a_hundred_vehicles_get_setpoints_at_20_hz() {
 }
 
 #[test]
+fn a_flood_of_garbage_on_the_port_neither_starves_the_setpoints_nor_fails_anyone() {
+    run_case("flood");
+}
+
+#[test]
+fn dry_run_sends_no_setpoints_and_ctrl_c_stops_commanding_with_exit_0() {
+    run_case("modes");
+}
+
+#[test]
 fn a_second_vehicle_claiming_a_known_id_stops_its_commands_until_it_is_silent() {
     run_case("rival");
 }

@@ -203,7 +203,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let failed: usize = log.decisions.iter().map(|d| d.failed.len()).sum();
     eprintln!(
         "regroup live: {} after {:.1} s: {failed} failures handled, {} plans, {} holds; {} \
-         setpoint rounds ({} late), {} datagrams ({} bad bytes, {} bad checksums)",
+         setpoint rounds ({} late){}, {} datagrams ({} bad bytes, {} bad checksums)",
         match reason {
             "none_left" => "every vehicle has failed; stopped",
             "interrupted" => "stopped (Ctrl-C; each vehicle keeps its last setpoint)",
@@ -214,6 +214,11 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         log.holds.len(),
         traffic.setpoint_rounds,
         traffic.late_rounds,
+        if args.dry_run {
+            ", none sent (dry run)"
+        } else {
+            ""
+        },
         traffic.datagrams,
         traffic.damage.stray_bytes,
         traffic.damage.crc_errors

@@ -4,6 +4,8 @@ hand:
 
     python crates/cli/tests/live/test_live.py --regroup target/debug/regroup flight
     python crates/cli/tests/live/test_live.py --regroup target/debug/regroup rate
+    python crates/cli/tests/live/test_live.py --regroup target/debug/regroup flood
+    python crates/cli/tests/live/test_live.py --regroup target/debug/regroup modes
     python crates/cli/tests/live/test_live.py --regroup target/debug/regroup rival
 
 Cases:
@@ -15,6 +17,13 @@ Cases:
           nothing back, and the bridge must count it.
   rate    100 vehicles holding: every vehicle must receive setpoints at --rate 20 (at least
           19 per second over a 3 s window).
+  flood   12 vehicles holding while another process floods the bridge's port with garbage
+          datagrams (about 20,000 a second for 4 s): no vehicle may be declared failed, every
+          vehicle must still get at least 19 setpoints per second, and the bridge must count
+          the flood.
+  modes   --dry-run: 4 vehicles, one silenced: the plan is logged, no setpoint is ever sent, the
+          bridge's heartbeat is. Then Ctrl-C (SIGINT) on a normal run: exit 0, the log's end
+          says interrupted, and no setpoint comes after it.
   rival   3 vehicles; a second socket claims system id 2 for 2 s: the log must say so, drone 2
           must get no setpoints during the claim and get them again after it, and the rival
           nothing.
@@ -24,6 +33,7 @@ import argparse
 import json
 import os
 import random
+import signal
 import socket
 import subprocess
 import sys
@@ -246,6 +256,100 @@ def case_rate(regroup, tmp):
     check(all(v.foreign == 0 for v in swarm.vehicles), "no vehicle got another's setpoints")
 
 
+FLOODER = """
+import os, socket, sys, time
+port, seconds, rate = int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
+s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+junk = [os.urandom(n) for n in (20, 60, 100, 200)]
+end = time.monotonic() + seconds
+sent = 0
+start = time.monotonic()
+while time.monotonic() < end:
+    due = int((time.monotonic() - start) * rate)
+    while sent < due:
+        s.sendto(junk[sent % 4], ("127.0.0.1", port))
+        sent += 1
+    time.sleep(0.001)
+print(sent)
+"""
+
+
+def case_flood(regroup, tmp):
+    slots = grid(4, 3, 4.0)
+    scenario = os.path.join(tmp, "flood.toml")
+    write_scenario(scenario, slots)
+    port, log_path = free_port(), os.path.join(tmp, "flood.jsonl")
+    bridge = start_bridge(regroup, scenario, port, log_path, 12)
+    swarm = Swarm([ned(s) for s in slots], f"127.0.0.1:{port}", track_separation=False)
+    log = Log(log_path)
+    deadline = time.monotonic() + 20
+    while not log.of("hold") and time.monotonic() < deadline:
+        swarm.run_for(0.2, log.poll)
+    swarm.run_for(1.0)
+    flooder = subprocess.Popen([sys.executable, "-c", FLOODER, str(port), "4", "20000"],
+                               stdout=subprocess.PIPE, text=True)
+    window_start = time.monotonic() + 0.5
+    swarm.run_for(4.0, log.poll)
+    window_end = time.monotonic() - 0.2
+    sent = int(flooder.communicate(timeout=10)[0].strip() or 0)
+    finish(bridge, swarm, log.poll)
+    log.poll(time.monotonic())
+    rates = [sum(window_start <= t < window_end for t in v.setpoints) / (window_end - window_start)
+             for v in swarm.vehicles]
+    check(not log.of("failure_detected"), "no vehicle was declared failed during the flood")
+    check(min(rates) >= 19.0,
+          f"every vehicle got >= 19 setpoints/s during the flood (lowest {min(rates):.1f})")
+    end = log.of("end")
+    received = end[0]["traffic"]["datagrams"] if end else 0
+    check(sent > 40000 and received >= sent,
+          f"the bridge counted the flood: {received} datagrams received, {sent} sent by the "
+          f"flooder (plus the vehicles')")
+
+
+def case_modes(regroup, tmp):
+    slots = grid(4, 1, 4.0)
+    scenario = os.path.join(tmp, "modes.toml")
+    write_scenario(scenario, slots)
+    port, log_path = free_port(), os.path.join(tmp, "dry.jsonl")
+    bridge = start_bridge(regroup, scenario, port, log_path, 8, ["--dry-run"])
+    swarm = Swarm([ned(s) for s in slots], f"127.0.0.1:{port}")
+    log = Log(log_path)
+    deadline = time.monotonic() + 20
+    while not log.of("hold") and time.monotonic() < deadline:
+        swarm.run_for(0.2, log.poll)
+    swarm.run_for(0.5)
+    swarm.vehicles[0].silence(time.monotonic())
+    finish(bridge, swarm, log.poll)
+    log.poll(time.monotonic())
+    plans = log.of("plan")
+    check(len(plans) == 1 and sorted(a["slot"] for a in plans[0]["assignment"]) == [1, 2, 3],
+          "--dry-run: the replan is logged (slots 1..3)")
+    check(all(not c["sent"] for c in log.of("commanded")), "--dry-run: commanded says not sent")
+    check(all(not v.setpoints for v in swarm.vehicles), "--dry-run: no vehicle got a setpoint")
+    check(all(v.other > 0 for v in swarm.vehicles[1:]), "--dry-run: the bridge's heartbeat came")
+
+    port, log_path = free_port(), os.path.join(tmp, "interrupt.jsonl")
+    bridge = start_bridge(regroup, scenario, port, log_path, 60)
+    swarm = Swarm([ned(s) for s in slots], f"127.0.0.1:{port}")
+    log = Log(log_path)
+    deadline = time.monotonic() + 20
+    while not log.of("hold") and time.monotonic() < deadline:
+        swarm.run_for(0.2, log.poll)
+    swarm.run_for(1.0)
+    bridge.send_signal(signal.SIGINT)
+    interrupted_at = time.monotonic()
+    finish(bridge, swarm, log.poll)
+    exited_at = time.monotonic()
+    swarm.run_for(0.5)
+    log.poll(time.monotonic())
+    end = log.of("end")
+    check(len(end) == 1 and end[0]["reason"] == "interrupted", "Ctrl-C: the log's end says "
+          f"interrupted ({end[0]['reason'] if end else 'no end line'})")
+    check(exited_at - interrupted_at < 2.0, f"Ctrl-C: exited {exited_at - interrupted_at:.2f} s after")
+    late = [t for v in swarm.vehicles for t in v.setpoints if t > exited_at]
+    check(not late, f"Ctrl-C: no setpoint after the bridge exited ({len(late)})")
+
+
 def case_rival(regroup, tmp):
     slots = grid(3, 1, 4.0)
     scenario = os.path.join(tmp, "rival.toml")
@@ -294,10 +398,11 @@ def case_rival(regroup, tmp):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--regroup", required=True)
-    parser.add_argument("case", choices=["flight", "rate", "rival"])
+    parser.add_argument("case", choices=["flight", "rate", "flood", "modes", "rival"])
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        {"flight": case_flight, "rate": case_rate, "rival": case_rival}[args.case](
+        {"flight": case_flight, "rate": case_rate, "flood": case_flood, "modes": case_modes,
+         "rival": case_rival}[args.case](
             os.path.abspath(args.regroup), tmp)
     if failures:
         print(f"{len(failures)} check(s) failed", flush=True)
