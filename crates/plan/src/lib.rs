@@ -32,6 +32,7 @@ pub mod capt;
 pub mod certify;
 pub mod chain;
 pub mod error;
+pub mod json;
 pub mod lsap;
 pub mod matching;
 pub mod min_max;

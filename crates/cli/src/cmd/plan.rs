@@ -3,7 +3,8 @@
 use std::process::ExitCode;
 use std::time::Instant;
 
-use regroup_core::{Point, number};
+use regroup_core::number;
+use regroup_plan::json::PlanJson;
 use regroup_plan::{ChainSearch, FillPolicy, Plan, PlannerChoice, PlannerKind, Tps};
 use serde::Serialize;
 
@@ -241,147 +242,6 @@ pub fn warn_if_invalid(plan: &Plan) {
             plan.planner,
             plan.problems.join("; ")
         );
-    }
-}
-
-/// A point as a JSON triple.
-pub fn xyz(p: &Point) -> [f64; 3] {
-    [p.x, p.y, p.z]
-}
-
-/// The JSON form of a plan: drones and slots 1-based, metres.
-#[derive(Serialize)]
-struct PlanJson<'a> {
-    planner: &'static str,
-    scenario: &'a str,
-    fill: &'static str,
-    parameters: std::collections::BTreeMap<&'static str, f64>,
-    valid: bool,
-    problems: &'a [String],
-    assignment: Vec<TargetJson>,
-    moves: Vec<MoveJson>,
-    total_distance: f64,
-    max_distance: f64,
-    sum_squared_distance: f64,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    capt: Option<CaptJson>,
-    separation: SeparationJson,
-    /// With `--safe`: what was changed to get a certified plan.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    repair: Option<&'a str>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    explored_nodes: Option<u64>,
-    planning_time_s: f64,
-}
-
-/// The separation check of a plan in JSON, drones 1-based.
-#[derive(Serialize)]
-pub struct SeparationJson {
-    certified: bool,
-    /// 2 r_d, m.
-    required: f64,
-    /// The flight margin kept beyond 2 r_d, m.
-    margin: f64,
-    /// The closest pair under synchronized straight moves; `null` for a single survivor.
-    worst: Option<WorstPairJson>,
-}
-
-#[derive(Serialize)]
-struct WorstPairJson {
-    drones: [usize; 2],
-    distance: f64,
-    fraction: f64,
-}
-
-impl SeparationJson {
-    /// The JSON form of `plan`'s separation check.
-    pub fn of(plan: &Plan) -> Self {
-        let c = plan.separation;
-        SeparationJson {
-            certified: c.certified,
-            required: c.required,
-            margin: c.margin,
-            worst: c.worst.map(|w| WorstPairJson {
-                drones: [number(w.first), number(w.second)],
-                distance: w.distance,
-                fraction: w.fraction,
-            }),
-        }
-    }
-}
-
-/// One survivor's target in JSON, 1-based.
-#[derive(Serialize)]
-pub struct TargetJson {
-    drone: usize,
-    slot: usize,
-}
-
-impl TargetJson {
-    /// Every survivor's target in `plan`.
-    pub fn all(plan: &Plan) -> Vec<TargetJson> {
-        plan.assignment
-            .iter()
-            .map(|t| TargetJson {
-                drone: number(t.drone),
-                slot: number(t.slot),
-            })
-            .collect()
-    }
-}
-
-#[derive(Serialize)]
-struct MoveJson {
-    drone: usize,
-    from: [f64; 3],
-    slot: usize,
-    to: [f64; 3],
-    distance: f64,
-}
-
-#[derive(Serialize)]
-struct CaptJson {
-    delta: Option<f64>,
-    separation_bound: Option<f64>,
-    required: f64,
-    holds: bool,
-}
-
-impl<'a> PlanJson<'a> {
-    fn new(plan: &'a Plan, scenario: &'a str, seconds: f64) -> Self {
-        PlanJson {
-            planner: plan.planner.name(),
-            scenario,
-            fill: plan.fill.name(),
-            parameters: plan.parameters.iter().copied().collect(),
-            valid: plan.valid(),
-            problems: &plan.problems,
-            assignment: TargetJson::all(plan),
-            moves: plan
-                .moves
-                .iter()
-                .map(|m| MoveJson {
-                    drone: number(m.drone),
-                    from: xyz(&m.from),
-                    slot: number(m.slot),
-                    to: xyz(&m.to),
-                    distance: m.distance,
-                })
-                .collect(),
-            total_distance: plan.total_distance,
-            max_distance: plan.max_distance,
-            sum_squared_distance: plan.sum_squared_distance,
-            capt: plan.capt().map(|c| CaptJson {
-                delta: c.delta,
-                separation_bound: c.separation_bound,
-                required: c.required,
-                holds: c.holds,
-            }),
-            separation: SeparationJson::of(plan),
-            repair: None,
-            explored_nodes: plan.explored_nodes(),
-            planning_time_s: seconds,
-        }
     }
 }
 

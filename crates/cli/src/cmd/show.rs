@@ -2,7 +2,8 @@
 
 use std::process::ExitCode;
 
-use regroup_core::{Point, Scenario, number};
+use regroup_core::{Scenario, number};
+use regroup_plan::json::xyz;
 use serde::Serialize;
 
 use super::{number_list, print_json, print_text};
@@ -50,10 +51,6 @@ struct SlotJson {
     /// Where drone `slot` is now (its slot unless the file gives positions).
     drone_position: [f64; 3],
     failed: bool,
-}
-
-fn xyz(p: &Point) -> [f64; 3] {
-    [p.x, p.y, p.z]
 }
 
 /// Prints one scenario.

@@ -10,12 +10,11 @@ use regroup_mission::SimWorld;
 use regroup_sim::{ReferenceKind, SimError, SimParams, Trace};
 use serde::Serialize;
 
-use super::plan::{
-    PlannerArgs, SeparationJson, TargetJson, choose, note_if_slow, supervisor, warn_if_invalid,
-};
+use super::plan::{PlannerArgs, choose, note_if_slow, supervisor, warn_if_invalid};
 use super::{print_json, print_text, write_atomically};
 use crate::UsageError;
 use crate::table::{Table, fixed};
+use regroup_plan::json::{SeparationJson, TargetJson};
 
 /// The reference, as a command-line value.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
