@@ -335,6 +335,41 @@ impl Scenario {
         }
     }
 
+    /// The scenario as a file would write it (3D coordinates, drones 1-based): what
+    /// [`Scenario::from_spec`] turns back into the same scenario.
+    pub fn to_spec(&self) -> crate::ScenarioSpec {
+        use crate::spec::{FailureEventSpec, FailureSpec, FormationSpec, SafetySpec, VehiclesSpec};
+        let xyz = |p: &Point| vec![p.x, p.y, p.z];
+        let one_based = |d: &usize| *d as i64 + 1;
+        crate::ScenarioSpec {
+            name: Some(self.name.clone()),
+            description: self.description.clone(),
+            formation: FormationSpec {
+                slots: self.formation.slots.iter().map(xyz).collect(),
+                altitude: crate::spec::DEFAULT_ALTITUDE,
+            },
+            failure: FailureSpec {
+                failed: self.failed.iter().map(one_based).collect(),
+                positions: (self.positions != self.formation.slots)
+                    .then(|| self.positions.iter().map(xyz).collect()),
+                events: self
+                    .events
+                    .iter()
+                    .map(|e| FailureEventSpec {
+                        time: e.time_s,
+                        drones: e.drones.iter().map(one_based).collect(),
+                    })
+                    .collect(),
+            },
+            safety: SafetySpec {
+                drone_radius: self.drone_radius,
+            },
+            vehicles: self.system_ids.as_ref().map(|ids| VehiclesSpec {
+                system_ids: ids.iter().map(|&id| i64::from(id)).collect(),
+            }),
+        }
+    }
+
     /// Each drone's MAVLink system id, by drone, when the scenario has a `[vehicles]` table.
     pub fn system_ids(&self) -> Option<&[u8]> {
         self.system_ids.as_deref()
@@ -481,6 +516,29 @@ fn validate_system_ids(ids: &[i64], drones: usize) -> Result<Vec<u8>, (String, S
         out.push(id8);
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod to_spec_tests {
+    use crate::{Format, Scenario, ScenarioSpec};
+
+    #[test]
+    fn a_scenario_written_back_as_a_spec_reads_as_the_same_scenario() {
+        for builtin in crate::builtin::BUILTINS {
+            let scenario = builtin.load().unwrap();
+            let again = Scenario::from_spec(scenario.to_spec(), "test", "x").unwrap();
+            assert_eq!(again, scenario, "{}", builtin.name);
+        }
+        let text = "[formation]\nslots = [[0, 0], [4, 0], [8, 0, 12]]\n\
+                    [failure]\nfailed = [2]\npositions = [[0, 1], [4, 1], [8, 1]]\n\
+                    [[failure.events]]\ntime = 2.5\ndrones = [3]\n\
+                    [vehicles]\nsystem_ids = [7, 8, 9]\n";
+        let spec = ScenarioSpec::parse(text, Format::Toml, "t").unwrap();
+        let scenario = Scenario::from_spec(spec, "t", "t").unwrap();
+        let toml = toml::to_string(&scenario.to_spec()).unwrap();
+        let back = ScenarioSpec::parse(&toml, Format::Toml, "t").unwrap();
+        assert_eq!(Scenario::from_spec(back, "t", "t").unwrap(), scenario);
+    }
 }
 
 #[cfg(test)]

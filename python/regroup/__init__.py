@@ -1,0 +1,333 @@
+"""regroup: restore a drone swarm's formation after some of its drones fail.
+
+The Python face of the regroup Rust libraries: numpy in and out, the GIL released while planning
+and flying, errors as ``ValueError`` naming the field.
+
+Indices are 0-based (numpy's convention): failed drones, ``Plan.drones``/``Plan.slots``,
+``assign``'s rows and columns. Scenario files, the CLI and the dicts that mirror the CLI's JSON
+(``Plan.to_dict()``, ``Flight.metrics``) number drones and slots from 1, as the paper does.
+Units: metres, seconds, joules.
+
+>>> import regroup
+>>> s = regroup.Scenario.builtin("paper-s1-c2")
+>>> p = regroup.plan(s, planner="doa")
+>>> round(p.total_distance, 4)  # the paper's Table 6
+6.3246
+"""
+from __future__ import annotations
+
+import json
+from typing import Any, Iterable, Optional, Sequence, Tuple
+
+import numpy as np
+
+from . import _regroup
+
+__all__ = [
+    "Scenario",
+    "Plan",
+    "Flight",
+    "plan",
+    "assign",
+    "linear_sum_assignment",
+    "simulate",
+    "sweep",
+    "generate",
+    "PLANNERS",
+]
+
+#: The planners, by name (``regroup plan --list`` describes each).
+PLANNERS = ("tps", "doa", "toa", "min-total", "min-max", "capt")
+
+
+def _points(value: Any, name: str, allow_empty: bool = False) -> np.ndarray:
+    array = np.ascontiguousarray(value, dtype=np.float64)
+    if array.ndim != 2 or array.shape[1] not in (2, 3):
+        raise ValueError(f"{name} must be an (n, 2) or (n, 3) array of metres, "
+                         f"not shape {array.shape}")
+    if array.shape[0] == 0 and not allow_empty:
+        raise ValueError(f"{name} is empty")
+    return array
+
+
+def _indices(value: Iterable[Any], name: str, n: int) -> list:
+    out = []
+    seen = set()
+    for i, v in enumerate(value):
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)):
+            raise ValueError(f"{name}[{i}] = {v!r}: drone indices are integers")
+        v = int(v)
+        if not 0 <= v < n:
+            raise ValueError(f"{name}[{i}] = {v}: there is no drone {v}; drones are 0 to {n - 1} "
+                             "(0-based)")
+        if v in seen:
+            raise ValueError(f"{name}[{i}] = {v}: drone {v} is listed twice")
+        seen.add(v)
+        out.append(v)
+    return out
+
+
+class Scenario:
+    """A formation (numbered slots), the drones that failed, where the drones are now, and the
+    safety radius.
+
+    Parameters
+    ----------
+    slots : array (m, 2) or (m, 3), metres
+        Slot k is where drone k hovered before the failure; 2D slots get ``altitude`` as z.
+    failed : sequence of int
+        The failed drones, 0-based.
+    positions : array (m, 2) or (m, 3), optional
+        Every drone's current position (failed ones included); default: drone k at slot k.
+    drone_radius : float
+        r_d, metres; drones must stay more than 2 r_d apart. Default 0.5.
+    altitude : float
+        z given to 2D slots and positions, metres. Default 10.
+    events : sequence of (time_s, drones)
+        Failures during the flight: at ``time_s`` seconds, the 0-based ``drones`` fail.
+    name : str
+        A name for results.
+    """
+
+    def __init__(self, slots, failed: Sequence[int] = (), positions=None,
+                 drone_radius: float = 0.5, altitude: float = 10.0,
+                 events: Sequence[Tuple[float, Sequence[int]]] = (), name: str = "scenario"):
+        slots = _points(slots, "slots")
+        n = slots.shape[0]
+        failed = _indices(failed, "failed", n)
+        spec: dict = {
+            "name": str(name),
+            "formation": {"slots": slots.tolist(), "altitude": float(altitude)},
+            "failure": {"failed": [d + 1 for d in failed]},
+            "safety": {"drone_radius": float(drone_radius)},
+        }
+        if positions is not None:
+            spec["failure"]["positions"] = _points(positions, "positions").tolist()
+        if events:
+            spec["failure"]["events"] = [
+                {"time": float(t), "drones": [d + 1 for d in _indices(ds, f"events[{i}]", n)]}
+                for i, (t, ds) in enumerate(events)
+            ]
+        try:
+            text = json.dumps(spec, allow_nan=True)
+        except (TypeError, ValueError) as e:  # pragma: no cover - numpy floats always dump
+            raise ValueError(str(e)) from None
+        self._inner = _regroup.scenario_from_text(text, "json", "Scenario(...)")
+
+    @classmethod
+    def _wrap(cls, inner) -> "Scenario":
+        self = cls.__new__(cls)
+        self._inner = inner
+        return self
+
+    @classmethod
+    def load(cls, path) -> "Scenario":
+        """A scenario file (``.toml`` or ``.json``), as ``regroup`` reads it."""
+        return cls._wrap(_regroup.load(str(path)))
+
+    @classmethod
+    def builtin(cls, name: str) -> "Scenario":
+        """One of the paper's built-in scenarios, e.g. ``"paper-s1-c2"`` (see ``builtins()``)."""
+        if name not in _regroup.builtin_names():
+            raise ValueError(f"no built-in scenario {name!r}; they are "
+                             + ", ".join(_regroup.builtin_names()))
+        return cls._wrap(_regroup.load(name))
+
+    @staticmethod
+    def builtins() -> list:
+        """The names of the built-in scenarios (the paper's six swarms, two cases each)."""
+        return list(_regroup.builtin_names())
+
+    def to_toml(self) -> str:
+        """The scenario as a TOML file that ``regroup`` (and ``Scenario.load``) read back."""
+        return self._inner.to_toml()
+
+    name = property(lambda self: self._inner.name, doc="The scenario's name.")
+    slots = property(lambda self: self._inner.slots, doc="Slot coordinates, (m, 3), metres.")
+    positions = property(lambda self: self._inner.positions,
+                         doc="Every drone's current position, (m, 3), metres.")
+    failed = property(lambda self: self._inner.failed, doc="Failed drones, 0-based.")
+    survivors = property(lambda self: self._inner.survivors, doc="Surviving drones, 0-based.")
+    drone_radius = property(lambda self: self._inner.drone_radius, doc="r_d, metres.")
+    events = property(lambda self: self._inner.events,
+                      doc="Failures during the flight: (time_s, 0-based drones) pairs.")
+
+    def __len__(self) -> int:
+        return int(self.slots.shape[0])
+
+    def __repr__(self) -> str:
+        return (f"Scenario({self.name!r}: {len(self)} slots, {len(self.failed)} failed, "
+                f"r_d = {self.drone_radius} m)")
+
+    def __reduce__(self):
+        # Picklable (for Dask and multiprocessing) through its TOML form.
+        return (_from_toml, (self.to_toml(),))
+
+
+def _from_toml(text: str) -> Scenario:
+    return Scenario._wrap(_regroup.scenario_from_text(text, "toml", "pickled scenario"))
+
+
+class Plan:
+    """Which surviving drone takes which slot: drone ``drones[i]`` takes slot ``slots[i]``
+    (0-based int64 arrays), with the plan's totals (metres) and its checks."""
+
+    def __init__(self, inner):
+        self._inner = inner
+
+    drones = property(lambda self: self._inner.drones, doc="Assigned drones, 0-based (int64).")
+    slots = property(lambda self: self._inner.slots, doc="Their slots, 0-based (int64).")
+    planner = property(lambda self: self._inner.planner, doc="The planner's name.")
+    valid = property(lambda self: self._inner.valid,
+                     doc="Whether the plan passed the validity check.")
+    problems = property(lambda self: self._inner.problems,
+                        doc="What the validity check found wrong.")
+    certified = property(lambda self: self._inner.certified,
+                         doc="Whether the separation certificate holds (docs/SAFETY.md).")
+    total_distance = property(lambda self: self._inner.total_distance, doc="D_T, metres.")
+    max_distance = property(lambda self: self._inner.max_distance,
+                            doc="D_M, the longest move, metres.")
+    sum_squared_distance = property(lambda self: self._inner.sum_squared_distance,
+                                    doc="Sum of squared move lengths, square metres.")
+    planning_time_s = property(lambda self: self._inner.planning_time_s,
+                               doc="Wall-clock planning time, seconds.")
+    repair = property(lambda self: self._inner.repair,
+                      doc="With safe=True: what was changed to get a certified plan, or None.")
+
+    def to_dict(self) -> dict:
+        """The plan as ``regroup plan --json`` prints it (drones and slots 1-based there)."""
+        return json.loads(self._inner.to_json())
+
+    def __repr__(self) -> str:
+        return (f"Plan({self.planner}: {len(self.drones)} drones, D_T = {self.total_distance:.4f} m,"
+                f" valid = {self.valid}, certified = {self.certified})")
+
+
+class Flight:
+    """A flight through the nonlinear quadcopter model with the LQR-I: ``times`` (T,),
+    ``positions`` (T, n, 3) for the drones ``drones`` (0-based), and ``metrics``."""
+
+    def __init__(self, inner):
+        self._inner = inner
+        self.metrics: dict = json.loads(inner.metrics_json())
+        """The paper's metrics, with ``regroup simulate --json``'s keys: min_separation (D_C,
+        m), min_separation_pair (1-based), distance_flown, distance_planned (D_T), max_distance,
+        kinetic_energy (KE, J), energy (E, J), settled, settle_time_s."""
+
+    times = property(lambda self: self._inner.times, doc="Sample times, seconds, (T,).")
+    drones = property(lambda self: self._inner.drones, doc="The drones that flew, 0-based.")
+    positions = property(lambda self: self._inner.positions,
+                         doc="Positions, metres, (T, n, 3); a drone that failed during the "
+                             "flight keeps its last position (see samples_flown).")
+    samples_flown = property(lambda self: self._inner.samples_flown,
+                             doc="Samples each drone flew (T unless it failed in flight).")
+    settled = property(lambda self: self._inner.settled,
+                       doc="Whether every drone settled within the time limit.")
+
+    def to_pandas(self):
+        """The trace in long format: one row per sample and drone (time_s, drone, x, y, z).
+        Needs pandas."""
+        import pandas as pd
+
+        positions = self.positions
+        t, n, _ = positions.shape
+        flown = self.samples_flown
+        keep = (np.arange(t)[:, None] < flown[None, :]).ravel()
+        frame = pd.DataFrame({
+            "time_s": np.repeat(self.times, n),
+            "drone": np.tile(self.drones, t),
+            "x": positions[:, :, 0].ravel(),
+            "y": positions[:, :, 1].ravel(),
+            "z": positions[:, :, 2].ravel(),
+        })
+        return frame[keep].reset_index(drop=True)
+
+    def __repr__(self) -> str:
+        return (f"Flight({len(self.drones)} drones, {len(self.times)} samples, "
+                f"settled = {self.settled})")
+
+
+def plan(scenario: Scenario, planner: str = "capt", fill: str = "first", safe: bool = False,
+         **params) -> Plan:
+    """Plans ``scenario`` with ``planner`` (one of ``PLANNERS``).
+
+    fill: ``"first"`` (the N survivors take slots 0..N-1, the paper's) or ``"best"``.
+    safe: never return a plan that fails the separation certificate (replace it by capt's, or
+    raise ``ValueError``). params: ``lambda_`` (tps), ``los_clearance`` (m) and ``budget``
+    (explored nodes) for doa and toa.
+    """
+    unknown = set(params) - {"lambda_", "los_clearance", "budget"}
+    if unknown:
+        raise ValueError(f"unknown parameter(s) {sorted(unknown)}: plan takes lambda_ (tps), "
+                         "los_clearance and budget (doa, toa)")
+    return Plan(_regroup.plan(_scenario(scenario), planner, fill, bool(safe),
+                              params.get("lambda_"), params.get("los_clearance"),
+                              params.get("budget")))
+
+
+def _scenario(scenario) -> Any:
+    if not isinstance(scenario, Scenario):
+        raise ValueError(f"scenario must be a regroup.Scenario, not {type(scenario).__name__}")
+    return scenario._inner
+
+
+def assign(starts, targets, cost: str = "distance") -> Tuple[np.ndarray, np.ndarray]:
+    """The optimal assignment of the points ``starts`` (n x d) to distinct points of
+    ``targets`` (m x d, n <= m, d = 2 or 3), without building a cost matrix.
+
+    cost: ``"distance"`` (minimum total distance), ``"squared"`` (minimum sum of squares, CAPT's)
+    or ``"bottleneck"`` (minimum longest move, then minimum sum of squares). Returns
+    ``(rows, cols)`` as scipy's ``linear_sum_assignment`` does: start ``rows[i]`` goes to target
+    ``cols[i]``, rows ascending.
+    """
+    s = _points(starts, "starts", allow_empty=True)
+    t = _points(targets, "targets", allow_empty=True)
+    if s.shape[1] != t.shape[1]:
+        raise ValueError(f"starts has {s.shape[1]} columns but targets {t.shape[1]}")
+    return _regroup.assign(s, t, cost)
+
+
+def linear_sum_assignment(cost_matrix, maximize: bool = False) -> Tuple[np.ndarray, np.ndarray]:
+    """A drop-in for ``scipy.optimize.linear_sum_assignment`` on a dense (rectangular) cost
+    matrix: the same optimum, the same ``(row_ind, col_ind)`` shape (rows ascending), the same
+    ``ValueError`` for NaN or -inf entries and for infeasible matrices (+inf forbids a pair).
+    Among several optimal assignments it may return a different one than scipy."""
+    cost = np.asarray(cost_matrix)
+    if cost.ndim != 2:
+        raise ValueError(f"expected a matrix (2-D array), got a {cost.ndim}-D array")
+    if cost.dtype.kind not in "biuf":
+        raise ValueError(f"cost_matrix must hold numbers, not {cost.dtype}")
+    return _regroup.linear_sum_assignment(np.ascontiguousarray(cost, dtype=np.float64),
+                                          bool(maximize))
+
+
+def simulate(scenario: Scenario, plan: Optional[Plan] = None, planner: str = "capt",
+             fill: str = "first", safe: bool = False, reference: str = "step",
+             max_speed: float = 1.0, sample_rate: float = 100.0, dt: float = 1e-3,
+             time_limit: float = 120.0) -> Flight:
+    """Flies ``scenario`` through the nonlinear quadcopter model (Eqs. 4-7, Table 1) with the
+    LQR-I (Eq. 9): ``plan`` if given, else the plan of ``planner`` (replanning after the
+    scenario's failure events).
+
+    reference: ``"step"`` (the paper's) or ``"synchronized"`` (one minimum-jerk profile whose
+    longest move peaks at ``max_speed`` m/s). sample_rate: samples kept per second (Hz);
+    dt: RK4 step (s); time_limit: stop if not settled (s).
+    """
+    return Flight(_regroup.simulate(_scenario(scenario),
+                                    plan._inner if plan is not None else None, planner, fill,
+                                    bool(safe), reference, float(max_speed), float(sample_rate),
+                                    float(dt), float(time_limit)))
+
+
+def generate(shape: str, n: int, spacing: float = 4.0, fail_fraction: float = 0.0,
+             seed: int = 0, failure: str = "random") -> Scenario:
+    """A test formation, as ``regroup generate`` makes it: ``shape`` one of grid, ring, random,
+    sphere, lattice; ``n`` slots ``spacing`` metres apart (the closest pair); ``fail_fraction``
+    of the drones failed, ``"random"``ly or as one ``"cluster"``; seeded by ``seed``."""
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"n must be a positive integer, not {n!r}")
+    return Scenario._wrap(_regroup.generate(shape, int(n), float(spacing), float(fail_fraction),
+                                            int(seed), failure))
+
+
+from ._sweep import sweep  # noqa: E402  (uses the names above)

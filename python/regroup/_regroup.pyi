@@ -1,0 +1,55 @@
+"""Type stubs of the native module (python/src/lib.rs). Use the public API in regroup/__init__.py;
+these are its building blocks. Indices 0-based; metres, seconds, joules."""
+from typing import List, Optional, Tuple
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+IndexArray = npt.NDArray[np.int64]
+
+class _Scenario:
+    name: str
+    slots: FloatArray  # (m, 3)
+    positions: FloatArray  # (m, 3)
+    failed: IndexArray
+    survivors: IndexArray
+    drone_radius: float
+    events: List[Tuple[float, List[int]]]
+    def to_toml(self) -> str: ...
+
+class _Plan:
+    drones: IndexArray
+    slots: IndexArray
+    planner: str
+    valid: bool
+    problems: List[str]
+    certified: bool
+    total_distance: float
+    max_distance: float
+    sum_squared_distance: float
+    planning_time_s: float
+    repair: Optional[str]
+    def to_json(self) -> str: ...
+
+class _Flight:
+    times: FloatArray  # (T,)
+    drones: IndexArray
+    positions: FloatArray  # (T, n, 3)
+    samples_flown: IndexArray
+    settled: bool
+    phases: int
+    def metrics_json(self) -> str: ...
+
+def scenario_from_text(text: str, format: str, origin: str) -> _Scenario: ...
+def load(name_or_path: str) -> _Scenario: ...
+def builtin_names() -> List[str]: ...
+def generate(shape: str, n: int, spacing: float, fail_fraction: float, seed: int,
+             failure: str) -> _Scenario: ...
+def plan(scenario: _Scenario, planner: str, fill: str, safe: bool, lambda_: Optional[float],
+         los_clearance: Optional[float], budget: Optional[int]) -> _Plan: ...
+def assign(starts: FloatArray, targets: FloatArray, cost: str) -> Tuple[IndexArray, IndexArray]: ...
+def linear_sum_assignment(cost: FloatArray, maximize: bool) -> Tuple[IndexArray, IndexArray]: ...
+def simulate(scenario: _Scenario, plan: Optional[_Plan], planner: str, fill: str, safe: bool,
+             reference: str, max_speed: float, sample_rate: float, dt: float,
+             time_limit: float) -> _Flight: ...

@@ -1,0 +1,69 @@
+"""Sweeps: every scenario x planner, planned (and flown), as one DataFrame; in this process or on a
+Dask cluster."""
+from __future__ import annotations
+
+import math
+from typing import Iterable, Optional
+
+COLUMNS = ["scenario", "planner", "valid", "certified", "min_separation", "total_distance",
+           "max_distance", "energy", "settle_time_s", "planning_time_s"]
+
+
+def _row(index: int, scenario, planner: str, simulate: bool, reference: str) -> dict:
+    import regroup
+
+    p = regroup.plan(scenario, planner=planner)
+    row = {
+        "index": index,
+        "scenario": scenario.name,
+        "planner": planner,
+        "valid": p.valid,
+        "certified": p.certified,
+        "min_separation": math.nan,
+        "total_distance": p.total_distance,
+        "max_distance": p.max_distance,
+        "energy": math.nan,
+        "settle_time_s": math.nan,
+        "planning_time_s": p.planning_time_s,
+    }
+    if simulate and p.valid:
+        m = regroup.simulate(scenario, plan=p, reference=reference).metrics
+        row["min_separation"] = m["min_separation"] if m["min_separation"] is not None else math.nan
+        row["energy"] = m["energy"]
+        row["settle_time_s"] = m["settle_time_s"] if m["settle_time_s"] is not None else math.nan
+    return row
+
+
+def _rows(batch):
+    return [_row(*task) for task in batch]
+
+
+def sweep(scenarios: Iterable, planners: Iterable[str], simulate: bool = True, client=None,
+          reference: str = "step", batch_size: Optional[int] = None):
+    """One row per scenario x planner: scenario (name), planner, valid, certified,
+    min_separation (D_C of the flight, m), total_distance (D_T, m), max_distance (D_M, m),
+    energy (E, J), settle_time_s, planning_time_s.
+
+    simulate: fly each valid plan (``reference``: "step" or "synchronized") for min_separation,
+    energy and settle_time_s (NaN otherwise). client: a ``dask.distributed.Client`` to run the
+    rows on its workers; None runs them here. The rows come sorted in input order (scenario,
+    then planner), the same whoever runs them; planning_time_s is a measurement and varies.
+    batch_size: rows per Dask task (default: about 4 tasks per worker thread).
+    """
+    import pandas as pd
+
+    scenarios = list(scenarios)
+    planners = [str(p) for p in planners]
+    tasks = [(i * len(planners) + j, s, p, bool(simulate), reference)
+             for i, s in enumerate(scenarios) for j, p in enumerate(planners)]
+    if client is None:
+        rows = _rows(tasks)
+    else:
+        if batch_size is None:
+            threads = max(1, sum(client.nthreads().values()))
+            batch_size = max(1, math.ceil(len(tasks) / (4 * threads)))
+        batches = [tasks[k:k + batch_size] for k in range(0, len(tasks), batch_size)]
+        futures = client.map(_rows, batches, pure=False)
+        rows = [row for batch in client.gather(futures) for row in batch]
+    frame = pd.DataFrame(rows, columns=["index"] + COLUMNS)
+    return frame.sort_values("index").drop(columns="index").reset_index(drop=True)

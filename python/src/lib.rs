@@ -1,0 +1,696 @@
+//! `regroup._regroup`: the native half of the Python package. The public API, its docstrings and
+//! its argument handling are in `python/regroup/__init__.py`; this module does the work, on the
+//! regroup libraries, with the GIL released while it plans or flies.
+//!
+//! Indices here are 0-based (numpy's convention): drone `drones[i]` takes slot `slots[i]`.
+//! Scenario files and the CLI's JSON (`Plan.to_dict`, `Flight.metrics`) keep their 1-based
+//! numbers, so that a dict compares equal to `regroup plan --json`.
+
+use std::time::Instant;
+
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray2};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use regroup_core::{Format, Point};
+use regroup_plan::json::PlanJson;
+use regroup_plan::{FillPolicy, Planner, PlannerChoice, PlannerKind, Problem};
+use regroup_sim::{ReferenceKind, SimParams};
+
+/// `(rows, columns)` of an assignment, as scipy returns them.
+type Pairs<'py> = (Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<i64>>);
+
+fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// Errors from the libraries: bad input as `ValueError`, the rest as `RuntimeError`, with the
+/// whole chain of causes in the message.
+fn mission_error(e: regroup_mission::MissionError) -> PyErr {
+    let mut text = e.to_string();
+    let mut source = std::error::Error::source(&e);
+    while let Some(s) = source {
+        text.push_str(&format!(": {s}"));
+        source = s.source();
+    }
+    if e.is_input_error() || e.is_no_acceptable_result() {
+        PyValueError::new_err(text)
+    } else {
+        PyRuntimeError::new_err(text)
+    }
+}
+
+/// A formation, its failed drones, where the drones are, and the safety radius.
+#[pyclass(name = "_Scenario", module = "regroup._regroup", frozen)]
+#[derive(Clone)]
+pub struct PyScenario {
+    pub(crate) inner: regroup_core::Scenario,
+}
+
+fn points_array<'py>(py: Python<'py>, points: &[Point]) -> Bound<'py, PyArray2<f64>> {
+    let flat: Vec<f64> = points.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+    Array2::from_shape_vec((points.len(), 3), flat)
+        .expect("3 coordinates per point")
+        .into_pyarray(py)
+}
+
+fn indices(py: Python<'_>, v: impl IntoIterator<Item = usize>) -> Bound<'_, PyArray1<i64>> {
+    PyArray1::from_vec(py, v.into_iter().map(|i| i as i64).collect())
+}
+
+#[pymethods]
+impl PyScenario {
+    /// The scenario's name.
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.name().to_owned()
+    }
+    /// Slot coordinates, (m, 3), metres.
+    #[getter]
+    fn slots<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        points_array(py, self.inner.formation().slots())
+    }
+    /// Every drone's current position (failed ones included), (n, 3), metres.
+    #[getter]
+    fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        points_array(py, self.inner.positions())
+    }
+    /// The failed drones, 0-based, ascending.
+    #[getter]
+    fn failed<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        indices(py, self.inner.failed().iter().copied())
+    }
+    /// The surviving drones, 0-based, ascending.
+    #[getter]
+    fn survivors<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        indices(py, self.inner.survivors())
+    }
+    /// r_d, metres.
+    #[getter]
+    fn drone_radius(&self) -> f64 {
+        self.inner.drone_radius()
+    }
+    /// Scripted failures during the flight: (time_s, 0-based drones) pairs.
+    #[getter]
+    fn events(&self) -> Vec<(f64, Vec<usize>)> {
+        self.inner
+            .events()
+            .iter()
+            .map(|e| (e.time_s, e.drones.clone()))
+            .collect()
+    }
+    /// The scenario as a TOML file (`regroup` reads it back as the same scenario).
+    fn to_toml(&self) -> PyResult<String> {
+        toml::to_string(&self.inner.to_spec()).map_err(value_error)
+    }
+}
+
+/// A scenario from the text of a scenario file (`format`: "toml" or "json"); errors name the
+/// field as the CLI's do.
+#[pyfunction]
+fn scenario_from_text(text: &str, format: &str, origin: &str) -> PyResult<PyScenario> {
+    let format = match format {
+        "toml" => Format::Toml,
+        "json" => Format::Json,
+        other => return Err(value_error(format!("unknown format {other:?}"))),
+    };
+    let spec = regroup_core::ScenarioSpec::parse(text, format, origin).map_err(value_error)?;
+    let inner = regroup_core::Scenario::from_spec(spec, origin, "scenario").map_err(value_error)?;
+    Ok(PyScenario { inner })
+}
+
+/// A scenario file, or a built-in scenario by name.
+#[pyfunction]
+fn load(name_or_path: &str) -> PyResult<PyScenario> {
+    let inner = regroup_core::load(name_or_path).map_err(value_error)?;
+    Ok(PyScenario { inner })
+}
+
+/// The names of the built-in scenarios.
+#[pyfunction]
+fn builtin_names() -> Vec<&'static str> {
+    regroup_core::builtin::BUILTINS
+        .iter()
+        .map(|b| b.name)
+        .collect()
+}
+
+/// A generated scenario, as `regroup generate` makes it.
+#[pyfunction]
+#[pyo3(signature = (shape, n, spacing, fail_fraction, seed, failure))]
+fn generate(
+    shape: &str,
+    n: usize,
+    spacing: f64,
+    fail_fraction: f64,
+    seed: u64,
+    failure: &str,
+) -> PyResult<PyScenario> {
+    use regroup_core::generate::{GenerateOptions, Shape};
+    let shape = Shape::from_name(shape).ok_or_else(|| {
+        value_error(format!(
+            "shape: unknown shape {shape:?} (grid, ring, random, sphere, lattice)"
+        ))
+    })?;
+    let options = GenerateOptions {
+        shape,
+        drones: n,
+        spacing,
+        fail_fraction,
+        seed,
+    };
+    let mut spec = regroup_core::generate::generate(&options).map_err(value_error)?;
+    match failure {
+        "random" => {}
+        "cluster" => regroup_core::generate::cluster_failures(&mut spec, seed),
+        other => {
+            return Err(value_error(format!(
+                "failure: {other:?} is not random or cluster"
+            )));
+        }
+    }
+    let inner =
+        regroup_core::Scenario::from_spec(spec, "generate", &format!("{}-{n}", shape.name()))
+            .map_err(value_error)?;
+    Ok(PyScenario { inner })
+}
+
+/// A plan: which surviving drone takes which slot.
+#[pyclass(name = "_Plan", module = "regroup._regroup", frozen)]
+pub struct PyPlan {
+    pub(crate) inner: regroup_plan::Plan,
+    scenario: String,
+    seconds: f64,
+    repair: Option<String>,
+}
+
+#[pymethods]
+impl PyPlan {
+    /// The assigned drones, 0-based: drone `drones[i]` takes slot `slots[i]`.
+    #[getter]
+    fn drones<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        indices(py, self.inner.assignment.iter().map(|t| t.drone))
+    }
+    /// Their slots, 0-based.
+    #[getter]
+    fn slots<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        indices(py, self.inner.assignment.iter().map(|t| t.slot))
+    }
+    /// The planner's name.
+    #[getter]
+    fn planner(&self) -> &'static str {
+        self.inner.planner.name()
+    }
+    /// Whether the plan passed the validity check (each survivor once, distinct slots).
+    #[getter]
+    fn valid(&self) -> bool {
+        self.inner.valid()
+    }
+    /// What the validity check found wrong (empty when valid).
+    #[getter]
+    fn problems(&self) -> Vec<String> {
+        self.inner.problems.clone()
+    }
+    /// Whether the separation certificate holds (synchronized straight moves, every pair more
+    /// than 2 r_d + the flight margin apart).
+    #[getter]
+    fn certified(&self) -> bool {
+        self.inner.separation.certified
+    }
+    /// D_T, metres.
+    #[getter]
+    fn total_distance(&self) -> f64 {
+        self.inner.total_distance
+    }
+    /// D_M, the longest move, metres.
+    #[getter]
+    fn max_distance(&self) -> f64 {
+        self.inner.max_distance
+    }
+    /// Sum of squared move lengths, m².
+    #[getter]
+    fn sum_squared_distance(&self) -> f64 {
+        self.inner.sum_squared_distance
+    }
+    /// Wall-clock time of planning (and of making safe), s.
+    #[getter]
+    fn planning_time_s(&self) -> f64 {
+        self.seconds
+    }
+    /// With safe=True: what was changed to get a certified plan, or None.
+    #[getter]
+    fn repair(&self) -> Option<String> {
+        self.repair.clone()
+    }
+    /// The plan as `regroup plan --json` prints it (drones and slots 1-based), as JSON text.
+    fn to_json(&self) -> PyResult<String> {
+        let mut json = PlanJson::new(&self.inner, &self.scenario, self.seconds);
+        json.repair = self.repair.as_deref();
+        serde_json::to_string(&json).map_err(value_error)
+    }
+}
+
+fn planner_choice(
+    planner: &str,
+    lambda: Option<f64>,
+    los_clearance: Option<f64>,
+    budget: Option<u64>,
+) -> PyResult<PlannerChoice> {
+    let kind = PlannerKind::from_name(planner).ok_or_else(|| {
+        let names: Vec<&str> = PlannerKind::ALL.iter().map(|k| k.name()).collect();
+        value_error(format!(
+            "planner: unknown planner {planner:?}; the planners are {}",
+            names.join(", ")
+        ))
+    })?;
+    let non_negative = |name: &str, v: Option<f64>| match v {
+        Some(x) if !(x.is_finite() && x >= 0.0) => Err(value_error(format!(
+            "{name} must be a finite number >= 0, not {x}"
+        ))),
+        other => Ok(other),
+    };
+    let lambda = non_negative("lambda_", lambda)?;
+    let los_clearance = non_negative("los_clearance", los_clearance)?;
+    if lambda.is_some() && kind != PlannerKind::Tps {
+        return Err(value_error(format!(
+            "lambda_ applies to tps only, not to planner {planner:?}"
+        )));
+    }
+    let chain_planner = matches!(kind, PlannerKind::Doa | PlannerKind::Toa);
+    if !chain_planner && (los_clearance.is_some() || budget.is_some()) {
+        return Err(value_error(format!(
+            "los_clearance and budget apply to doa and toa only, not to planner {planner:?}"
+        )));
+    }
+    if budget == Some(0) {
+        return Err(value_error(
+            "budget must be at least 1 explored node, not 0",
+        ));
+    }
+    let chain = |base: regroup_plan::ChainSearch| regroup_plan::ChainSearch {
+        los_clearance: los_clearance.unwrap_or(base.los_clearance),
+        budget: budget.unwrap_or(base.budget),
+        ..base
+    };
+    Ok(match kind {
+        PlannerKind::Tps => {
+            PlannerChoice::Tps(regroup_plan::Tps::with_lambda(lambda.unwrap_or(0.0)))
+        }
+        PlannerKind::Doa => PlannerChoice::Doa(chain(regroup_plan::ChainSearch::doa())),
+        PlannerKind::Toa => PlannerChoice::Toa(chain(regroup_plan::ChainSearch::toa())),
+        other => other.with_defaults(),
+    })
+}
+
+fn fill_policy(fill: &str) -> PyResult<FillPolicy> {
+    match fill {
+        "first" => Ok(FillPolicy::First),
+        "best" => Ok(FillPolicy::Best),
+        other => Err(value_error(format!(
+            "fill: {other:?} is not \"first\" (slots 0..N-1) or \"best\""
+        ))),
+    }
+}
+
+fn supervisor(
+    planner: PlannerChoice,
+    fill: FillPolicy,
+    safe: bool,
+    reference: ReferenceKind,
+) -> regroup_mission::Supervisor {
+    regroup_mission::Supervisor {
+        fill,
+        safe,
+        ..regroup_mission::Supervisor::new(planner, reference)
+    }
+}
+
+/// Plans `scenario`.
+#[pyfunction]
+#[pyo3(signature = (scenario, planner, fill, safe, lambda_, los_clearance, budget))]
+#[allow(clippy::too_many_arguments)]
+fn plan(
+    py: Python<'_>,
+    scenario: &PyScenario,
+    planner: &str,
+    fill: &str,
+    safe: bool,
+    lambda_: Option<f64>,
+    los_clearance: Option<f64>,
+    budget: Option<u64>,
+) -> PyResult<PyPlan> {
+    let choice = planner_choice(planner, lambda_, los_clearance, budget)?;
+    let fill = fill_policy(fill)?;
+    let supervisor = supervisor(choice, fill, safe, ReferenceKind::Step);
+    let inner = &scenario.inner;
+    let (planned, seconds) = py.detach(|| {
+        let started = Instant::now();
+        let planned = supervisor.plan(inner);
+        (planned, started.elapsed().as_secs_f64())
+    });
+    let (plan, repair) =
+        planned.map_err(|e| mission_error(regroup_mission::MissionError::Plan(e)))?;
+    Ok(PyPlan {
+        inner: plan,
+        scenario: inner.name().to_owned(),
+        seconds,
+        repair,
+    })
+}
+
+fn point_rows(array: &PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<Vec<Point>> {
+    let a = array.as_array();
+    let dims = a.ncols();
+    if !(2..=3).contains(&dims) {
+        return Err(value_error(format!(
+            "{name} must have 2 or 3 columns (x, y[, z]), not {dims}"
+        )));
+    }
+    let mut out = Vec::with_capacity(a.nrows());
+    for (i, row) in a.rows().into_iter().enumerate() {
+        if row.iter().any(|v| !v.is_finite()) {
+            return Err(value_error(format!(
+                "{name}[{i}] has a coordinate that is not a finite number"
+            )));
+        }
+        out.push(Point::new(
+            row[0],
+            row[1],
+            if dims == 3 { row[2] } else { 0.0 },
+        ));
+    }
+    Ok(out)
+}
+
+/// The optimal assignment of point set `starts` (n) to `targets` (m >= n) for `cost`
+/// ("distance", "squared", "bottleneck"), without a cost matrix: (rows, columns), rows = 0..n.
+#[pyfunction]
+fn assign<'py>(
+    py: Python<'py>,
+    starts: PyReadonlyArray2<'py, f64>,
+    targets: PyReadonlyArray2<'py, f64>,
+    cost: &str,
+) -> PyResult<Pairs<'py>> {
+    let kind = match cost {
+        "distance" => PlannerKind::MinTotal,
+        "squared" => PlannerKind::Capt,
+        "bottleneck" => PlannerKind::MinMax,
+        other => {
+            return Err(value_error(format!(
+                "cost: {other:?} is not \"distance\", \"squared\" or \"bottleneck\""
+            )));
+        }
+    };
+    let starts = point_rows(&starts, "starts")?;
+    let targets = point_rows(&targets, "targets")?;
+    if starts.len() > targets.len() {
+        return Err(value_error(format!(
+            "starts has {} points but targets only {}: each start needs its own target \
+             (n <= m)",
+            starts.len(),
+            targets.len()
+        )));
+    }
+    if starts.is_empty() {
+        return Ok((indices(py, []), indices(py, [])));
+    }
+    let column_of = py
+        .detach(|| assign_points(&starts, &targets, kind))
+        .map_err(value_error)?;
+    Ok((indices(py, 0..column_of.len()), indices(py, column_of)))
+}
+
+/// The planners' solvers on two point sets: a scenario whose survivors are the starts and whose
+/// slots are the targets (fill "best": any n of the m), with a radius small enough for any
+/// distinct points. Coinciding points (which a scenario refuses) are solved by the dense
+/// shortest-augmenting-path solver on costs computed on the fly.
+fn assign_points(
+    starts: &[Point],
+    targets: &[Point],
+    kind: PlannerKind,
+) -> Result<Vec<usize>, String> {
+    let n = starts.len();
+    let m = targets.len();
+    let xyz = |p: &Point| vec![p.x, p.y, p.z];
+    let mut positions: Vec<Vec<f64>> = starts.iter().map(xyz).collect();
+    positions.extend(targets[n..].iter().map(xyz));
+    let spec = regroup_core::ScenarioSpec {
+        safety: regroup_core::spec::SafetySpec {
+            drone_radius: f64::MIN_POSITIVE,
+        },
+        ..regroup_core::ScenarioSpec::from_slots(
+            targets.iter().map(xyz).collect(),
+            (n as i64 + 1..=m as i64).collect(),
+            Some(positions),
+        )
+    };
+    match regroup_core::Scenario::from_spec(spec, "assign", "assign") {
+        Ok(scenario) => {
+            let fill = if n == m {
+                FillPolicy::First
+            } else {
+                FillPolicy::Best
+            };
+            let problem = Problem::new(&scenario, fill);
+            let solution = match kind.with_defaults() {
+                PlannerChoice::MinTotal(p) => p.solve(&problem),
+                PlannerChoice::Capt(p) => p.solve(&problem),
+                PlannerChoice::MinMax(p) => p.solve(&problem),
+                _ => unreachable!("assign uses the exact planners only"),
+            }
+            .map_err(|e| e.to_string())?;
+            // The problem's columns are slots in order (fill best: all m; first: 0..n).
+            Ok(solution
+                .column_of
+                .iter()
+                .map(|&c| problem.slots[c])
+                .collect())
+        }
+        Err(_) if kind != PlannerKind::MinMax => {
+            let cost = |r: usize, c: usize| {
+                let d = (starts[r] - targets[c]).norm();
+                if kind == PlannerKind::Capt { d * d } else { d }
+            };
+            regroup_plan::lsap::solve(n, m, cost)
+                .map(|a| a.column_of)
+                .map_err(|_| "no assignment exists".to_owned())
+        }
+        Err(e) => Err(format!("bottleneck assignment needs distinct points: {e}")),
+    }
+}
+
+/// scipy's `linear_sum_assignment` on a dense matrix: (rows, columns), rows ascending.
+#[pyfunction]
+fn linear_sum_assignment<'py>(
+    py: Python<'py>,
+    cost: PyReadonlyArray2<'py, f64>,
+    maximize: bool,
+) -> PyResult<Pairs<'py>> {
+    let a = cost.as_array();
+    let (r, c) = a.dim();
+    // scipy's rules: NaN and -inf are invalid (+inf with maximize), +inf forbids a pair.
+    let invalid = a.iter().any(|&v| {
+        v.is_nan() || (!maximize && v == f64::NEG_INFINITY) || (maximize && v == f64::INFINITY)
+    });
+    if invalid {
+        return Err(value_error("matrix contains invalid numeric entries"));
+    }
+    if r == 0 || c == 0 {
+        return Ok((indices(py, []), indices(py, [])));
+    }
+    let transposed = r > c;
+    let (rows, columns) = if transposed { (c, r) } else { (r, c) };
+    let sign = if maximize { -1.0 } else { 1.0 };
+    let view = a.view();
+    let solved = py.detach(|| {
+        regroup_plan::lsap::solve(rows, columns, |i, j| {
+            if transposed {
+                sign * view[(j, i)]
+            } else {
+                sign * view[(i, j)]
+            }
+        })
+    });
+    let Ok(assignment) = solved else {
+        return Err(value_error("cost matrix is infeasible"));
+    };
+    let mut pairs: Vec<(usize, usize)> = assignment
+        .column_of
+        .iter()
+        .enumerate()
+        .map(|(i, &j)| if transposed { (j, i) } else { (i, j) })
+        .collect();
+    pairs.sort_unstable();
+    Ok((
+        indices(py, pairs.iter().map(|p| p.0)),
+        indices(py, pairs.iter().map(|p| p.1)),
+    ))
+}
+
+/// A flight: the trace and its metrics.
+#[pyclass(name = "_Flight", module = "regroup._regroup", frozen)]
+pub struct PyFlight {
+    trace: regroup_sim::Trace,
+    metrics_json: String,
+    plans: Vec<regroup_plan::Plan>,
+}
+
+#[pymethods]
+impl PyFlight {
+    /// Sample times, s, (T,).
+    #[getter]
+    fn times<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.trace.times.clone())
+    }
+    /// The drones that flew, 0-based, in the order of `positions`' second axis.
+    #[getter]
+    fn drones<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        indices(py, self.trace.drones.iter().map(|d| d.drone))
+    }
+    /// Positions, (T, n, 3), metres; a drone that failed during the flight keeps its last
+    /// position (NaN after it left would break sums) — see `left_at`.
+    #[getter]
+    fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        let t = self.trace.times.len();
+        let n = self.trace.drones.len();
+        let mut flat = vec![0.0; t * n * 3];
+        for (j, d) in self.trace.drones.iter().enumerate() {
+            for k in 0..t {
+                let p = d
+                    .position
+                    .get(k)
+                    .or(d.position.last())
+                    .copied()
+                    .unwrap_or(d.start);
+                let at = (k * n + j) * 3;
+                flat[at..at + 3].copy_from_slice(&[p.x, p.y, p.z]);
+            }
+        }
+        let array = numpy::ndarray::Array3::from_shape_vec((t, n, 3), flat).map_err(value_error)?;
+        Ok(array.into_pyarray(py))
+    }
+    /// For each drone of `drones`, the number of samples it flew (T unless it failed).
+    #[getter]
+    fn samples_flown<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        indices(py, self.trace.drones.iter().map(|d| d.position.len()))
+    }
+    /// Whether every drone settled within the time limit.
+    #[getter]
+    fn settled(&self) -> bool {
+        self.trace.settled
+    }
+    /// The metrics as `regroup simulate --json` prints them, as JSON text.
+    fn metrics_json(&self) -> String {
+        self.metrics_json.clone()
+    }
+    /// How many plans were flown (1, plus one per replan after failures during the flight).
+    #[getter]
+    fn phases(&self) -> usize {
+        self.plans.len()
+    }
+}
+
+fn metrics_json(m: &regroup_metrics::Metrics, settled: bool) -> String {
+    let number = |i: usize| i + 1;
+    serde_json::json!({
+        "min_separation": m.min_separation.map(|p| p.distance),
+        "min_separation_pair": m.min_separation.map(|p| [number(p.p), number(p.q)]),
+        "min_separation_time_s": m.min_separation.map(|p| p.time_s),
+        "distance_flown": m.distance_flown,
+        "distance_planned": m.distance_planned,
+        "distance_planned_by_phase": m.distance_planned_by_phase,
+        "max_distance": m.max_distance,
+        "kinetic_energy": m.kinetic_energy,
+        "energy": m.energy,
+        "settled": settled,
+        "settle_time_s": m.settle_time_s,
+    })
+    .to_string()
+}
+
+/// Flies `scenario` (its plan from `planner`, or `plan` if given) through the nonlinear model.
+#[pyfunction]
+#[pyo3(signature = (scenario, plan, planner, fill, safe, reference, max_speed, sample_rate, dt, time_limit))]
+#[allow(clippy::too_many_arguments)]
+fn simulate(
+    py: Python<'_>,
+    scenario: &PyScenario,
+    plan: Option<&PyPlan>,
+    planner: &str,
+    fill: &str,
+    safe: bool,
+    reference: &str,
+    max_speed: f64,
+    sample_rate: f64,
+    dt: f64,
+    time_limit: f64,
+) -> PyResult<PyFlight> {
+    let reference = match reference {
+        "step" => ReferenceKind::Step,
+        "synchronized" => ReferenceKind::Synchronized { max_speed },
+        other => {
+            return Err(value_error(format!(
+                "reference: {other:?} is not \"step\" or \"synchronized\""
+            )));
+        }
+    };
+    if !(max_speed.is_finite() && max_speed > 0.0) {
+        return Err(value_error(format!(
+            "max_speed must be a positive number of m/s, not {max_speed}"
+        )));
+    }
+    let params = SimParams {
+        reference,
+        dt,
+        sample_rate_hz: sample_rate,
+        time_limit_s: time_limit,
+        ..SimParams::default()
+    };
+    params.validate().map_err(value_error)?;
+    let choice = planner_choice(planner, None, None, None)?;
+    let fill = fill_policy(fill)?;
+    let inner = &scenario.inner;
+    let given = plan.map(|p| p.inner.clone());
+    let flown = py.detach(|| -> Result<(regroup_sim::Trace, Vec<regroup_plan::Plan>), regroup_mission::MissionError> {
+        let controller = regroup_sim::Controller::design(&params.quad, &params.weights)
+            .map_err(regroup_sim::SimError::from)?;
+        match given {
+            Some(plan) => {
+                let trace = regroup_mission::simulate_with(inner, &plan, &params, &controller)?;
+                Ok((trace, vec![plan]))
+            }
+            None => {
+                let supervisor = supervisor(choice, fill, safe, reference);
+                let mut world = regroup_mission::SimWorld::new(inner, &params, &controller);
+                let log = supervisor.run(inner, &mut world)?;
+                let trace = world.finish()?;
+                Ok((trace, log.decisions.into_iter().map(|d| d.plan).collect()))
+            }
+        }
+    });
+    let (trace, plans) = flown.map_err(mission_error)?;
+    let refs: Vec<&regroup_plan::Plan> = plans.iter().collect();
+    let metrics = regroup_metrics::evaluate_phases(&refs, &trace, None);
+    Ok(PyFlight {
+        metrics_json: metrics_json(&metrics, trace.settled),
+        trace,
+        plans,
+    })
+}
+
+/// The native module.
+#[pymodule]
+fn _regroup(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyScenario>()?;
+    m.add_class::<PyPlan>()?;
+    m.add_class::<PyFlight>()?;
+    m.add_function(wrap_pyfunction!(scenario_from_text, m)?)?;
+    m.add_function(wrap_pyfunction!(load, m)?)?;
+    m.add_function(wrap_pyfunction!(builtin_names, m)?)?;
+    m.add_function(wrap_pyfunction!(generate, m)?)?;
+    m.add_function(wrap_pyfunction!(plan, m)?)?;
+    m.add_function(wrap_pyfunction!(assign, m)?)?;
+    m.add_function(wrap_pyfunction!(linear_sum_assignment, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    Ok(())
+}
