@@ -50,6 +50,30 @@ def _points(value: Any, name: str, allow_empty: bool = False) -> np.ndarray:
     return array
 
 
+def _finite_points(array: np.ndarray, name: str) -> np.ndarray:
+    """``array`` if every coordinate is finite; else a ValueError naming the first bad one (the
+    scenario is passed on as JSON, which cannot carry NaN or infinity)."""
+    bad = np.argwhere(~np.isfinite(array))
+    if bad.size:
+        i, j = (int(k) for k in bad[0])
+        raise ValueError(f"{name}[{i}][{j}] = {float(array[i, j])}: coordinates must be finite "
+                         "numbers of metres")
+    return array
+
+
+def _number(value: Any, name: str, finite: bool = True) -> float:
+    """``value`` as a float, or a ValueError naming ``name``."""
+    if isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be a number, not {value!r}")
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, not {value!r}") from None
+    if finite and not np.isfinite(x):
+        raise ValueError(f"{name} must be a finite number, not {x!r}")
+    return x
+
+
 def _indices(value: Iterable[Any], name: str, n: int) -> list:
     out = []
     seen = set()
@@ -92,26 +116,26 @@ class Scenario:
     def __init__(self, slots, failed: Sequence[int] = (), positions=None,
                  drone_radius: float = 0.5, altitude: float = 10.0,
                  events: Sequence[Tuple[float, Sequence[int]]] = (), name: str = "scenario"):
-        slots = _points(slots, "slots")
+        slots = _finite_points(_points(slots, "slots"), "slots")
         n = slots.shape[0]
         failed = _indices(failed, "failed", n)
         spec: dict = {
             "name": str(name),
-            "formation": {"slots": slots.tolist(), "altitude": float(altitude)},
+            "formation": {"slots": slots.tolist(), "altitude": _number(altitude, "altitude")},
             "failure": {"failed": [d + 1 for d in failed]},
-            "safety": {"drone_radius": float(drone_radius)},
+            "safety": {"drone_radius": _number(drone_radius, "drone_radius")},
         }
         if positions is not None:
-            spec["failure"]["positions"] = _points(positions, "positions").tolist()
+            spec["failure"]["positions"] = _finite_points(_points(positions, "positions"),
+                                                          "positions").tolist()
         if events:
             spec["failure"]["events"] = [
-                {"time": float(t), "drones": [d + 1 for d in _indices(ds, f"events[{i}]", n)]}
+                {"time": _number(t, f"events[{i}] time"),
+                 "drones": [d + 1 for d in _indices(ds, f"events[{i}]", n)]}
                 for i, (t, ds) in enumerate(events)
             ]
-        try:
-            text = json.dumps(spec, allow_nan=True)
-        except (TypeError, ValueError) as e:  # pragma: no cover - numpy floats always dump
-            raise ValueError(str(e)) from None
+        # Every number is finite by now: JSON (which has no NaN) carries the spec to the parser.
+        text = json.dumps(spec, allow_nan=False)
         self._inner = _regroup.scenario_from_text(text, "json", "Scenario(...)")
 
     @classmethod
@@ -260,9 +284,19 @@ def plan(scenario: Scenario, planner: str = "capt", fill: str = "first", safe: b
     if unknown:
         raise ValueError(f"unknown parameter(s) {sorted(unknown)}: plan takes lambda_ (tps), "
                          "los_clearance and budget (doa, toa)")
-    return Plan(_regroup.plan(_scenario(scenario), planner, fill, bool(safe),
-                              params.get("lambda_"), params.get("los_clearance"),
-                              params.get("budget")))
+    lambda_, los_clearance, budget = (params.get(k) for k in ("lambda_", "los_clearance",
+                                                                "budget"))
+    if lambda_ is not None:
+        lambda_ = _number(lambda_, "lambda_", finite=False)  # the range check is the planner's
+    if los_clearance is not None:
+        los_clearance = _number(los_clearance, "los_clearance", finite=False)
+    if budget is not None:
+        if (isinstance(budget, (bool, np.bool_)) or not isinstance(budget, (int, np.integer))
+                or budget < 1):
+            raise ValueError(f"budget must be a positive integer (explored nodes), not {budget!r}")
+        budget = int(budget)
+    return Plan(_regroup.plan(_scenario(scenario), str(planner), str(fill), bool(safe),
+                              lambda_, los_clearance, budget))
 
 
 def _scenario(scenario) -> Any:
@@ -295,8 +329,10 @@ def linear_sum_assignment(cost_matrix, maximize: bool = False) -> Tuple[np.ndarr
     cost = np.asarray(cost_matrix)
     if cost.ndim != 2:
         raise ValueError(f"expected a matrix (2-D array), got a {cost.ndim}-D array")
-    if cost.dtype.kind not in "biuf":
-        raise ValueError(f"cost_matrix must hold numbers, not {cost.dtype}")
+    if not np.can_cast(cost.dtype, np.float64, casting="safe"):
+        # scipy's exception, word for word (complex, strings, objects, long double).
+        raise TypeError(f"Cannot cast array data from {cost.dtype!r} to dtype('float64') "
+                        "according to the rule 'safe'")
     return _regroup.linear_sum_assignment(np.ascontiguousarray(cost, dtype=np.float64),
                                           bool(maximize))
 
@@ -315,8 +351,11 @@ def simulate(scenario: Scenario, plan: Optional[Plan] = None, planner: str = "ca
     """
     return Flight(_regroup.simulate(_scenario(scenario),
                                     plan._inner if plan is not None else None, planner, fill,
-                                    bool(safe), reference, float(max_speed), float(sample_rate),
-                                    float(dt), float(time_limit)))
+                                    bool(safe), str(reference),
+                                    _number(max_speed, "max_speed", finite=False),
+                                    _number(sample_rate, "sample_rate", finite=False),
+                                    _number(dt, "dt", finite=False),
+                                    _number(time_limit, "time_limit", finite=False)))
 
 
 def generate(shape: str, n: int, spacing: float = 4.0, fail_fraction: float = 0.0,

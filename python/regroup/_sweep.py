@@ -27,7 +27,12 @@ def _row(index: int, scenario, planner: str, simulate: bool, reference: str) -> 
         "planning_time_s": p.planning_time_s,
     }
     if simulate and p.valid:
-        m = regroup.simulate(scenario, plan=p, reference=reference).metrics
+        if len(scenario.events):
+            # Failures during the flight: the supervisor flies p and replans after each event
+            # (a given plan cannot be flown through them).
+            m = regroup.simulate(scenario, planner=planner, reference=reference).metrics
+        else:
+            m = regroup.simulate(scenario, plan=p, reference=reference).metrics
         row["min_separation"] = m["min_separation"] if m["min_separation"] is not None else math.nan
         row["energy"] = m["energy"]
         row["settle_time_s"] = m["settle_time_s"] if m["settle_time_s"] is not None else math.nan

@@ -107,6 +107,15 @@ enum Command {
                       are north, east and up. regroup never arms, takes off, lands or changes modes."
     )]
     Live(cmd::live::Args),
+    /// Write the flight as one self-contained HTML page that plays it: top and side views,
+    /// trails, slots, failures and replans, the closest pair and D_C so far.
+    #[command(
+        allow_negative_numbers = true,
+        after_help = "Examples:\n  regroup view paper-s5-c2 --planner capt -o flight.html\n  \
+                      regroup view swarm.toml --reference synchronized --safe -o flight.html\n  \
+                      regroup view swarm.toml --trace flight.csv -o flight.html"
+    )]
+    View(cmd::view::Args),
 }
 
 /// Sorts a library error into bad input (exit 2) or an internal failure (exit 1).
@@ -186,6 +195,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Generate(args) => cmd::generate::run(&args),
         Command::Bench(args) => cmd::bench::run(&args),
         Command::Live(args) => cmd::live::run(&args),
+        Command::View(args) => cmd::view::run(&args),
     }
 }
 

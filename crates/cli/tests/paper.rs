@@ -3,20 +3,11 @@
 //! browser (Chromium). Without a browser the rendering check is skipped with a message locally;
 //! under CI (`CI` set) a missing browser fails the test, and `.ci/run` installs one.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
-fn chromium() -> Option<PathBuf> {
-    ["chromium", "chromium-browser", "google-chrome"]
-        .iter()
-        .find_map(|name| {
-            std::env::var_os("PATH").and_then(|paths| {
-                std::env::split_paths(&paths)
-                    .map(|dir| dir.join(name))
-                    .find(|p| p.is_file())
-            })
-        })
-}
+mod common;
+use common::chromium;
 
 fn render(browser: &Path, page: &Path, profile: &Path) -> (String, String) {
     let output = Command::new(browser)

@@ -13,6 +13,7 @@
 
 pub mod figures;
 pub mod paper_data;
+pub mod player;
 pub mod study;
 pub mod summary;
 pub mod write;

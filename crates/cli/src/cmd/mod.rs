@@ -8,6 +8,7 @@ pub mod plan;
 pub mod scenarios;
 pub mod show;
 pub mod simulate;
+pub mod view;
 
 use std::io::Write;
 

@@ -31,3 +31,16 @@ pub fn write_scenario(file_name: &str, contents: &str) -> (tempfile::TempDir, Pa
     std::fs::write(&path, contents).expect("the scenario file is written");
     (dir, path)
 }
+
+/// Chromium (or Chrome) on PATH, for the tests that render pages in a real browser.
+pub fn chromium() -> Option<PathBuf> {
+    ["chromium", "chromium-browser", "google-chrome"]
+        .iter()
+        .find_map(|name| {
+            std::env::var_os("PATH").and_then(|paths| {
+                std::env::split_paths(&paths)
+                    .map(|dir| dir.join(name))
+                    .find(|p| p.is_file())
+            })
+        })
+}

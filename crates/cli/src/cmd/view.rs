@@ -1,0 +1,229 @@
+//! `regroup view`: the flight as one self-contained HTML page that plays it.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use regroup_core::Point;
+use regroup_mission::SimWorld;
+use regroup_report::player::{FlightFrames, PlayerOptions, player_html};
+use regroup_sim::{ReferenceKind, SimParams};
+
+use super::plan::{PlannerArgs, choose, note_if_slow, supervisor};
+use super::simulate::Reference;
+use super::{check_output_path, write_atomically};
+use crate::UsageError;
+
+/// Arguments of `regroup view`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// A built-in scenario name, a .toml or .json file, or `-` for standard input.
+    #[arg(value_name = "SCENARIO")]
+    scenario: String,
+    #[command(flatten)]
+    planner: PlannerArgs,
+    /// How the references move: `step` (the paper) or `synchronized` [default: step, and
+    /// synchronized with --safe].
+    #[arg(long, value_enum)]
+    reference: Option<Reference>,
+    /// Peak reference speed of the longest move with `--reference synchronized`, m/s.
+    #[arg(
+        long,
+        value_name = "M_PER_S",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    max_speed: f64,
+    /// Stop the flight here if the swarm has not settled, s.
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 120.0,
+        allow_hyphen_values = true
+    )]
+    time_limit: f64,
+    /// Play a trace written by `regroup simulate --trace FILE.csv` instead of flying the
+    /// scenario (the planner options are then not used; replans are marked where a drone's
+    /// slot changes).
+    #[arg(long, value_name = "FILE.csv")]
+    trace: Option<PathBuf>,
+    /// Frames per second kept in the page (the page interpolates between them); lower it for
+    /// very large swarms.
+    #[arg(
+        long,
+        value_name = "HZ",
+        default_value_t = 10.0,
+        allow_hyphen_values = true
+    )]
+    frame_rate: f64,
+    /// The HTML file to write (`-`: standard output).
+    #[arg(long, short, value_name = "FILE.html")]
+    output: PathBuf,
+}
+
+/// Runs `regroup view`.
+pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    let scenario = regroup_core::load(&args.scenario)?;
+    check_output_path(&args.output)?;
+    let options = PlayerOptions {
+        frame_rate_hz: args.frame_rate,
+        title: None,
+    };
+    if !(args.frame_rate.is_finite() && (0.5..=100.0).contains(&args.frame_rate)) {
+        return Err(UsageError(format!(
+            "--frame-rate must be 0.5 to 100 frames per second, not {}",
+            args.frame_rate
+        ))
+        .into());
+    }
+    let flight = match &args.trace {
+        Some(path) => read_trace(path, &scenario)?,
+        None => fly(args, &scenario)?,
+    };
+    let page = player_html(&scenario, &flight, &options)?;
+    write_atomically(&args.output, |out| Ok(out.write_all(page.as_bytes())?))?;
+    if args.output.as_os_str() != regroup_core::STDIN {
+        crate::note!(
+            "regroup: wrote the flight of {} drones, {:.1} s, to {} ({} kB); open it in a browser",
+            flight.drones.len(),
+            flight.times.last().copied().unwrap_or(0.0),
+            args.output.display(),
+            page.len() / 1000
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn fly(args: &Args, scenario: &regroup_core::Scenario) -> anyhow::Result<FlightFrames> {
+    let planner = choose(&args.planner)?;
+    let reference = match (args.reference, args.planner.safe) {
+        (Some(Reference::Step), true) => {
+            return Err(UsageError(
+                "--safe certifies synchronized straight-line moves; it cannot be combined with \
+                 --reference step"
+                    .into(),
+            )
+            .into());
+        }
+        (Some(Reference::Step), false) | (None, false) => ReferenceKind::Step,
+        (Some(Reference::Synchronized), _) | (None, true) => ReferenceKind::Synchronized {
+            max_speed: args.max_speed,
+        },
+    };
+    let params = SimParams {
+        reference,
+        time_limit_s: args.time_limit,
+        ..SimParams::default()
+    };
+    params.validate().map_err(|e| UsageError(e.to_string()))?;
+    let controller = regroup_sim::Controller::design(&params.quad, &params.weights)
+        .map_err(|e| crate::InputOr::classify(regroup_sim::SimError::from(e)))?;
+    note_if_slow(args.planner.planner, scenario.survivor_count());
+    let spinner = crate::progress::spinner(format!(
+        "planning and flying {} survivors with {}",
+        scenario.survivor_count(),
+        args.planner.planner
+    ));
+    let supervisor = supervisor(planner, &args.planner, params.reference);
+    let mut world = SimWorld::new(scenario, &params, &controller);
+    let flown = supervisor.run(scenario, &mut world);
+    spinner.finish_and_clear();
+    flown?;
+    let trace = world.finish()?;
+    if !trace.settled {
+        eprintln!(
+            "regroup: warning: not every drone settled within {} s",
+            args.time_limit
+        );
+    }
+    Ok(FlightFrames::of_trace(&trace))
+}
+
+/// A trace CSV of `regroup simulate --trace` (t,drone,slot,x,y,z,...; drones and slots 1-based)
+/// as frames.
+fn read_trace(path: &Path, scenario: &regroup_core::Scenario) -> anyhow::Result<FlightFrames> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| UsageError(format!("cannot read the trace {}: {e}", path.display())))?;
+    let bad = |line: usize, reason: String| {
+        UsageError(format!("{}, line {line}: {reason}", path.display()))
+    };
+    let mut lines = text.lines().enumerate();
+    match lines.next() {
+        Some((_, header)) if header.starts_with("t,drone,slot,x,y,z") => {}
+        _ => {
+            return Err(bad(
+                1,
+                "not a trace of `regroup simulate --trace` (its header is t,drone,slot,x,y,z,...)"
+                    .into(),
+            )
+            .into());
+        }
+    }
+    let drones = scenario.drone_count();
+    let mut times: Vec<f64> = Vec::new();
+    let mut by_drone: Vec<Option<Vec<Point>>> = vec![None; drones];
+    let mut last_slot: Vec<Option<usize>> = vec![None; drones];
+    let mut replans: Vec<f64> = Vec::new();
+    for (i, line) in lines {
+        let number = i + 1;
+        let fields: Vec<&str> = line.split(',').collect();
+        if fields.len() < 6 {
+            return Err(bad(
+                number,
+                format!("{} fields, expected at least 6", fields.len()),
+            )
+            .into());
+        }
+        let value = |k: usize, name: &str| -> Result<f64, UsageError> {
+            fields[k]
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    bad(
+                        number,
+                        format!("{name} is not a finite number: {:?}", fields[k]),
+                    )
+                })
+        };
+        let t = value(0, "t")?;
+        let drone = value(1, "drone")? as usize;
+        let slot = value(2, "slot")? as usize;
+        if drone == 0 || drone > drones {
+            return Err(bad(
+                number,
+                format!(
+                    "there is no drone {drone} in {} ({drones} drones)",
+                    scenario.name()
+                ),
+            )
+            .into());
+        }
+        let p = Point::new(value(3, "x")?, value(4, "y")?, value(5, "z")?);
+        if times.last().is_none_or(|&last| t > last) {
+            times.push(t);
+        } else if t < *times.last().unwrap_or(&0.0) {
+            return Err(bad(number, format!("t = {t} goes back in time")).into());
+        }
+        let k = drone - 1;
+        if let Some(previous) = last_slot[k]
+            && previous != slot
+            && replans.last().is_none_or(|&r| r < t)
+        {
+            replans.push(t);
+        }
+        last_slot[k] = Some(slot);
+        by_drone[k].get_or_insert_with(Vec::new).push(p);
+    }
+    if times.is_empty() {
+        return Err(bad(2, "the trace has no samples".into()).into());
+    }
+    Ok(FlightFrames {
+        times,
+        drones: by_drone
+            .into_iter()
+            .enumerate()
+            .filter_map(|(d, p)| p.map(|p| (d, p)))
+            .collect(),
+        replans,
+    })
+}

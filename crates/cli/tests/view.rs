@@ -1,0 +1,163 @@
+//! `regroup view`'s page in a real browser (headless Chromium, Debian's package; `.ci/run`
+//! installs it): driven through `window.regroupPlayer` by the page's `#seek=T` hook, its
+//! positions must match the trace that `regroup simulate --trace` writes for the same flight (an
+//! independent path: the CSV writer, not the player's encoder), failed drones must be null after
+//! they fail, and replans must be marked.
+
+use std::path::Path;
+use std::process::Command;
+
+mod common;
+use common::{chromium, regroup, stderr, write_scenario};
+
+/// The page's self-test output after seeking to `t`.
+fn seek(browser: &Path, page: &Path, profile: &Path, t: f64) -> serde_json::Value {
+    let output = Command::new(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg("--dump-dom")
+        .arg(format!("file://{}#seek={t}", page.display()))
+        .output()
+        .expect("the browser runs");
+    assert!(output.status.success(), "the browser failed");
+    let dom = String::from_utf8_lossy(&output.stdout);
+    let start = dom
+        .find("id=\"regroup-selftest\"")
+        .expect("the self-test element");
+    let start = start + dom[start..].find('>').unwrap() + 1;
+    let end = start + dom[start..].find("</pre>").unwrap();
+    let text = dom[start..end].replace("&quot;", "\"");
+    assert!(
+        dom.contains("class=\"mark\""),
+        "a replan is marked on the timeline"
+    );
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}: {text}"))
+}
+
+const SCENARIO: &str = "name = \"view-test\"\n[formation]\n\
+    slots = [[0, 0], [4, 0], [8, 0], [0, 4], [4, 4], [8, 4]]\n\
+    [failure]\nfailed = [2]\n\
+    [[failure.events]]\ntime = 2.0\ndrones = [5]\n";
+
+#[test]
+fn the_page_plays_the_flight_that_simulate_writes() {
+    let (dir, path) = write_scenario("view.toml", SCENARIO);
+    let path = path.to_str().unwrap();
+    let page = dir.path().join("flight.html");
+    let csv = dir.path().join("flight.csv");
+    let out = regroup(&[
+        "view",
+        path,
+        "--planner",
+        "capt",
+        "-o",
+        page.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let out = regroup(&[
+        "simulate",
+        path,
+        "--planner",
+        "capt",
+        "--trace",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let html = std::fs::read_to_string(&page).unwrap();
+    assert!(
+        !html.contains("http://") && !html.contains("https://"),
+        "nothing fetched"
+    );
+    assert!(html.contains("window.regroupPlayer"));
+
+    let Some(browser) = chromium() else {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must have a browser: .ci/run installs Debian's chromium"
+        );
+        eprintln!("SKIPPED the browser check: no chromium on PATH (apt-get install chromium)");
+        return;
+    };
+    // The trace's rows: t, drone (1-based), slot, x, y, z, ...
+    let rows: Vec<Vec<f64>> = std::fs::read_to_string(&csv)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    for t in [0.0, 1.5, 3.0] {
+        let state = seek(&browser, &page, &dir.path().join("profile"), t);
+        assert!((state["time"].as_f64().unwrap() - t).abs() < 1e-9);
+        let positions = state["positions"].as_array().unwrap();
+        assert_eq!(positions.len(), 6, "every drone of the scenario, in order");
+        assert!(positions[1].is_null(), "drone 2 failed before the flight");
+        for drone in 1..=6usize {
+            let row = rows
+                .iter()
+                .find(|r| (r[0] - t).abs() < 1e-9 && r[1] as usize == drone);
+            match row {
+                None => assert!(
+                    positions[drone - 1].is_null(),
+                    "drone {drone} at t = {t}: not flying, so null"
+                ),
+                Some(r) => {
+                    let p = positions[drone - 1].as_array().unwrap();
+                    for k in 0..3 {
+                        let got = p[k].as_f64().unwrap();
+                        assert!(
+                            (got - r[3 + k]).abs() <= 0.0051,
+                            "drone {drone} at t = {t}, coordinate {k}: page {got}, trace {}",
+                            r[3 + k]
+                        );
+                    }
+                }
+            }
+        }
+        if t >= 3.0 {
+            assert!(positions[4].is_null(), "drone 5 failed at 2 s");
+        }
+        assert!(state["dc"].as_f64().unwrap() > 1.0, "D_C so far is shown");
+    }
+}
+
+#[test]
+fn view_refuses_bad_input_with_its_name() {
+    let (dir, path) = write_scenario("view.toml", SCENARIO);
+    let path = path.to_str().unwrap();
+    let page = dir.path().join("f.html");
+    let out = regroup(&[
+        "view",
+        path,
+        "--frame-rate",
+        "0",
+        "-o",
+        page.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("--frame-rate must be"),
+        "{}",
+        stderr(&out)
+    );
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, "a,b,c\n1,2,3\n").unwrap();
+    let out = regroup(&[
+        "view",
+        path,
+        "--trace",
+        bad.to_str().unwrap(),
+        "-o",
+        page.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("bad.csv, line 1"), "{}", stderr(&out));
+    assert!(!page.exists(), "no partial file");
+}

@@ -1,0 +1,206 @@
+"""Bad input: ValueError naming the field (TypeError where scipy raises one)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import regroup
+
+SQUARE = [[0, 0], [4, 0], [0, 4], [4, 4]]
+
+
+def scenario():
+    return regroup.Scenario(SQUARE, failed=[1])
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(slots=np.zeros((3, 4))), r"slots must be an \(n, 2\) or \(n, 3\) array.*\(3, 4\)"),
+    (dict(slots=[1.0, 2.0, 3.0]), r"slots must be an \(n, 2\) or \(n, 3\) array"),
+    (dict(slots=np.zeros((0, 2))), "slots is empty"),
+    (dict(slots=SQUARE, positions=[[0, 0], [4, 0]]), "failure.positions: has 2 entries"),
+    (dict(slots=SQUARE, positions=np.zeros((4, 5))), "positions must be an"),
+    (dict(slots=SQUARE, failed=[4]), r"failed\[0\] = 4: there is no drone 4; drones are 0 to 3"),
+    (dict(slots=SQUARE, failed=[-1]), r"failed\[0\] = -1: there is no drone -1"),
+    (dict(slots=SQUARE, failed=[2, 1, 2]), r"failed\[2\] = 2: drone 2 is listed twice"),
+    (dict(slots=SQUARE, failed=[1.0]), r"failed\[0\] = 1.0: drone indices are integers"),
+    (dict(slots=SQUARE, failed=[True]), r"failed\[0\]"),
+    (dict(slots=SQUARE, failed=[0, 1, 2, 3]), "failure.failed: all 4 drones have failed"),
+    (dict(slots=[[0, 0], [np.nan, 1]]), r"slots\[1\]\[0\] = nan: coordinates must be finite"),
+    (dict(slots=[[0, 0], [1, np.inf]]), r"slots\[1\]\[1\] = inf"),
+    (dict(slots=SQUARE, positions=[[0, 0], [4, 0], [0, np.nan], [4, 4]]),
+     r"positions\[2\]\[1\] = nan"),
+    (dict(slots=[[0, 0], [0.5, 0]]), r"formation.slots\[1\]: slot 2 is 0.5000 m from slot 1; "
+                                     r"slots must be more than 2 r_d = 1 m apart"),
+    (dict(slots=[[0, 0], [3, 0]], drone_radius=2.0), r"formation.slots\[1\].*2 r_d = 4 m"),
+    (dict(slots=SQUARE, positions=[[0, 0], [0.3, 0], [0, 4], [4, 4]]),
+     r"failure.positions\[1\]: surviving drone 2 is 0.3000 m from surviving drone 1"),
+    (dict(slots=[[0, 0], [2e7, 0]]), r"formation.slots\[1\]\[0\]: must be a finite number of "
+                                     r"metres within \+-1e7"),
+    (dict(slots=SQUARE, drone_radius=-1.0), "safety.drone_radius: must be a positive number"),
+    (dict(slots=SQUARE, drone_radius=np.nan), "drone_radius must be a finite number"),
+    (dict(slots=SQUARE, drone_radius="big"), "drone_radius must be a number"),
+    (dict(slots=SQUARE, altitude=np.inf), "altitude must be a finite number"),
+    (dict(slots=SQUARE, events=[(1.0, [9])]), r"events\[0\]\[0\] = 9: there is no drone 9"),
+    (dict(slots=SQUARE, events=[(-1.0, [1])]), r"failure.events\[0\].time: must be a positive"),
+    (dict(slots=SQUARE, events=[(np.nan, [1])]), r"events\[0\] time must be a finite number"),
+    (dict(slots=SQUARE, failed=[1], events=[(1.0, [1])]),
+     r"failure.events\[0\].drones\[0\]: drone 2 has already failed"),
+])
+def test_scenario_errors(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        regroup.Scenario(**kwargs)
+
+
+def test_load_errors(tmp_path):
+    with pytest.raises(ValueError, match="cannot read the scenario file"):
+        regroup.Scenario.load(tmp_path / "missing.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "x"\n[formation]\nslots = [[0, 0], [nan, 4]]\n[failure]\n'
+                   'failed = [1]\n')
+    with pytest.raises(ValueError, match=r"formation.slots\[1\]\[0\]: must be a finite number"):
+        regroup.Scenario.load(bad)
+    bad.write_text('name = "x"\n[formation]\nslots = [[0, 0], [4, 4]]\n[failure]\n'
+                   'failed = [3]\n')
+    with pytest.raises(ValueError, match="failure.failed"):
+        regroup.Scenario.load(bad)
+    with pytest.raises(ValueError, match="no built-in scenario 'paper-s9-c1'; they are"):
+        regroup.Scenario.builtin("paper-s9-c1")
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(planner="hungarian"), r'planner: unknown planner "hungarian"; the planners are tps, '
+                                r'doa, toa, min-total, min-max, capt'),
+    (dict(fill="all"), r'fill: "all" is not "first"'),
+    (dict(planner="doa", fill="best"), "the doa planner supports fill policy `first` only"),
+    (dict(planner="tps", fill="best"), "the tps planner supports fill policy `first` only"),
+    (dict(lamda=1.0), r"unknown parameter\(s\) \['lamda'\]: plan takes lambda_"),
+    (dict(planner="doa", budgett=5, clearance=1), r"unknown parameter\(s\) \['budgett', "
+                                                  r"'clearance'\]"),
+    (dict(lambda_=1.0), 'lambda_ applies to tps only, not to planner "capt"'),
+    (dict(planner="tps", lambda_=-1.0), "lambda_ must be a finite number >= 0, not -1"),
+    (dict(planner="tps", lambda_=np.nan), "lambda_ must be a finite number >= 0"),
+    (dict(planner="tps", lambda_="stiff"), "lambda_ must be a number"),
+    (dict(planner="min-max", budget=10), "los_clearance and budget apply to doa and toa only"),
+    (dict(planner="doa", los_clearance=-0.5), "los_clearance must be a finite number >= 0"),
+    (dict(planner="doa", budget=0), "budget must be"),
+    (dict(planner="doa", budget=-3), "budget must be a positive integer"),
+    (dict(planner="toa", budget=2.5), "budget must be a positive integer"),
+])
+def test_plan_errors(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        regroup.plan(scenario(), **kwargs)
+
+
+def test_plan_needs_a_scenario():
+    with pytest.raises(ValueError, match="scenario must be a regroup.Scenario, not str"):
+        regroup.plan("paper-s1-c2")
+
+
+def test_safe_without_certified_plan_raises_or_repairs():
+    # tps too stiff: invalid, and --safe replaces it by capt's certified plan
+    p = regroup.plan(regroup.Scenario.builtin("paper-s3-c2"), planner="tps", lambda_=1000.0,
+                     safe=True)
+    assert p.valid and p.certified and p.planner == "capt" and "tps plan" in p.repair
+    # slots 1.1 m apart with r_d 0.5: no plan passes the 2 r_d + 0.25 m certificate
+    tight = regroup.Scenario([[0, 0], [1.1, 0], [2.2, 0]], failed=[0],
+                             positions=[[0, 0], [2.2, 0], [1.1, 0]])
+    assert not regroup.plan(tight).certified
+    with pytest.raises(ValueError):
+        regroup.plan(tight, safe=True)
+
+
+def test_budget_exhausted_raises():
+    with pytest.raises(ValueError, match="explored more than 50 nodes"):
+        regroup.plan(regroup.Scenario.builtin("paper-s6-c1"), planner="doa", budget=50)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(reference="ramp"), r'reference: "ramp" is not "step" or "synchronized"'),
+    (dict(dt=-1.0), r"dt: must be in \(0, 0.005\] s"),
+    (dict(dt=0.01), r"dt: must be in \(0, 0.005\] s"),
+    (dict(sample_rate=0), "sample_rate_hz: must be at least 1 Hz"),
+    (dict(sample_rate=np.nan), "sample_rate_hz: must be at least 1 Hz"),
+    (dict(time_limit=-5.0), "time_limit_s: must be a positive"),
+    (dict(max_speed=0.0), "max_speed must be a positive number"),
+    (dict(max_speed="fast"), "max_speed must be a number"),
+    (dict(planner="astar"), "planner: unknown planner"),
+    (dict(fill="most"), "fill:"),
+])
+def test_simulate_errors(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        regroup.simulate(scenario(), **kwargs)
+
+
+def test_simulate_invalid_plan_refused():
+    s = regroup.Scenario.builtin("paper-s3-c2")
+    bad = regroup.plan(s, planner="tps", lambda_=1000.0)
+    with pytest.raises(ValueError, match="the tps plan is not valid and cannot be flown"):
+        regroup.simulate(s, plan=bad)
+
+
+def test_simulate_given_plan_with_events_refused():
+    s = regroup.Scenario(SQUARE, failed=[1], events=[(1.0, [2])])
+    with pytest.raises(ValueError, match="failures during the flight"):
+        regroup.simulate(s, plan=regroup.plan(s))
+
+
+@pytest.mark.xfail(strict=True, reason="bug: simulate(scenario, plan=p) does not check that p "
+                                       "is a plan of scenario; it flies drone 0, which failed "
+                                       "in paper-s2-c1")
+def test_simulate_plan_of_another_scenario_refused():
+    p = regroup.plan(regroup.Scenario.builtin("paper-s1-c2"))  # drones 0, 2, 3, 4
+    with pytest.raises(ValueError):
+        regroup.simulate(regroup.Scenario.builtin("paper-s2-c1"), plan=p)  # drone 0 failed
+
+
+@pytest.mark.xfail(strict=True, reason="bug: a plan with more drones than the scenario panics "
+                                       "in regroup_mission::legs_of (index out of bounds) "
+                                       "instead of raising ValueError")
+def test_simulate_plan_of_a_bigger_scenario_refused():
+    p = regroup.plan(regroup.Scenario.builtin("paper-s6-c1"))  # 12 drones
+    small = regroup.Scenario([[0, 0], [4, 0], [8, 0]], failed=[1])
+    try:
+        regroup.simulate(small, plan=p)
+    except ValueError:
+        return
+    except BaseException as e:  # pyo3_runtime.PanicException derives from BaseException
+        pytest.fail(f"{type(e).__name__}: {e}")
+    pytest.fail("flew a plan for drones that do not exist")
+
+
+@pytest.mark.parametrize("args, match", [
+    ((np.zeros((2, 2)), np.zeros((1, 2))), "starts has 2 points but targets only 1"),
+    ((np.zeros((2, 2)), np.zeros((3, 3))), "starts has 2 columns but targets 3"),
+    ((np.zeros((2, 4)), np.zeros((3, 4))), r"starts must be an \(n, 2\) or \(n, 3\) array"),
+    ((np.zeros(3), np.zeros((3, 2))), r"starts must be an"),
+    ((np.zeros((1, 2)), np.zeros((3,))), r"targets must be an"),
+    (([[np.nan, 0.0]], [[0.0, 0.0]]), r"starts\[0\] has a coordinate that is not a finite"),
+    (([[0.0, 0.0]], [[0.0, 0.0], [np.inf, 0.0]]), r"targets\[1\] has a coordinate"),
+])
+def test_assign_errors(args, match):
+    with pytest.raises(ValueError, match=match):
+        regroup.assign(*args)
+
+
+def test_assign_unknown_cost():
+    with pytest.raises(ValueError, match=r'cost: "manhattan" is not "distance", "squared" or '
+                                         r'"bottleneck"'):
+        regroup.assign([[0, 0]], [[1, 1]], cost="manhattan")
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(shape="torus", n=10), 'shape: unknown shape "torus"'),
+    (dict(shape="grid", n=0), "n must be a positive integer"),
+    (dict(shape="grid", n=2.5), "n must be a positive integer"),
+    (dict(shape="grid", n=10, fail_fraction=1.0), r"fail_fraction: must be in \[0, 1\)"),
+    (dict(shape="grid", n=10, failure="everywhere"), 'failure: "everywhere" is not random or '
+                                                     'cluster'),
+])
+def test_generate_errors(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        regroup.generate(**kwargs)
+
+
+def test_sweep_unknown_planner():
+    with pytest.raises(ValueError, match="planner: unknown planner"):
+        regroup.sweep([scenario()], ["capt", "nope"])

@@ -1,0 +1,119 @@
+"""regroup.sweep: serial rows against plan()/simulate() one by one, and a Dask cluster of two
+worker processes against the serial sweep."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import regroup
+from regroup._sweep import COLUMNS
+
+PLANNERS = ["capt", "min-total", "min-max"]
+SHAPES = ["grid", "ring", "random", "sphere"]
+
+
+def scenarios(count=20):
+    return [regroup.generate(SHAPES[i % 4], 4 + (i * 7) % 21, spacing=3.0 + i % 3,
+                             fail_fraction=0.1 + 0.3 * (i % 4) / 3, seed=i,
+                             failure="cluster" if i % 5 == 0 else "random")
+            for i in range(count)]
+
+
+@pytest.fixture(scope="module")
+def client():
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as c:
+        yield c
+    # both closed here, by their context managers
+    assert c.status == "closed"
+
+
+@pytest.fixture(scope="module")
+def serial():
+    return regroup.sweep(scenarios(), PLANNERS, simulate=True)
+
+
+def test_serial_rows_are_plan_and_simulate(serial):
+    assert list(serial.columns) == COLUMNS
+    assert len(serial) == 20 * 3
+    for k, s in enumerate(scenarios()):
+        for j, planner in enumerate(PLANNERS):
+            row = serial.iloc[k * len(PLANNERS) + j]
+            assert row["scenario"] == s.name and row["planner"] == planner
+            p = regroup.plan(s, planner=planner)
+            assert row["valid"] == p.valid and row["certified"] == p.certified
+            assert row["total_distance"] == p.total_distance
+            assert row["max_distance"] == p.max_distance
+            m = regroup.simulate(s, plan=p).metrics
+            assert row["energy"] == m["energy"]
+            expected = m["min_separation"] if m["min_separation"] is not None else math.nan
+            assert row["min_separation"] == expected or (math.isnan(expected)
+                                                         and math.isnan(row["min_separation"]))
+            assert row["settle_time_s"] == m["settle_time_s"]
+            assert row["planning_time_s"] > 0
+
+
+@pytest.mark.slow
+def test_dask_equals_serial(client, serial):
+    assert len(client.nthreads()) == 2
+    distributed = regroup.sweep(scenarios(), PLANNERS, simulate=True, client=client)
+    assert list(distributed.columns) == COLUMNS
+    pd.testing.assert_frame_equal(distributed.drop(columns="planning_time_s"),
+                                  serial.drop(columns="planning_time_s"), check_exact=True)
+    assert (distributed["planning_time_s"] > 0).all()
+
+
+@pytest.mark.slow
+def test_dask_batch_sizes_and_synchronized(client):
+    cases = scenarios(8)
+    expected = regroup.sweep(cases, ["capt"], reference="synchronized")
+    for batch_size in (1, 3, 100):
+        got = regroup.sweep(cases, ["capt"], reference="synchronized", client=client,
+                            batch_size=batch_size)
+        pd.testing.assert_frame_equal(got.drop(columns="planning_time_s"),
+                                      expected.drop(columns="planning_time_s"), check_exact=True)
+    s = cases[3]
+    flight = regroup.simulate(s, plan=regroup.plan(s), reference="synchronized")
+    assert expected.loc[3, "energy"] == flight.metrics["energy"]
+
+
+def test_sweep_without_simulation():
+    frame = regroup.sweep(scenarios(4), ["capt", "tps"], simulate=False)
+    assert len(frame) == 8
+    for column in ("min_separation", "energy", "settle_time_s"):
+        assert frame[column].isna().all()
+    assert frame["total_distance"].notna().all()
+    assert frame["planner"].tolist() == ["capt", "tps"] * 4
+
+
+def test_sweep_paper_cases_all_planners():
+    cases = [regroup.Scenario.builtin(n) for n in regroup.Scenario.builtins()]
+    frame = regroup.sweep(cases, regroup.PLANNERS)
+    assert len(frame) == 72
+    assert frame["scenario"].tolist() == [n for n in regroup.Scenario.builtins()
+                                          for _ in regroup.PLANNERS]
+    doa = frame[(frame.scenario == "paper-s1-c2") & (frame.planner == "doa")].iloc[0]
+    assert round(doa["total_distance"], 4) == 6.3246
+    assert frame["valid"].all()
+    assert frame.loc[frame.valid, "energy"].notna().all()
+
+
+def test_sweep_scenario_with_failures_during_the_flight():
+    # Scenarios with [[failure.events]] are flown by the supervisor, replanning after each.
+    s = regroup.Scenario([[0, 0], [4, 0], [0, 4], [4, 4], [8, 0], [8, 4]], failed=[1],
+                         events=[(2.0, [2])], name="events")
+    frame = regroup.sweep([s], ["capt", "min-max"])
+    for k, planner in enumerate(["capt", "min-max"]):
+        m = regroup.simulate(s, planner=planner).metrics
+        assert frame.loc[k, "energy"] == m["energy"]
+        assert frame.loc[k, "total_distance"] == regroup.plan(s, planner=planner).total_distance
+
+
+def test_sweep_empty():
+    frame = regroup.sweep([], PLANNERS)
+    assert list(frame.columns) == COLUMNS and len(frame) == 0
