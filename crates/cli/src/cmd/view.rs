@@ -109,12 +109,17 @@ fn fly(args: &Args, scenario: &regroup_core::Scenario) -> anyhow::Result<FlightF
             max_speed: args.max_speed,
         },
     };
+    // The page keeps `--frame-rate` frames per second, so the flight need record no more
+    // samples than that (a 10,000-drone flight at the default 100 Hz would hold gigabytes).
     let params = SimParams {
         reference,
         time_limit_s: args.time_limit,
+        sample_rate_hz: args.frame_rate,
         ..SimParams::default()
     };
-    params.validate().map_err(|e| UsageError(e.to_string()))?;
+    params
+        .validate()
+        .map_err(|e| UsageError(format!("{e} (the flight is sampled at --frame-rate)")))?;
     let controller = regroup_sim::Controller::design(&params.quad, &params.weights)
         .map_err(|e| crate::InputOr::classify(regroup_sim::SimError::from(e)))?;
     note_if_slow(args.planner.planner, scenario.survivor_count());
