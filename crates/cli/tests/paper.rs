@@ -117,6 +117,19 @@ fn paper_on_swarm_1_writes_a_report_that_a_browser_renders() {
             "{svg}"
         );
     }
+    // A player per case and planner, linked from the report.
+    let index = std::fs::read_to_string(out.join("index.html")).unwrap();
+    for case in ["paper-s1-c1", "paper-s1-c2"] {
+        for planner in ["tps", "doa", "toa", "min-total", "min-max", "capt"] {
+            let file = format!("players/{case}-{planner}.html");
+            let page = std::fs::read_to_string(out.join(&file)).unwrap();
+            assert!(page.contains("window.regroupPlayer"), "{file}");
+            assert!(
+                index.contains(&format!("href=\"{file}\"")),
+                "{file} is linked"
+            );
+        }
+    }
     // The certificates: swarm 1 case 2's DOA plan passes 1.2649 m between drones 3 and 5 under
     // synchronized straight moves (by hand: drone 5 flies from (4, 4) to slot 2 at (-2, 2) and
     // passes 8 / sqrt 40 m from drone 3 hovering at (2, 2), 40 % of the way), above

@@ -129,6 +129,9 @@ pub struct MethodStudy {
     /// Flown paths, for the figures.
     #[serde(skip)]
     pub paths: Vec<FlownPath>,
+    /// The whole flight, for the report's players.
+    #[serde(skip)]
+    pub flight: crate::player::FlightFrames,
 }
 
 /// The indices of Eqs. 13-15, %.
@@ -178,6 +181,9 @@ pub struct CaseStudy {
     /// Slot positions (x, y), for the figures.
     #[serde(skip)]
     pub slots: Vec<[f64; 2]>,
+    /// The scenario, for the players.
+    #[serde(skip)]
+    pub scenario: Scenario,
 }
 
 /// The whole study.
@@ -441,6 +447,7 @@ fn method_study(
             }),
         indices: None,
         paths: flown_paths(trace),
+        flight: crate::player::FlightFrames::of_trace(trace),
     }
 }
 
@@ -517,6 +524,7 @@ fn case_study(
             .iter()
             .map(|p| [p.x, p.y])
             .collect(),
+        scenario,
     })
 }
 

@@ -35,6 +35,14 @@ pub enum ReportError {
     /// A number to be written is not finite.
     #[error("{0} is not a finite number; nothing was written")]
     NotFinite(String),
+    /// A flight's player page could not be made.
+    #[error("the player of {case}: {reason}")]
+    Player {
+        /// The case.
+        case: String,
+        /// Why.
+        reason: String,
+    },
 }
 
 /// results.json: the study, its summary and its findings.
@@ -84,6 +92,15 @@ struct FigureEntry {
     file: String,
     svg: String,
     caption: String,
+    /// The case's players, one per planner.
+    players: Vec<PlayerLink>,
+}
+
+/// A link to one flight's player page.
+#[derive(Serialize)]
+struct PlayerLink {
+    planner: &'static str,
+    file: String,
 }
 
 fn table6_rows(study: &Study) -> Vec<Table6Row> {
@@ -335,7 +352,33 @@ pub fn write_report(study: &Study, dt_ms: f64, out: &Path) -> Result<Summary, Re
             ),
             file,
             svg,
+            players: Vec::new(),
         });
+    }
+    // A player per case and planner (linked from the figures: the report page stays small).
+    let players_dir = dir.join("players");
+    std::fs::create_dir(&players_dir).map_err(io_error(&players_dir))?;
+    for (c, figure) in study.cases.iter().zip(&mut formation_figures) {
+        for m in &c.methods {
+            let file = format!("players/{}-{}.html", c.name, m.planner.name());
+            let page = crate::player::player_html(
+                &c.scenario,
+                &m.flight,
+                &crate::player::PlayerOptions {
+                    title: Some(format!("{} with {}", c.name, m.planner.name())),
+                    ..crate::player::PlayerOptions::default()
+                },
+            )
+            .map_err(|e| ReportError::Player {
+                case: c.name.clone(),
+                reason: e.to_string(),
+            })?;
+            std::fs::write(dir.join(&file), page).map_err(io_error(&dir.join(&file)))?;
+            figure.players.push(PlayerLink {
+                planner: m.planner.name(),
+                file,
+            });
+        }
     }
     let indices = indices_figure(study)?;
     std::fs::write(figures_dir.join("fig8-indices.svg"), &indices)
