@@ -43,12 +43,14 @@ fn bounds(slots: &[[f64; 2]]) -> ((f64, f64), (f64, f64)) {
 fn formation_panel(
     area: &DrawingArea<SVGBackend<'_>, Shift>,
     title: &str,
-    case: &CaseStudy,
+    formation: &Formation2d<'_>,
     assignment: &[[usize; 2]],
     paths: &[Vec<[f64; 2]>],
     straight: bool,
 ) -> Result<(), FigureError> {
-    let ((x0, x1), (y0, y1)) = bounds(&case.slots);
+    let mut extent: Vec<[f64; 2]> = formation.slots.to_vec();
+    extent.extend_from_slice(formation.starts);
+    let ((x0, x1), (y0, y1)) = bounds(&extent);
     let mut chart = ChartBuilder::on(area)
         .caption(title, (FONT, 17))
         .margin(8)
@@ -83,18 +85,19 @@ fn formation_panel(
                 .map_err(fail)?;
         }
     }
-    let failed: Vec<(f64, f64)> = case
+    let at = |points: &[[f64; 2]], k: usize| (points[k - 1][0], points[k - 1][1]);
+    let failed: Vec<(f64, f64)> = formation
         .failed
         .iter()
-        .map(|&d| (case.slots[d - 1][0], case.slots[d - 1][1]))
+        .map(|&d| at(formation.starts, d))
         .collect();
     let starts: Vec<(f64, f64)> = assignment
         .iter()
-        .map(|&[d, _]| (case.slots[d - 1][0], case.slots[d - 1][1]))
+        .map(|&[d, _]| at(formation.starts, d))
         .collect();
     let targets: Vec<(f64, f64)> = assignment
         .iter()
-        .map(|&[_, s]| (case.slots[s - 1][0], case.slots[s - 1][1]))
+        .map(|&[_, s]| at(formation.slots, s))
         .collect();
     chart
         .draw_series(failed.iter().map(|&p| Circle::new(p, 7, FAILED.filled())))
@@ -111,7 +114,7 @@ fn formation_panel(
         .map_err(fail)?;
     chart
         .draw_series(assignment.iter().map(|&[d, _]| {
-            let [x, y] = case.slots[d - 1];
+            let [x, y] = formation.starts[d - 1];
             Text::new(format!("{d}"), (x + 0.35, y + 0.35), (FONT, 12))
         }))
         .map_err(fail)?;
@@ -180,24 +183,48 @@ fn formation_legend(flown: bool) -> [(Mark, &'static str); 4] {
 /// Figs. 5-7 for one case: one panel per planner, three to a row (as many rows as the registry
 /// needs, so a new planner gets its panel).
 pub fn formation_figure(case: &CaseStudy) -> Result<String, FigureError> {
+    formation_figure_of(
+        &format!(
+            "{}: swarm {} failure case {}, flown with the LQR-I (step reference)",
+            case.name, case.swarm, case.case
+        ),
+        &case.formation(),
+        &case.methods,
+    )
+}
+
+/// A formation as the figures draw it (x, y), drones and slots 1-based.
+pub struct Formation2d<'a> {
+    /// Slot positions, by slot.
+    pub slots: &'a [[f64; 2]],
+    /// Where each drone started, by drone (failed ones included).
+    pub starts: &'a [[f64; 2]],
+    /// The failed drones, 1-based.
+    pub failed: &'a [usize],
+}
+
+/// One panel per planner of `methods` on `formation`: where the drones started, their slots,
+/// the flown paths; titled `title`.
+pub fn formation_figure_of(
+    title: &str,
+    formation: &Formation2d<'_>,
+    methods: &[crate::study::MethodStudy],
+) -> Result<String, FigureError> {
     let mut svg = String::new();
     {
-        let rows = case.methods.len().div_ceil(3).max(1);
+        let rows = methods.len().div_ceil(3).max(1);
+        let columns = methods.len().clamp(1, 3) as u32;
         let height = 20 + LEGEND_HEIGHT + 420 * rows as u32;
-        let root = SVGBackend::with_string(&mut svg, (1260, height)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, (420 * columns, height)).into_drawing_area();
         root.fill(&WHITE).map_err(fail)?;
-        let root = root
-            .titled(
-                &format!(
-                    "{}: swarm {} failure case {}, flown with the LQR-I (step reference)",
-                    case.name, case.swarm, case.case
-                ),
-                (FONT, 22),
-            )
-            .map_err(fail)?;
+        let root = root.titled(title, (FONT, 22)).map_err(fail)?;
         let (legend, root) = root.split_vertically(LEGEND_HEIGHT);
         legend_strip(&legend, &formation_legend(true))?;
-        for (area, method) in root.split_evenly((rows, 3)).iter().zip(&case.methods) {
+        for (area, method) in root
+            .split_evenly((rows, columns as usize))
+            .iter()
+            .zip(methods)
+        {
             let paths: Vec<Vec<[f64; 2]>> = method.paths.iter().map(|p| p.xy.clone()).collect();
             let title = format!(
                 "{}: D_T {:.3} m, min D_C {:.3} m",
@@ -206,7 +233,7 @@ pub fn formation_figure(case: &CaseStudy) -> Result<String, FigureError> {
                 method.min_separation.unwrap_or(f64::NAN)
             )
             .replace("NaN", "-");
-            formation_panel(area, &title, case, &method.assignment, &paths, false)?;
+            formation_panel(area, &title, formation, &method.assignment, &paths, false)?;
         }
         root.present().map_err(fail)?;
     }
@@ -238,7 +265,7 @@ pub fn stiff_tps_figure(
             crate::summary::format_lambda(lambda)
         );
         let (upper, lower) = root.split_vertically(660);
-        formation_panel(&upper, &title, case, assignment, &moves, true)?;
+        formation_panel(&upper, &title, &case.formation(), assignment, &moves, true)?;
         lower
             .draw(&Text::new(problems.to_owned(), (20, 20), (FONT, 13)))
             .map_err(fail)?;

@@ -184,6 +184,20 @@ pub struct CaseStudy {
     /// The scenario, for the players.
     #[serde(skip)]
     pub scenario: Scenario,
+    /// Where each drone started (x, y), by drone, for the figures.
+    #[serde(skip)]
+    pub starts: Vec<[f64; 2]>,
+}
+
+impl CaseStudy {
+    /// The case's formation as the figures draw it.
+    pub fn formation(&self) -> crate::figures::Formation2d<'_> {
+        crate::figures::Formation2d {
+            slots: &self.slots,
+            starts: &self.starts,
+            failed: &self.failed,
+        }
+    }
 }
 
 /// The whole study.
@@ -524,6 +538,7 @@ fn case_study(
             .iter()
             .map(|p| [p.x, p.y])
             .collect(),
+        starts: scenario.positions().iter().map(|p| [p.x, p.y]).collect(),
         scenario,
     })
 }
