@@ -15,6 +15,11 @@
    planning_time_s) on the first --check trials; and the tally of docs/SAFETY.md: certified plans,
    and how many of them came within 2 r_d (1 m) in flight.
 
+regroup's solver (scans of large problems split over two threads) and its flights (drones flown in
+parallel) use rayon's thread pool, one thread per core unless RAYON_NUM_THREADS says otherwise;
+scipy's solver is single-threaded. The tables give regroup's CPU / wall time for that reason; run
+with RAYON_NUM_THREADS=1 for one thread everywhere (the Dask workers inherit it).
+
 Run (from the repository root, with the package installed):
 
     python bench/python_bench.py                                   # everything, default sizes
@@ -48,10 +53,16 @@ def timed(f, *args, **kwargs):
 
 
 def median_time(repeat, f, *args, **kwargs):
-    times, out = [], None
+    """The median wall time of ``repeat`` calls, and the result; ``median_time.cpu`` is the
+    median CPU time of this process over the same calls (all its threads: regroup's solver and
+    flights use rayon's pool, scipy's solver one thread)."""
+    times, cpus, out = [], [], None
     for _ in range(repeat):
+        c = time.process_time()
         t, out = timed(f, *args, **kwargs)
+        cpus.append(time.process_time() - c)
         times.append(t)
+    median_time.cpu = statistics.median(cpus)
     return statistics.median(times), out
 
 
@@ -66,6 +77,7 @@ def machine():
         "python": sys.version.split()[0],
         "platform": platform.platform(),
         "loadavg": os.getloadavg() if hasattr(os, "getloadavg") else None,
+        "RAYON_NUM_THREADS": os.environ.get("RAYON_NUM_THREADS", "(unset: one per core)"),
     }
     try:
         with open("/proc/cpuinfo") as f:
@@ -83,19 +95,20 @@ def machine():
 def bench_lsa(sizes, repeat, seed):
     print("\n## linear_sum_assignment, random dense n x n (uniform [0, 1)), median of "
           f"{repeat}\n")
-    print("| n | scipy | regroup | scipy / regroup | optima equal |")
-    print("| ---: | ---: | ---: | ---: | --- |")
+    print("| n | scipy | regroup | scipy / regroup | regroup CPU / wall | optima equal |")
+    print("| ---: | ---: | ---: | ---: | ---: | --- |")
     rows = []
     for n in sizes:
         cost = np.random.default_rng(seed + n).random((n, n))
         ts, a = median_time(repeat, scipy_lsa, cost)
         tr, b = median_time(repeat, regroup.linear_sum_assignment, cost)
+        cpu = median_time.cpu
         sa, sb = cost[a].sum(), cost[b].sum()
         ok = same(sa, sb)
-        rows.append(dict(n=n, scipy_s=ts, regroup_s=tr, ratio=ts / tr, scipy_opt=sa,
-                         regroup_opt=sb, equal=ok))
-        print(f"| {n:,} | {ts:.3f} s | {tr:.3f} s | {ts / tr:.2f} | {ok} ({sb:.6f}) |",
-              flush=True)
+        rows.append(dict(n=n, scipy_s=ts, regroup_s=tr, regroup_cpu_s=cpu, ratio=ts / tr,
+                         scipy_opt=sa, regroup_opt=sb, equal=ok))
+        print(f"| {n:,} | {ts:.3f} s | {tr:.3f} s | {ts / tr:.2f} | {cpu / tr:.2f} | "
+              f"{ok} ({sb:.6f}) |", flush=True)
     return rows
 
 
@@ -103,8 +116,8 @@ def bench_assign(sizes, repeat, seed):
     print(f"\n## assign vs scipy on uniform random points of a 1 km square, median of {repeat}")
     print("(scipy timed on the cost matrix only; building it with cdist is the cdist column)\n")
     print("| n | cost | cdist | scipy (matrix given) | regroup.assign (points) | "
-          "scipy / regroup | (scipy + cdist) / regroup | optima equal |")
-    print("| ---: | --- | ---: | ---: | ---: | ---: | ---: | --- |")
+          "scipy / regroup | (scipy + cdist) / regroup | regroup CPU / wall | optima equal |")
+    print("| ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | --- |")
     rows = []
     for n in sizes:
         rng = np.random.default_rng(seed + 7 * n)
@@ -114,13 +127,14 @@ def bench_assign(sizes, repeat, seed):
             tc, matrix = median_time(repeat, cdist, starts, targets, metric)
             ts, a = median_time(repeat, scipy_lsa, matrix)
             tr, (r, c) = median_time(repeat, regroup.assign, starts, targets, cost)
+            cpu = median_time.cpu
             sa, sb = matrix[a].sum(), matrix[r, c].sum()
             ok = same(sa, sb)
             rows.append(dict(n=n, cost=cost, cdist_s=tc, scipy_s=ts, regroup_s=tr,
-                             ratio=ts / tr, ratio_with_cdist=(ts + tc) / tr, scipy_opt=sa,
-                             regroup_opt=sb, equal=ok))
+                             regroup_cpu_s=cpu, ratio=ts / tr, ratio_with_cdist=(ts + tc) / tr,
+                             scipy_opt=sa, regroup_opt=sb, equal=ok))
             print(f"| {n:,} | {cost} | {tc:.3f} s | {ts:.3f} s | {tr:.3f} s | {ts / tr:.2f} | "
-                  f"{(ts + tc) / tr:.2f} | {ok} |", flush=True)
+                  f"{(ts + tc) / tr:.2f} | {cpu / tr:.2f} | {ok} |", flush=True)
             del matrix
     return rows
 
@@ -181,17 +195,19 @@ def bench_sweep(counts, serial_trials, check, planners):
     client = Client(cluster)
     print(f"LocalCluster(n_workers=2, threads_per_worker=1) up in {t:.1f} s\n")
     print("| trials | rows | make scenarios | serial (trials) | serial per row | "
-          "Dask, 2 workers | Dask per row | serial / Dask (per row) | rows identical | "
-          "certified | of those within 2 r_d in flight | load avg before |")
-    print("| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- | ---: | ---: | --- |")
+          "serial CPU / wall | Dask, 2 workers | Dask per row | serial / Dask (per row) | "
+          "rows identical | certified | of those within 2 r_d in flight | load avg before |")
+    print("| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- | ---: | ---: | "
+          "--- |")
     results = []
     try:
         for n in counts:
             load = os.getloadavg()
             tm, scenarios = timed(lambda: [trial(k) for k in range(n)])
             k = n if serial_trials is None else min(n, serial_trials)
-            ts, serial = timed(regroup.sweep, scenarios[:k], planners, simulate=True,
-                               reference="synchronized")
+            ts, serial = median_time(1, regroup.sweep, scenarios[:k], planners, simulate=True,
+                                     reference="synchronized")
+            cpu = median_time.cpu
             client.run(lambda: None)  # workers alive
             td, dasked = timed(regroup.sweep, scenarios, planners, simulate=True,
                                client=client, reference="synchronized")
@@ -208,10 +224,11 @@ def bench_sweep(counts, serial_trials, check, planners):
             results.append(dict(trials=n, rows=len(dasked), serial_trials=k,
                                 make_scenarios_s=tm, serial_s=ts, dask_s=td,
                                 serial_per_row_s=per_s, dask_per_row_s=per_d,
+                                serial_cpu_s=cpu,
                                 speedup=per_s / per_d, identical=identical, loadavg=load,
                                 **tl))
             print(f"| {n:,} | {len(dasked):,} | {tm:.1f} s | {ts:.1f} s ({k:,}) | "
-                  f"{per_s * 1e3:.1f} ms | {td:.1f} s | {per_d * 1e3:.1f} ms | "
+                  f"{per_s * 1e3:.1f} ms | {cpu / ts:.2f} | {td:.1f} s | {per_d * 1e3:.1f} ms | "
                   f"{per_s / per_d:.2f} | {identical} | {tl['certified']:,} | "
                   f"{tl['certified_within_2rd']} | {load[0]:.2f} |", flush=True)
     finally:

@@ -116,6 +116,16 @@ enum Command {
                       regroup view swarm.toml --trace flight.csv -o flight.html"
     )]
     View(cmd::view::Args),
+    /// The paper report's machinery for any scenario: the chosen planners side by side, planned,
+    /// flown and measured (D_T, D_M, the certificate, D_C, KE, E, settling), a before/after
+    /// figure and a player per flight, as HTML with results.json and CSVs.
+    #[command(
+        allow_negative_numbers = true,
+        after_help = "Examples:\n  regroup report my-swarm.toml\n  \
+                      regroup report my-swarm.toml --planners capt,min-total --out /tmp/report\n  \
+                      regroup report paper-s5-c2 --reference synchronized"
+    )]
+    Report(cmd::report::Args),
 }
 
 /// Sorts a library error into bad input (exit 2) or an internal failure (exit 1).
@@ -196,6 +206,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Bench(args) => cmd::bench::run(&args),
         Command::Live(args) => cmd::live::run(&args),
         Command::View(args) => cmd::view::run(&args),
+        Command::Report(args) => cmd::report::run(&args),
     }
 }
 

@@ -37,7 +37,10 @@ pub enum StudyError {
         source: MissionError,
     },
     /// A case name that is not one of the paper's (`paper-sS-cC`).
-    #[error("{0} is not one of the paper's cases (paper-s1-c1 ... paper-s6-c2)")]
+    #[error(
+        "{0} is not one of the paper's cases (paper-s1-c1 ... paper-s6-c2); for any other \
+         scenario, `regroup report {0}` writes the same kind of report"
+    )]
     NotAPaperCase(String),
 }
 
@@ -391,15 +394,12 @@ fn method_study(
     plan: &Plan,
     trace: &Trace,
     metrics: &Metrics,
-    paper_case: &PaperCase<'_>,
+    paper_case: Option<&PaperCase<'_>>,
 ) -> MethodStudy {
-    let PaperCase {
-        tables,
-        swarm,
-        case,
-    } = *paper_case;
-    let method = paper_method(kind);
-    let paper_pairs: Vec<_> = tables.pairs(swarm, case).collect();
+    let method = paper_case.and_then(|_| paper_method(kind));
+    let paper_pairs: Vec<_> = paper_case
+        .map(|p| p.tables.pairs(p.swarm, p.case).collect())
+        .unwrap_or_default();
     let pairs = metrics
         .pairs
         .iter()
@@ -453,7 +453,8 @@ fn method_study(
             .map(|(p, q)| [number(p), number(q)])
             .collect(),
         paper: method
-            .and_then(|m| tables.table6(swarm, case, m))
+            .zip(paper_case)
+            .and_then(|(m, p)| p.tables.table6(p.swarm, p.case, m))
             .map(|r| PaperRow {
                 total_distance: r.d_t,
                 kinetic_energy: r.ke,
@@ -463,6 +464,137 @@ fn method_study(
         paths: flown_paths(trace),
         flight: crate::player::FlightFrames::of_trace(trace),
     }
+}
+
+/// One planner on one scenario, planned (fill first), flown through the model and measured:
+/// the path both `regroup paper` and `regroup report` take. `pairs_within`: list D_C only for
+/// the pairs that came that close (large swarms).
+fn measure(
+    scenario: &Scenario,
+    name: &str,
+    kind: PlannerKind,
+    sim: &regroup_sim::SimParams,
+    pairs_within: Option<f64>,
+    paper_case: Option<&PaperCase<'_>>,
+) -> Result<(MethodStudy, Metrics), StudyError> {
+    let plan = kind
+        .with_defaults()
+        .plan(scenario, FillPolicy::First)
+        .map_err(|source| StudyError::Plan {
+            case: name.to_owned(),
+            source,
+        })?;
+    let flight_error = |source| StudyError::Simulation {
+        case: name.to_owned(),
+        planner: kind,
+        source,
+    };
+    let (trace, metrics) = if scenario.events().is_empty() {
+        let trace = simulate(scenario, &plan, sim).map_err(flight_error)?;
+        let metrics = evaluate(&plan, &trace, pairs_within);
+        (trace, metrics)
+    } else {
+        // Failures during the flight: the mission layer replans after each.
+        let controller = regroup_sim::Controller::design(&sim.quad, &sim.weights)
+            .map_err(|e| flight_error(regroup_sim::SimError::from(e).into()))?;
+        let supervisor = regroup_mission::Supervisor::new(kind.with_defaults(), sim.reference);
+        let mut world = regroup_mission::SimWorld::new(scenario, sim, &controller);
+        let log = supervisor.run(scenario, &mut world).map_err(flight_error)?;
+        let trace = world.finish().map_err(flight_error)?;
+        let plans: Vec<&Plan> = log.decisions.iter().map(|d| &d.plan).collect();
+        let metrics = regroup_metrics::evaluate_phases(&plans, &trace, pairs_within);
+        (trace, metrics)
+    };
+    Ok((
+        method_study(kind, &plan, &trace, &metrics, paper_case),
+        metrics,
+    ))
+}
+
+/// Every chosen planner on one scenario of the user's: `regroup report`.
+#[derive(Debug, Clone, Serialize)]
+pub struct ScenarioStudy {
+    /// regroup's version.
+    pub version: &'static str,
+    /// The command that produced it.
+    pub command: String,
+    /// The scenario's name.
+    pub name: String,
+    /// Drones before the failure.
+    pub drones: usize,
+    /// Failed drones, 1-based.
+    pub failed: Vec<usize>,
+    /// 2 r_d, m.
+    pub min_separation_required: f64,
+    /// The reference the flights used (`step` or `synchronized`).
+    pub reference: &'static str,
+    /// D_C is listed for the pairs that came within this many metres (`None`: every pair).
+    pub pairs_within: Option<f64>,
+    /// The planners, in the order asked for.
+    pub methods: Vec<MethodStudy>,
+    /// Slot positions (x, y), for the figures.
+    #[serde(skip)]
+    pub slots: Vec<[f64; 2]>,
+    /// Where each drone started (x, y), for the figures.
+    #[serde(skip)]
+    pub starts: Vec<[f64; 2]>,
+    /// The scenario, for the players.
+    #[serde(skip)]
+    pub scenario: Scenario,
+}
+
+impl ScenarioStudy {
+    /// The formation as the figures draw it.
+    pub fn formation(&self) -> crate::figures::Formation2d<'_> {
+        crate::figures::Formation2d {
+            slots: &self.slots,
+            starts: &self.starts,
+            failed: &self.failed,
+        }
+    }
+}
+
+/// Plans `scenario` with each of `planners`, flies each plan with `sim` and measures it
+/// (planners in parallel; the result does not depend on the thread count). `on_progress` is
+/// called with each planner's name when it is done.
+pub fn scenario_study(
+    scenario: &Scenario,
+    planners: &[PlannerKind],
+    sim: &regroup_sim::SimParams,
+    command: String,
+    on_progress: &(dyn Fn(&str) + Sync),
+) -> Result<ScenarioStudy, StudyError> {
+    use rayon::prelude::*;
+    let name = scenario.name();
+    // Every pair of a large swarm would be n^2 / 2 rows: list those that came within 10 m.
+    let pairs_within = (scenario.survivor_count() > 200).then_some(10.0);
+    let methods = planners
+        .par_iter()
+        .map(|&kind| {
+            let measured = measure(scenario, name, kind, sim, pairs_within, None);
+            on_progress(kind.name());
+            measured.map(|(m, _)| m)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(ScenarioStudy {
+        version: env!("CARGO_PKG_VERSION"),
+        command,
+        name: name.to_owned(),
+        drones: scenario.drone_count(),
+        failed: scenario.failed().iter().map(|&d| number(d)).collect(),
+        min_separation_required: scenario.min_separation(),
+        reference: sim.reference.name(),
+        pairs_within,
+        methods,
+        slots: scenario
+            .formation()
+            .slots()
+            .iter()
+            .map(|p| [p.x, p.y])
+            .collect(),
+        starts: scenario.positions().iter().map(|p| [p.x, p.y]).collect(),
+        scenario: scenario.clone(),
+    })
 }
 
 fn case_study(
@@ -481,24 +613,21 @@ fn case_study(
     };
     let mut methods = Vec::new();
     let mut paper_metrics = Vec::new();
+    let paper_case = PaperCase {
+        tables,
+        swarm,
+        case,
+    };
     for kind in PlannerKind::ALL {
-        let plan = kind
-            .with_defaults()
-            .plan(&scenario, FillPolicy::First)
-            .map_err(plan_error)?;
-        let trace =
-            simulate(&scenario, &plan, &options.sim).map_err(|source| StudyError::Simulation {
-                case: name.to_owned(),
-                planner: plan.planner,
-                source,
-            })?;
-        let metrics = evaluate(&plan, &trace, None);
-        let paper_case = PaperCase {
-            tables,
-            swarm,
-            case,
-        };
-        methods.push(method_study(*kind, &plan, &trace, &metrics, &paper_case));
+        let (method, metrics) = measure(
+            &scenario,
+            name,
+            *kind,
+            &options.sim,
+            None,
+            Some(&paper_case),
+        )?;
+        methods.push(method);
         if kind.is_from_paper() {
             paper_metrics.push(metrics);
         }

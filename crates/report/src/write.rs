@@ -326,15 +326,7 @@ fn write_tables(study: &Study, dir: &Path) -> Result<(), ReportError> {
 pub fn write_report(study: &Study, dt_ms: f64, out: &Path) -> Result<Summary, ReportError> {
     let summary = summarise(study);
     let findings = findings(study)?;
-    let parent = match out.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&parent).map_err(io_error(&parent))?;
-    let staging = tempfile::Builder::new()
-        .prefix(".regroup-report-")
-        .tempdir_in(&parent)
-        .map_err(io_error(&parent))?;
+    let (staging, parent) = staging_for(out)?;
     let dir = staging.path();
     let figures_dir = dir.join("figures");
     std::fs::create_dir(&figures_dir).map_err(io_error(&figures_dir))?;
@@ -444,7 +436,13 @@ pub fn write_report(study: &Study, dt_ms: f64, out: &Path) -> Result<Summary, Re
     })?;
     std::fs::write(dir.join("index.html"), html).map_err(io_error(dir))?;
 
-    // Into place: move any old report aside, the new one in, then delete the old one.
+    into_place(staging, &parent, out)?;
+    Ok(summary)
+}
+
+/// Moves the finished `staging` folder to `out`: any old report aside, the new one in, then the
+/// old one deleted; on failure the old report is put back.
+fn into_place(staging: tempfile::TempDir, parent: &Path, out: &Path) -> Result<(), ReportError> {
     let staged = staging.keep();
     let old = if out.exists() {
         let aside = parent.join(format!(".regroup-report-old-{}", std::process::id()));
@@ -466,5 +464,161 @@ pub fn write_report(study: &Study, dt_ms: f64, out: &Path) -> Result<Summary, Re
     if let Some(aside) = old {
         std::fs::remove_dir_all(&aside).map_err(io_error(&aside))?;
     }
-    Ok(summary)
+    Ok(())
+}
+
+/// A staging folder beside `out`, and `out`'s parent (created).
+fn staging_for(out: &Path) -> Result<(tempfile::TempDir, PathBuf), ReportError> {
+    let parent = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent).map_err(io_error(&parent))?;
+    let staging = tempfile::Builder::new()
+        .prefix(".regroup-report-")
+        .tempdir_in(&parent)
+        .map_err(io_error(&parent))?;
+    Ok((staging, parent))
+}
+
+/// One row of `plans.csv` and the report's table.
+#[derive(Serialize)]
+struct PlanRow {
+    planner: &'static str,
+    valid: bool,
+    certified: bool,
+    total_distance: String,
+    max_distance: String,
+    sum_squared_distance: String,
+    distance_flown: String,
+    min_separation: String,
+    min_separation_pair: String,
+    kinetic_energy: String,
+    energy: String,
+    settle_time_s: String,
+    player: String,
+}
+
+/// `regroup report`'s folder for `study`: index.html (the plans side by side, the formation
+/// figure, a player per flight), results.json, plans.csv, pairs.csv (D_C per pair and planner),
+/// figures/formation.svg and players/PLANNER.html; written whole or not at all.
+pub fn write_scenario_report(
+    study: &crate::study::ScenarioStudy,
+    out: &Path,
+) -> Result<(), ReportError> {
+    let (staging, parent) = staging_for(out)?;
+    let dir = staging.path();
+    for sub in ["figures", "players"] {
+        std::fs::create_dir(dir.join(sub)).map_err(io_error(&dir.join(sub)))?;
+    }
+    let figure = crate::figures::formation_figure_of(
+        &format!(
+            "{}: flown with the LQR-I ({} reference)",
+            study.name, study.reference
+        ),
+        &study.formation(),
+        &study.methods,
+    )?;
+    std::fs::write(dir.join("figures/formation.svg"), &figure)
+        .map_err(io_error(&dir.join("figures")))?;
+    let mut rows = Vec::new();
+    let mut plan_csv = Vec::new();
+    let mut pair_csv = Vec::new();
+    for m in &study.methods {
+        let player = format!("players/{}.html", m.planner.name());
+        let page = crate::player::player_html(
+            &study.scenario,
+            &m.flight,
+            &crate::player::PlayerOptions {
+                title: Some(format!("{} with {}", study.name, m.planner.name())),
+                ..crate::player::PlayerOptions::default()
+            },
+        )
+        .map_err(|e| ReportError::Player {
+            case: study.name.clone(),
+            reason: e.to_string(),
+        })?;
+        std::fs::write(dir.join(&player), page).map_err(io_error(&dir.join(&player)))?;
+        let what = |field: &str| format!("{} {field}", m.planner.name());
+        let pair = m
+            .min_separation_pair
+            .map(|[p, q]| format!("{p}-{q}"))
+            .unwrap_or_default();
+        let row = PlanRow {
+            planner: m.planner.name(),
+            valid: m.valid,
+            certified: m.certified,
+            total_distance: number(m.total_distance, &what("D_T"))?,
+            max_distance: number(m.max_distance, &what("D_M"))?,
+            sum_squared_distance: number(m.sum_squared_distance, &what("sum of squares"))?,
+            distance_flown: number(m.distance_flown, &what("distance flown"))?,
+            min_separation: optional(m.min_separation, &what("D_C"))?,
+            min_separation_pair: pair,
+            kinetic_energy: number(m.kinetic_energy, &what("KE"))?,
+            energy: number(m.energy, &what("E"))?,
+            settle_time_s: optional(m.settle_time_s, &what("settling time"))?,
+            player,
+        };
+        plan_csv.push(vec![
+            row.planner.to_owned(),
+            row.valid.to_string(),
+            row.certified.to_string(),
+            row.total_distance.clone(),
+            row.max_distance.clone(),
+            row.sum_squared_distance.clone(),
+            row.distance_flown.clone(),
+            row.min_separation.clone(),
+            row.min_separation_pair.clone(),
+            row.kinetic_energy.clone(),
+            row.energy.clone(),
+            row.settle_time_s.clone(),
+        ]);
+        for p in &m.pairs {
+            pair_csv.push(vec![
+                m.planner.name().to_owned(),
+                p.p.to_string(),
+                p.q.to_string(),
+                number(p.ours, &what("D_C"))?,
+            ]);
+        }
+        rows.push(row);
+    }
+    write_csv(
+        &dir.join("plans.csv"),
+        &[
+            "planner",
+            "valid",
+            "certified",
+            "total_distance_m",
+            "max_distance_m",
+            "sum_squared_distance_m2",
+            "distance_flown_m",
+            "min_separation_m",
+            "min_separation_pair",
+            "kinetic_energy_j",
+            "energy_j",
+            "settle_time_s",
+        ],
+        &plan_csv,
+    )?;
+    write_csv(
+        &dir.join("pairs.csv"),
+        &["planner", "p", "q", "d_c_m"],
+        &pair_csv,
+    )?;
+    regroup_core::check_finite(study)
+        .map_err(|e| ReportError::NotFinite(format!("results.json: {} ({})", e.path, e.value)))?;
+    let json = serde_json::to_string_pretty(study)
+        .map_err(|e| ReportError::NotFinite(format!("results.json ({e})")))?;
+    std::fs::write(dir.join("results.json"), json).map_err(io_error(dir))?;
+    let mut env = Environment::new();
+    env.add_template("scenario.html", include_str!("../templates/scenario.html"))?;
+    let html = env.get_template("scenario.html")?.render(context! {
+        study => v(study),
+        rows => v(&rows),
+        figure => figure,
+        flight_margin => regroup_plan::FLIGHT_MARGIN,
+    })?;
+    std::fs::write(dir.join("index.html"), html).map_err(io_error(dir))?;
+    into_place(staging, &parent, out)
 }

@@ -13,7 +13,7 @@ use super::{print_json, print_text};
 use crate::UsageError;
 use crate::table::Table;
 
-fn parse_planner(name: &str) -> Result<PlannerKind, String> {
+pub fn parse_planner(name: &str) -> Result<PlannerKind, String> {
     PlannerKind::from_name(name).ok_or_else(|| format!("unknown planner {name:?}"))
 }
 

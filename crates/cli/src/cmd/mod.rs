@@ -5,6 +5,7 @@ pub mod generate;
 pub mod live;
 pub mod paper;
 pub mod plan;
+pub mod report;
 pub mod scenarios;
 pub mod show;
 pub mod simulate;

@@ -29,7 +29,8 @@ pub fn run_paper(args: &Args) -> anyhow::Result<ExitCode> {
     for name in &args.cases {
         if regroup_core::find_builtin(name).is_none() || !name.starts_with("paper-") {
             return Err(UsageError(format!(
-                "--cases: {name} is not one of the paper's cases (paper-s1-c1 ... paper-s6-c2)"
+                "--cases: {name} is not one of the paper's cases (paper-s1-c1 ... paper-s6-c2); \
+                 for any other scenario, `regroup report {name}` writes the same kind of report"
             ))
             .into());
         }
@@ -116,7 +117,7 @@ pub fn run_paper(args: &Args) -> anyhow::Result<ExitCode> {
 
 /// The report replaces `out` whole, so `out` must be new, empty, or an earlier report (it has
 /// `results.json` and `index.html`): never a file, stdout, or a folder of the user's own.
-fn check_report_folder(out: &std::path::Path) -> anyhow::Result<()> {
+pub fn check_report_folder(out: &std::path::Path) -> anyhow::Result<()> {
     let refuse =
         |reason: &str| Err(UsageError(format!("--out {}: {reason}", out.display())).into());
     if out.as_os_str() == regroup_core::STDIN {

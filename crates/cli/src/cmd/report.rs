@@ -1,0 +1,136 @@
+//! `regroup report`: the paper report's machinery for any scenario.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use regroup_plan::PlannerKind;
+use regroup_sim::{ReferenceKind, SimParams};
+
+use super::bench::parse_planner;
+use super::paper::check_report_folder;
+use super::simulate::Reference;
+use crate::UsageError;
+
+/// Above this many survivors the paper's planners (tps, doa, toa) are left out by default: they
+/// take minutes there (`note_if_slow`).
+const PAPER_PLANNERS_UP_TO: usize = 50;
+
+/// Arguments of `regroup report`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// A built-in scenario name, a .toml or .json file, or `-` for standard input.
+    #[arg(value_name = "SCENARIO")]
+    scenario: String,
+    /// The planners to compare, comma-separated [default: all six, or min-total, min-max and
+    /// capt above 50 survivors, where the paper's take minutes].
+    #[arg(long, value_delimiter = ',', value_parser = parse_planner, value_name = "NAMES")]
+    planners: Vec<PlannerKind>,
+    /// The report's folder [default: regroup-report-NAME, NAME the scenario's].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// How the references move: `step` (the paper's) or `synchronized`.
+    #[arg(long, value_enum, default_value = "step")]
+    reference: Reference,
+    /// Peak reference speed of the longest move with `--reference synchronized`, m/s.
+    #[arg(
+        long,
+        value_name = "M_PER_S",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    max_speed: f64,
+}
+
+/// Runs `regroup report`.
+pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    let scenario = regroup_core::load(&args.scenario)?;
+    let planners: Vec<PlannerKind> = if args.planners.is_empty() {
+        let large = scenario.survivor_count() > PAPER_PLANNERS_UP_TO;
+        if large {
+            crate::note!(
+                "regroup: {} survivors: comparing min-total, min-max and capt (the paper's tps, \
+                 doa and toa take minutes on this many; name them with --planners to include them)",
+                scenario.survivor_count()
+            );
+        }
+        PlannerKind::ALL
+            .iter()
+            .copied()
+            .filter(|k| !(large && k.is_from_paper()))
+            .collect()
+    } else {
+        let mut seen = Vec::new();
+        for &k in &args.planners {
+            if !seen.contains(&k) {
+                seen.push(k);
+            }
+        }
+        seen
+    };
+    for &k in &planners {
+        super::plan::note_if_slow(k, scenario.survivor_count());
+    }
+    let out = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from(format!(
+            "regroup-report-{}",
+            scenario
+                .name()
+                .chars()
+                .map(|c| if c.is_alphanumeric() || c == '-' {
+                    c
+                } else {
+                    '_'
+                })
+                .collect::<String>()
+        ))
+    });
+    check_report_folder(&out)?;
+    let reference = match args.reference {
+        Reference::Step => ReferenceKind::Step,
+        Reference::Synchronized => ReferenceKind::Synchronized {
+            max_speed: args.max_speed,
+        },
+    };
+    let sim = SimParams {
+        reference,
+        ..SimParams::default()
+    };
+    sim.validate().map_err(|e| UsageError(e.to_string()))?;
+    let command = std::iter::once("regroup".to_owned())
+        .chain(std::env::args().skip(1))
+        .collect::<Vec<_>>()
+        .join(" ");
+    let bar = crate::progress::bar(planners.len() as u64, "{elapsed_precise} [{bar:40}] {msg}");
+    bar.set_message(format!(
+        "planning and flying {} survivors with {} planners",
+        scenario.survivor_count(),
+        planners.len()
+    ));
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    let study =
+        regroup_report::study::scenario_study(&scenario, &planners, &sim, command, &|_| bar.inc(1));
+    bar.finish_and_clear();
+    let study = study?;
+    regroup_report::write::write_scenario_report(&study, &out)?;
+    for m in &study.methods {
+        println!(
+            "{:<10} D_T {:>12.4} m  D_M {:>9.4} m  min D_C {:>8} m  E {:>10.4} J  {}",
+            m.planner.name(),
+            m.total_distance,
+            m.max_distance,
+            m.min_separation
+                .map_or("-".to_owned(), |d| format!("{d:.4}")),
+            m.energy,
+            if m.certified {
+                "certified"
+            } else {
+                "not certified"
+            }
+        );
+    }
+    crate::note!(
+        "regroup: wrote {}/index.html (and results.json, plans.csv, pairs.csv, figures, players)",
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,105 @@
+//! `regroup report` on a formation of the user's own: every planner's D_T in plans.csv equals
+//! what `regroup plan --json` says for the same planner (an independent path to the same plan),
+//! the files are there and parse, each flight has a player, and the page renders in a browser.
+
+use std::process::Command;
+
+mod common;
+use common::{chromium, regroup, stderr, stdout, write_scenario};
+
+const HEXAGON: &str = "name = \"my-hexagon\"\n[formation]\n\
+    slots = [[0, 0], [3, 0], [6, 0], [1.5, 2.6], [4.5, 2.6], [7.5, 2.6], [0, 5.2], [3, 5.2], [6, 5.2]]\n\
+    [failure]\nfailed = [2, 6]\n";
+
+#[test]
+fn a_report_for_any_scenario_matches_the_plans_and_renders() {
+    let (dir, path) = write_scenario("hexagon.toml", HEXAGON);
+    let path = path.to_str().unwrap();
+    let out = dir.path().join("report");
+    let run = regroup(&[
+        "report",
+        path,
+        "--planners",
+        "capt,min-total,doa",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    assert!(stdout(&run).contains("capt"), "a summary line per planner");
+    let plans = std::fs::read_to_string(out.join("plans.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = plans
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 3, "{plans}");
+    for row in &rows {
+        let planner = row[0];
+        let json = regroup(&["plan", path, "--planner", planner, "--json"]);
+        let plan: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+        let d_t: f64 = row[3].parse().unwrap();
+        assert!(
+            (d_t - plan["total_distance"].as_f64().unwrap()).abs() < 1e-9,
+            "{planner}: report {d_t}, plan {}",
+            plan["total_distance"]
+        );
+        assert_eq!(
+            row[2],
+            plan["separation"]["certified"].to_string(),
+            "{planner}"
+        );
+        let player = std::fs::read_to_string(out.join(format!("players/{planner}.html"))).unwrap();
+        assert!(player.contains("window.regroupPlayer"));
+    }
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(results["methods"].as_array().unwrap().len(), 3);
+    assert_eq!(results["failed"], serde_json::json!([2, 6]));
+    let svg = std::fs::read_to_string(out.join("figures/formation.svg")).unwrap();
+    assert!(svg.trim_start().starts_with("<svg"));
+
+    // A second run over the report replaces it; a folder that is not a report is refused.
+    let again = regroup(&[
+        "report",
+        path,
+        "--planners",
+        "capt",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(again.status.success(), "{}", stderr(&again));
+    let other = dir.path().join("other");
+    std::fs::create_dir(&other).unwrap();
+    std::fs::write(other.join("notes.txt"), "mine").unwrap();
+    let refused = regroup(&["report", path, "--out", other.to_str().unwrap()]);
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(other.join("notes.txt").exists());
+
+    let Some(browser) = chromium() else {
+        assert!(std::env::var_os("CI").is_none(), "CI must have a browser");
+        eprintln!("SKIPPED the browser check: no chromium on PATH");
+        return;
+    };
+    let dom = Command::new(browser)
+        .args(["--headless", "--no-sandbox", "--disable-gpu", "--dump-dom"])
+        .arg(format!(
+            "--user-data-dir={}",
+            dir.path().join("profile").display()
+        ))
+        .arg(format!("file://{}", out.join("index.html").display()))
+        .output()
+        .unwrap();
+    let dom = String::from_utf8_lossy(&dom.stdout);
+    assert!(
+        dom.contains("The plans side by side") && dom.contains("<svg"),
+        "renders"
+    );
+}
+
+#[test]
+fn paper_points_a_scenario_of_ones_own_to_report() {
+    let (_dir, path) = write_scenario("hexagon.toml", HEXAGON);
+    let out = regroup(&["paper", "--cases", path.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("regroup report"), "{}", stderr(&out));
+}
