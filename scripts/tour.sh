@@ -52,4 +52,7 @@ for f in grid.toml lattice.toml; do
   run simulate "$f" --thrust-to-weight 1.2
   run simulate "$f" --safe
   run bench --scenario "$f"
+  run report "$f" --out report
+  run view "$f" --planner capt -o flight.html
+  rm -rf report flight.html
 done

@@ -2,7 +2,10 @@
 //! installs it): driven through `window.regroupPlayer` by the page's `#seek=T` hook, its
 //! positions must match the trace that `regroup simulate --trace` writes for the same flight (an
 //! independent path: the CSV writer, not the player's encoder), failed drones must be null after
-//! they fail, and replans must be marked.
+//! they fail, and replans must be marked. And the same page driven by Playwright for Python
+//! (tests/view/test_view.py: seek and compare with the trace within 1 cm, play, pause, no
+//! network request, a screenshot that is not blank), with the Python of `REGROUP_TEST_PYTHON`
+//! (scripts/test's venv); skipped locally without it, failed under CI.
 
 use std::path::Path;
 use std::process::Command;
@@ -160,4 +163,37 @@ fn view_refuses_bad_input_with_its_name() {
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains("bad.csv, line 1"), "{}", stderr(&out));
     assert!(!page.exists(), "no partial file");
+}
+
+#[test]
+fn playwright_drives_the_page_seeks_plays_and_sees_no_network() {
+    let python = std::env::var("REGROUP_TEST_PYTHON").unwrap_or_else(|_| "python3".into());
+    let has_playwright = Command::new(&python)
+        .args(["-c", "import playwright.sync_api"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !has_playwright || chromium().is_none() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must have Playwright and chromium: scripts/test and .ci/run install them"
+        );
+        eprintln!(
+            "SKIPPED the Playwright check: no Python with playwright (scripts/test sets one up) \
+             or no chromium"
+        );
+        return;
+    }
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/view/test_view.py");
+    let output = Command::new(python)
+        .arg(script)
+        .args(["--regroup", env!("CARGO_BIN_EXE_regroup"), "check"])
+        .output()
+        .unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    );
+    assert!(output.status.success(), "{text}");
+    assert!(text.contains("no network request"), "{text}");
 }
