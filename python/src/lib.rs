@@ -500,17 +500,27 @@ fn linear_sum_assignment<'py>(
     }
     let transposed = r > c;
     let (rows, columns) = if transposed { (c, r) } else { (r, c) };
-    let sign = if maximize { -1.0 } else { 1.0 };
-    let view = a.view();
-    let solved = py.detach(|| {
-        regroup_plan::lsap::solve(rows, columns, |i, j| {
-            if transposed {
-                sign * view[(j, i)]
+    // The solver reads each cost many times: from one contiguous row-major slice (numpy's own
+    // buffer when it is one and nothing needs changing; else one copy, transposed and negated
+    // as asked), not through ndarray's indexing.
+    let copied: Vec<f64>;
+    let costs: &[f64] = match a.as_slice() {
+        Some(slice) if !transposed && !maximize => slice,
+        _ => {
+            let sign = if maximize { -1.0 } else { 1.0 };
+            copied = if transposed {
+                (0..rows)
+                    .flat_map(|i| (0..columns).map(move |j| (i, j)))
+                    .map(|(i, j)| sign * a[(j, i)])
+                    .collect()
             } else {
-                sign * view[(i, j)]
-            }
-        })
-    });
+                a.iter().map(|&v| sign * v).collect()
+            };
+            &copied
+        }
+    };
+    let solved =
+        py.detach(|| regroup_plan::lsap::solve(rows, columns, |i, j| costs[i * columns + j]));
     let Ok(assignment) = solved else {
         return Err(value_error("cost matrix is infeasible"));
     };
