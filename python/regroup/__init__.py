@@ -340,14 +340,16 @@ def linear_sum_assignment(cost_matrix, maximize: bool = False) -> Tuple[np.ndarr
 def simulate(scenario: Scenario, plan: Optional[Plan] = None, planner: str = "capt",
              fill: str = "first", safe: bool = False, reference: str = "step",
              max_speed: float = 1.0, sample_rate: float = 100.0, dt: float = 1e-3,
-             time_limit: float = 120.0) -> Flight:
+             time_limit: float = 120.0, pairs_within: Optional[float] = None) -> Flight:
     """Flies ``scenario`` through the nonlinear quadcopter model (Eqs. 4-7, Table 1) with the
     LQR-I (Eq. 9): ``plan`` if given, else the plan of ``planner`` (replanning after the
     scenario's failure events).
 
     reference: ``"step"`` (the paper's) or ``"synchronized"`` (one minimum-jerk profile whose
     longest move peaks at ``max_speed`` m/s). sample_rate: samples kept per second (Hz);
-    dt: RK4 step (s); time_limit: stop if not settled (s).
+    dt: RK4 step (s); time_limit: stop if not settled (s). pairs_within: list D_C in
+    ``metrics["pair_min_distance"]`` only for the pairs that came within this many metres
+    (default: every pair, or within 10 m above 200 survivors, as the CLI does).
     """
     return Flight(_regroup.simulate(_scenario(scenario),
                                     plan._inner if plan is not None else None, planner, fill,
@@ -355,18 +357,26 @@ def simulate(scenario: Scenario, plan: Optional[Plan] = None, planner: str = "ca
                                     _number(max_speed, "max_speed", finite=False),
                                     _number(sample_rate, "sample_rate", finite=False),
                                     _number(dt, "dt", finite=False),
-                                    _number(time_limit, "time_limit", finite=False)))
+                                    _number(time_limit, "time_limit", finite=False),
+                                    None if pairs_within is None
+                                    else _number(pairs_within, "pairs_within", finite=False)))
 
 
-def generate(shape: str, n: int, spacing: float = 4.0, fail_fraction: float = 0.0,
-             seed: int = 0, failure: str = "random") -> Scenario:
-    """A test formation, as ``regroup generate`` makes it: ``shape`` one of grid, ring, random,
-    sphere, lattice; ``n`` slots ``spacing`` metres apart (the closest pair); ``fail_fraction``
-    of the drones failed, ``"random"``ly or as one ``"cluster"``; seeded by ``seed``."""
+def generate(shape: str, n: int, spacing: float = 4.0, fail_fraction: float = 0.1,
+             seed: int = 1, failure: str = "random", name: Optional[str] = None) -> Scenario:
+    """A test formation, as ``regroup generate`` makes it (the same defaults): ``shape`` one of
+    grid, ring, random, sphere, lattice; ``n`` slots ``spacing`` metres apart (the closest
+    pair); ``fail_fraction`` of the drones failed, ``"random"``ly or as one ``"cluster"``;
+    seeded by ``seed``. ``name``: the scenario's name (default ``SHAPE-N``, as the CLI's; give
+    each of a sweep's scenarios its own to tell its rows apart)."""
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ValueError(f"n must be a positive integer, not {n!r}")
-    return Scenario._wrap(_regroup.generate(shape, int(n), float(spacing), float(fail_fraction),
-                                            int(seed), failure))
+    if (isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer))
+            or not 0 <= seed < 2**64):
+        raise ValueError(f"seed must be an integer in [0, 2**64), not {seed!r}")
+    return Scenario._wrap(_regroup.generate(str(shape), int(n), _number(spacing, "spacing"),
+                                            _number(fail_fraction, "fail_fraction"), int(seed),
+                                            str(failure), None if name is None else str(name)))
 
 
 from ._sweep import sweep  # noqa: E402  (uses the names above)

@@ -137,7 +137,7 @@ fn builtin_names() -> Vec<&'static str> {
 
 /// A generated scenario, as `regroup generate` makes it.
 #[pyfunction]
-#[pyo3(signature = (shape, n, spacing, fail_fraction, seed, failure))]
+#[pyo3(signature = (shape, n, spacing, fail_fraction, seed, failure, name))]
 fn generate(
     shape: &str,
     n: usize,
@@ -145,6 +145,7 @@ fn generate(
     fail_fraction: f64,
     seed: u64,
     failure: &str,
+    name: Option<String>,
 ) -> PyResult<PyScenario> {
     use regroup_core::generate::{GenerateOptions, Shape};
     let shape = Shape::from_name(shape).ok_or_else(|| {
@@ -152,6 +153,22 @@ fn generate(
             "shape: unknown shape {shape:?} (grid, ring, random, sphere, lattice)"
         ))
     })?;
+    // The CLI's rule, in the argument's name: slots more than 2 r_d apart.
+    let least =
+        regroup_core::generate::least_spacing(shape, regroup_core::spec::DEFAULT_DRONE_RADIUS);
+    if spacing.is_finite() && spacing > 0.0 && spacing <= least {
+        return Err(value_error(format!(
+            "spacing must be more than {least} m for {}: slots must stay more than 2 r_d = {} m \
+             apart{}, not {spacing}",
+            shape.name(),
+            2.0 * regroup_core::spec::DEFAULT_DRONE_RADIUS,
+            if shape == Shape::Random {
+                ", and a jittered grid keeps only 0.4 of its spacing"
+            } else {
+                ""
+            }
+        )));
+    }
     let options = GenerateOptions {
         shape,
         drones: n,
@@ -168,6 +185,9 @@ fn generate(
                 "failure: {other:?} is not random or cluster"
             )));
         }
+    }
+    if let Some(name) = name {
+        spec.name = Some(name);
     }
     let inner =
         regroup_core::Scenario::from_spec(spec, "generate", &format!("{}-{n}", shape.name()))
@@ -466,16 +486,51 @@ fn assign_points(
                 .map(|&c| problem.slots[c])
                 .collect())
         }
-        Err(_) if kind != PlannerKind::MinMax => {
-            let cost = |r: usize, c: usize| {
-                let d = (starts[r] - targets[c]).norm();
-                if kind == PlannerKind::Capt { d * d } else { d }
-            };
-            regroup_plan::lsap::solve(n, m, cost)
+        // Points a scenario refuses (coinciding, or beyond its coordinate bound): the dense
+        // shortest-augmenting-path solver on costs computed on the fly (O(n^2 m)).
+        Err(_) => {
+            let distance = |r: usize, c: usize| (starts[r] - targets[c]).norm();
+            let infeasible = |_| "no assignment exists".to_owned();
+            match kind {
+                PlannerKind::MinTotal => regroup_plan::lsap::solve(n, m, distance)
+                    .map(|a| a.column_of)
+                    .map_err(infeasible),
+                PlannerKind::Capt => regroup_plan::lsap::solve(n, m, |r, c| {
+                    let d = distance(r, c);
+                    d * d
+                })
                 .map(|a| a.column_of)
-                .map_err(|_| "no assignment exists".to_owned())
+                .map_err(infeasible),
+                _ => {
+                    // The bottleneck: the least pair distance at which every start still has a
+                    // target (binary search over the distinct distances), then the least sum of
+                    // squares among the pairs within it.
+                    let within = |t: f64| {
+                        move |r: usize, c: usize| {
+                            let d = distance(r, c);
+                            if d <= t { d * d } else { f64::INFINITY }
+                        }
+                    };
+                    let mut values: Vec<f64> = (0..n)
+                        .flat_map(|r| (0..m).map(move |c| distance(r, c)))
+                        .collect();
+                    values.sort_by(f64::total_cmp);
+                    values.dedup();
+                    let (mut lo, mut hi) = (0, values.len() - 1);
+                    while lo < hi {
+                        let mid = (lo + hi) / 2;
+                        if regroup_plan::lsap::solve(n, m, within(values[mid])).is_ok() {
+                            hi = mid;
+                        } else {
+                            lo = mid + 1;
+                        }
+                    }
+                    regroup_plan::lsap::solve(n, m, within(values[lo]))
+                        .map(|a| a.column_of)
+                        .map_err(infeasible)
+                }
+            }
         }
-        Err(e) => Err(format!("bottleneck assignment needs distinct points: {e}")),
     }
 }
 
@@ -600,27 +655,9 @@ impl PyFlight {
     }
 }
 
-fn metrics_json(m: &regroup_metrics::Metrics, settled: bool) -> String {
-    let number = |i: usize| i + 1;
-    serde_json::json!({
-        "min_separation": m.min_separation.map(|p| p.distance),
-        "min_separation_pair": m.min_separation.map(|p| [number(p.p), number(p.q)]),
-        "min_separation_time_s": m.min_separation.map(|p| p.time_s),
-        "distance_flown": m.distance_flown,
-        "distance_planned": m.distance_planned,
-        "distance_planned_by_phase": m.distance_planned_by_phase,
-        "max_distance": m.max_distance,
-        "kinetic_energy": m.kinetic_energy,
-        "energy": m.energy,
-        "settled": settled,
-        "settle_time_s": m.settle_time_s,
-    })
-    .to_string()
-}
-
 /// Flies `scenario` (its plan from `planner`, or `plan` if given) through the nonlinear model.
 #[pyfunction]
-#[pyo3(signature = (scenario, plan, planner, fill, safe, reference, max_speed, sample_rate, dt, time_limit))]
+#[pyo3(signature = (scenario, plan, planner, fill, safe, reference, max_speed, sample_rate, dt, time_limit, pairs_within))]
 #[allow(clippy::too_many_arguments)]
 fn simulate(
     py: Python<'_>,
@@ -634,7 +671,15 @@ fn simulate(
     sample_rate: f64,
     dt: f64,
     time_limit: f64,
+    pairs_within: Option<f64>,
 ) -> PyResult<PyFlight> {
+    if let Some(h) = pairs_within
+        && !(h.is_finite() && h > 0.0)
+    {
+        return Err(value_error(format!(
+            "pairs_within must be a positive number of metres, not {h}"
+        )));
+    }
     let reference = match reference {
         "step" => ReferenceKind::Step,
         "synchronized" => ReferenceKind::Synchronized { max_speed },
@@ -680,9 +725,13 @@ fn simulate(
     });
     let (trace, plans) = flown.map_err(mission_error)?;
     let refs: Vec<&regroup_plan::Plan> = plans.iter().collect();
-    let metrics = regroup_metrics::evaluate_phases(&refs, &trace, None);
+    // As the CLI: every pair's D_C, or above 200 survivors those that came within 10 m.
+    let pairs_within = pairs_within.or_else(|| (inner.survivor_count() > 200).then_some(10.0));
+    let metrics = regroup_metrics::evaluate_phases(&refs, &trace, pairs_within);
+    let metrics_json = serde_json::to_string(&regroup_metrics::json::MetricsJson::new(&metrics))
+        .map_err(value_error)?;
     Ok(PyFlight {
-        metrics_json: metrics_json(&metrics, trace.settled),
+        metrics_json,
         trace,
         plans,
     })

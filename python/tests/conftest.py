@@ -1,9 +1,10 @@
 """Shared fixtures: the CLI binary (the reference the package is checked against), its JSON, and
 memory measurements.
 
-The CLI is `target/release/regroup` of this checkout, copied once per session into a temporary
-directory (it may be rebuilt while the tests run). Set REGROUP_TEST_CLI to use another binary.
-Tests that need it are skipped, with a message, when there is none.
+The CLI is `target/release/regroup` of this checkout (else `target/debug/regroup`, which `cargo
+test --workspace` builds), copied once per session into a temporary directory (it may be rebuilt
+while the tests run). Set REGROUP_TEST_CLI to use another binary. Tests that need it are skipped,
+with a message, when there is none.
 """
 from __future__ import annotations
 
@@ -44,11 +45,14 @@ class Cli:
 
 @pytest.fixture(scope="session")
 def cli(tmp_path_factory) -> Cli:
-    source = pathlib.Path(os.environ.get("REGROUP_TEST_CLI", REPO / "target" / "release" /
-                                         "regroup"))
-    if not source.is_file():
-        pytest.skip(f"no regroup binary at {source} (cargo build --release, or set "
-                    "REGROUP_TEST_CLI)")
+    if "REGROUP_TEST_CLI" in os.environ:
+        candidates = [pathlib.Path(os.environ["REGROUP_TEST_CLI"])]
+    else:
+        candidates = [REPO / "target" / profile / "regroup" for profile in ("release", "debug")]
+    source = next((c for c in candidates if c.is_file()), None)
+    if source is None:
+        pytest.skip(f"no regroup binary at {' or '.join(map(str, candidates))} (cargo build "
+                    "--release, or set REGROUP_TEST_CLI)")
     copy = tmp_path_factory.mktemp("cli") / "regroup"
     shutil.copy2(source, copy)
     return Cli(copy)

@@ -352,10 +352,6 @@ def test_assign_empty_starts(cost):
         assert rows.dtype == cols.dtype == np.int64
 
 
-@pytest.mark.xfail(strict=True, raises=ValueError,
-                   reason="bug: assign(..., 'bottleneck') refuses coincident points "
-                          "('bottleneck assignment needs distinct points: assign: "
-                          "failure.positions[1]: ...'), though distance and squared accept them")
 def test_assign_bottleneck_coincident_points():
     starts = np.array([[0.0, 0.0], [0.0, 0.0], [5.0, 5.0]])
     targets = np.array([[1.0, 1.0], [2.0, 2.0], [3.0, 3.0]])
@@ -364,10 +360,6 @@ def test_assign_bottleneck_coincident_points():
     assert d[rows, cols].max() == pytest.approx(brute_bottleneck(d))
 
 
-@pytest.mark.xfail(strict=True, raises=ValueError,
-                   reason="bug: assign(..., 'bottleneck') refuses coordinates beyond +-1e7 m "
-                          "(the scenario's bound) with 'needs distinct points'; distance and "
-                          "squared accept them")
 def test_assign_bottleneck_large_coordinates():
     starts = np.array([[2e7, 0.0], [0.0, 0.0]])
     targets = np.array([[0.0, 1.0], [2e7, 1.0]])

@@ -144,18 +144,12 @@ def test_simulate_given_plan_with_events_refused():
         regroup.simulate(s, plan=regroup.plan(s))
 
 
-@pytest.mark.xfail(strict=True, reason="bug: simulate(scenario, plan=p) does not check that p "
-                                       "is a plan of scenario; it flies drone 0, which failed "
-                                       "in paper-s2-c1")
 def test_simulate_plan_of_another_scenario_refused():
     p = regroup.plan(regroup.Scenario.builtin("paper-s1-c2"))  # drones 0, 2, 3, 4
     with pytest.raises(ValueError):
         regroup.simulate(regroup.Scenario.builtin("paper-s2-c1"), plan=p)  # drone 0 failed
 
 
-@pytest.mark.xfail(strict=True, reason="bug: a plan with more drones than the scenario panics "
-                                       "in regroup_mission::legs_of (index out of bounds) "
-                                       "instead of raising ValueError")
 def test_simulate_plan_of_a_bigger_scenario_refused():
     p = regroup.plan(regroup.Scenario.builtin("paper-s6-c1"))  # 12 drones
     small = regroup.Scenario([[0, 0], [4, 0], [8, 0]], failed=[1])
@@ -195,10 +189,24 @@ def test_assign_unknown_cost():
     (dict(shape="grid", n=10, fail_fraction=1.0), r"fail_fraction: must be in \[0, 1\)"),
     (dict(shape="grid", n=10, failure="everywhere"), 'failure: "everywhere" is not random or '
                                                      'cluster'),
+    (dict(shape="grid", n=10, spacing="wide"), "spacing must be a number"),
+    (dict(shape="grid", n=10, seed=-1), r"seed must be an integer in \[0, 2\*\*64\)"),
+    (dict(shape="grid", n=10, seed=1.5), "seed must be an integer"),
 ])
 def test_generate_errors(kwargs, match):
     with pytest.raises(ValueError, match=match):
         regroup.generate(**kwargs)
+
+
+def test_generate_spacing_too_small_still_refused():
+    with pytest.raises(ValueError, match=r"spacing must be more than 1 m for grid: slots must "
+                                         r"stay more than 2 r_d = 1 m apart, not 0.5"):
+        regroup.generate("grid", 10, spacing=0.5)
+
+
+def test_generate_spacing_too_small_names_spacing():
+    with pytest.raises(ValueError, match="spacing must be more than 2.5 m for random"):
+        regroup.generate("random", 10, spacing=2.0)
 
 
 def test_sweep_unknown_planner():

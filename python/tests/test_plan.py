@@ -162,7 +162,8 @@ def test_energy_calibration_point(paper_tables):
 
 FLIGHT_KEYS = {"min_separation", "min_separation_pair", "min_separation_time_s",
                "distance_flown", "distance_planned", "distance_planned_by_phase",
-               "max_distance", "kinetic_energy", "energy", "settled", "settle_time_s"}
+               "max_distance", "kinetic_energy", "energy", "settled", "settle_time_s",
+               "pairs_within", "pair_min_distance"}
 
 
 @pytest.mark.parametrize("name", BUILTINS)
@@ -192,8 +193,6 @@ def test_simulate_matches_cli(cli, name):
     assert 1 <= i < j <= len(s)
 
 
-@pytest.mark.xfail(strict=True, reason="Flight.metrics lacks the CLI's pair_min_distance (D_C "
-                                       "for every pair, Tables 3-5) and pairs_within")
 def test_simulate_metrics_have_every_cli_key(cli):
     expected = cli.json("simulate", "paper-s1-c2", "--planner", "capt")
     assert set(regroup.simulate(regroup.Scenario.builtin("paper-s1-c2")).metrics) == \

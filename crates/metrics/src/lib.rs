@@ -12,6 +12,8 @@
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
+pub mod json;
+
 use regroup_core::geometry::closest_approach;
 use regroup_plan::Plan;
 use regroup_sim::Trace;

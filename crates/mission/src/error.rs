@@ -56,6 +56,14 @@ pub enum MissionError {
         /// The drone, 1-based.
         drone: usize,
     },
+    /// A plan flown for a scenario it was not made for.
+    #[error("the plan does not fit {scenario}: {reason}")]
+    PlanForAnotherScenario {
+        /// The scenario.
+        scenario: String,
+        /// What does not fit.
+        reason: String,
+    },
     /// The world (a live bridge: its sockets, its log) failed.
     #[error(transparent)]
     World(Box<dyn std::error::Error + Send + Sync>),
@@ -77,7 +85,8 @@ impl MissionError {
     pub fn is_input_error(&self) -> bool {
         match self {
             MissionError::Plan(e) | MissionError::Replan { source: e, .. } => e.is_input_error(),
-            MissionError::EventsNeedASupervisor { .. } => true,
+            MissionError::EventsNeedASupervisor { .. }
+            | MissionError::PlanForAnotherScenario { .. } => true,
             MissionError::Sim(e) => e.is_input_error(),
             MissionError::InvalidPlan { .. }
             | MissionError::UnknownDrone { .. }

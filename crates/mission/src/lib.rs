@@ -82,9 +82,38 @@ pub fn simulate_with(
         });
     }
     supervisor::check_valid(plan, None)?;
+    check_plan_fits(scenario, plan)?;
     Ok(regroup_sim::simulate_with(
         &legs_of(scenario, plan),
         params,
         controller,
     )?)
+}
+
+/// An error unless `plan` assigns exactly `scenario`'s survivors to slots it has (a plan made
+/// for another scenario would fly failed drones, or index past the formation).
+fn check_plan_fits(scenario: &Scenario, plan: &Plan) -> Result<(), MissionError> {
+    let survivors = scenario.survivors();
+    let mut drones: Vec<usize> = plan.assignment.iter().map(|t| t.drone).collect();
+    drones.sort_unstable();
+    let slots = scenario.drone_count();
+    let slot_out = plan.assignment.iter().find(|t| t.slot >= slots);
+    if drones != survivors || slot_out.is_some() {
+        return Err(MissionError::PlanForAnotherScenario {
+            scenario: scenario.name().to_owned(),
+            reason: match slot_out {
+                Some(t) => format!(
+                    "it sends drone {} to slot {}, and the formation has {slots} slots",
+                    t.drone + 1,
+                    t.slot + 1
+                ),
+                None => format!(
+                    "it assigns {} drones, not the scenario's {} survivors",
+                    drones.len(),
+                    survivors.len()
+                ),
+            },
+        });
+    }
+    Ok(())
 }
