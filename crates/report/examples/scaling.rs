@@ -1,5 +1,7 @@
 //! How planning and simulation time grow with the number of drones: measures the exact planners
-//! on seeded random instances (n drones in a 1 km square to n random slots) and the simulator
+//! on seeded random instances (n drones in a 1 km square to n random slots), capt and min-total
+//! on fill-first grids (a grid 4 m apart with 10 % failed, the survivors closing ranks to fill
+//! slots 1..N: `regroup generate grid --n N --spacing 4 --fail-fraction 0.1`), and the simulator
 //! (n drones each 1 m from its slot, 100 steps of 1 ms), fits a line to log(time) against log(n), and draws both on a
 //! log-log plot, `docs/scaling.svg`.
 //!
@@ -61,6 +63,34 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             })
             .collect();
         series.push((format!("plan: {kind}"), points));
+    }
+    // Survivors closing ranks (issue 15): the fill-first grid. min-max is left out: its second
+    // stage does not scale there yet (BENCHMARKS.md).
+    for kind in [PlannerKind::MinTotal, PlannerKind::Capt] {
+        let planner = kind.with_defaults();
+        let points: Vec<(f64, f64)> = [1000, 2000, 4000, 8000, 16_000]
+            .iter()
+            .map(|&n| {
+                let spec = generate(&GenerateOptions {
+                    shape: Shape::Grid,
+                    drones: n,
+                    spacing: 4.0,
+                    fail_fraction: 0.1,
+                    seed: 1,
+                })
+                .unwrap();
+                let scenario = Scenario::from_spec(spec, "scaling", "grid").unwrap();
+                let t = median_time(
+                    || {
+                        planner.plan(&scenario, FillPolicy::First).unwrap();
+                    },
+                    3,
+                );
+                eprintln!("{kind} fill-first n={n}: {t:.4} s");
+                (n as f64, t)
+            })
+            .collect();
+        series.push((format!("plan: {kind}, fill-first grid"), points));
     }
     let params = SimParams {
         time_limit_s: 0.1,
@@ -133,6 +163,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             RGBColor(214, 39, 40),
             RGBColor(44, 160, 44),
             RGBColor(148, 103, 189),
+            RGBColor(255, 127, 14),
+            RGBColor(23, 190, 207),
         ];
         for (k, (name, points)) in series.iter().enumerate() {
             let (slope, _) = fit(points);
