@@ -74,6 +74,11 @@ fn dry_run_sends_no_setpoints_and_ctrl_c_stops_commanding_with_exit_0() {
 }
 
 #[test]
+fn with_a_scenario_origin_the_bridge_flies_global_positions_and_ignores_local_frames() {
+    run_case("global");
+}
+
+#[test]
 fn a_second_vehicle_claiming_a_known_id_stops_its_commands_until_it_is_silent() {
     run_case("rival");
 }

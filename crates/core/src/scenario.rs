@@ -143,6 +143,9 @@ pub struct Scenario {
     events: Vec<FailureEvent>,
     /// Each drone's MAVLink system id, from the `[vehicles]` table.
     system_ids: Option<Vec<u8>>,
+    /// The frame's origin on the Earth (latitude, longitude in degrees; altitude in metres above
+    /// mean sea level), from the `[vehicles]` table.
+    origin: Option<[f64; 3]>,
 }
 
 /// Drones that fail during the reconfiguration (`[[failure.events]]`).
@@ -289,16 +292,22 @@ impl Scenario {
         let events = validate_events(&spec.failure.events, &failed, drones)
             .map_err(|(key, reason)| invalid(key, reason))?;
 
-        let system_ids = match &spec.vehicles {
+        let system_ids = match spec.vehicles.as_ref().and_then(|v| v.system_ids.as_ref()) {
             None => None,
-            Some(vehicles) => Some(
-                validate_system_ids(&vehicles.system_ids, drones)
-                    .map_err(|(key, reason)| invalid(key, reason))?,
+            Some(ids) => Some(
+                validate_system_ids(ids, drones).map_err(|(key, reason)| invalid(key, reason))?,
             ),
+        };
+        let origin = match spec.vehicles.as_ref().and_then(|v| v.origin.as_ref()) {
+            None => None,
+            Some(origin) => {
+                Some(validate_origin(origin).map_err(|(key, reason)| invalid(key, reason))?)
+            }
         };
 
         Ok(Scenario {
             system_ids,
+            origin,
             name: spec.name.unwrap_or_else(|| default_name.to_owned()),
             description: spec.description,
             formation: Formation { slots },
@@ -332,7 +341,14 @@ impl Scenario {
             drone_radius: self.drone_radius,
             events: Vec::new(),
             system_ids: self.system_ids.clone(),
+            origin: self.origin,
         }
+    }
+
+    /// The origin of the scenario's frame on the Earth, `[latitude, longitude, altitude]`
+    /// (degrees, degrees, metres above mean sea level), when the `[vehicles]` table gives one.
+    pub fn geodetic_origin(&self) -> Option<[f64; 3]> {
+        self.origin
     }
 
     /// The scenario as a file would write it (3D coordinates, drones 1-based): what
@@ -364,8 +380,12 @@ impl Scenario {
             safety: SafetySpec {
                 drone_radius: self.drone_radius,
             },
-            vehicles: self.system_ids.as_ref().map(|ids| VehiclesSpec {
-                system_ids: ids.iter().map(|&id| i64::from(id)).collect(),
+            vehicles: (self.system_ids.is_some() || self.origin.is_some()).then(|| VehiclesSpec {
+                system_ids: self
+                    .system_ids
+                    .as_ref()
+                    .map(|ids| ids.iter().map(|&id| i64::from(id)).collect()),
+                origin: self.origin.map(|o| o.to_vec()),
             }),
         }
     }
@@ -487,6 +507,50 @@ fn to_point(xyz: &[f64], altitude: f64, key: &str) -> Result<Point, (String, Str
     ))
 }
 
+/// The `[vehicles]` table's origin: latitude in [-90, 90] (but not at a pole, where east is not
+/// defined), longitude in [-180, 180], a finite altitude.
+fn validate_origin(origin: &[f64]) -> Result<[f64; 3], (String, String)> {
+    let key = "vehicles.origin".to_owned();
+    let [lat, lon, alt] = origin else {
+        return Err((
+            key,
+            format!(
+                "has {} numbers; give [latitude, longitude, altitude]: degrees, degrees, metres \
+                 above mean sea level",
+                origin.len()
+            ),
+        ));
+    };
+    if !(lat.is_finite() && lat.abs() < 89.0) {
+        return Err((
+            format!("{key}[0]"),
+            format!(
+                "latitude must be between -89 and 89 degrees, not {}",
+                shown(*lat)
+            ),
+        ));
+    }
+    if !(lon.is_finite() && lon.abs() <= 180.0) {
+        return Err((
+            format!("{key}[1]"),
+            format!(
+                "longitude must be between -180 and 180 degrees, not {}",
+                shown(*lon)
+            ),
+        ));
+    }
+    if !(alt.is_finite() && alt.abs() <= 100_000.0) {
+        return Err((
+            format!("{key}[2]"),
+            format!(
+                "altitude must be a number of metres within +-100 km, not {}",
+                shown(*alt)
+            ),
+        ));
+    }
+    Ok([*lat, *lon, *alt])
+}
+
 /// The `[vehicles]` table's system ids: one per drone, each 1-255 (MAVLink's range; 0 is
 /// broadcast), no id twice.
 fn validate_system_ids(ids: &[i64], drones: usize) -> Result<Vec<u8>, (String, String)> {
@@ -532,7 +596,7 @@ mod to_spec_tests {
         let text = "[formation]\nslots = [[0, 0], [4, 0], [8, 0, 12]]\n\
                     [failure]\nfailed = [2]\npositions = [[0, 1], [4, 1], [8, 1]]\n\
                     [[failure.events]]\ntime = 2.5\ndrones = [3]\n\
-                    [vehicles]\nsystem_ids = [7, 8, 9]\n";
+                    [vehicles]\nsystem_ids = [7, 8, 9]\norigin = [47.39, 8.54, 488.0]\n";
         let spec = ScenarioSpec::parse(text, Format::Toml, "t").unwrap();
         let scenario = Scenario::from_spec(spec, "t", "t").unwrap();
         let toml = toml::to_string(&scenario.to_spec()).unwrap();

@@ -57,13 +57,20 @@ pub struct ScenarioSpec {
     pub vehicles: Option<VehiclesSpec>,
 }
 
-/// The `[vehicles]` table: which live vehicle each drone is.
+/// The `[vehicles]` table: which live vehicle each drone is, and where the scenario's frame is.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct VehiclesSpec {
-    /// The MAVLink system id (1-255) of every drone, in drone order. Signed and wide, so that 0,
-    /// negatives and ids above 255 reach validation and get a message of regroup's own.
-    pub system_ids: Vec<i64>,
+    /// The MAVLink system id (1-255) of every drone, in drone order; default drone k = id k.
+    /// Signed and wide, so that 0, negatives and ids above 255 reach validation and get a
+    /// message of regroup's own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub system_ids: Option<Vec<i64>>,
+    /// `[latitude, longitude, altitude]` (degrees, degrees, metres above mean sea level) of the
+    /// scenario's origin: the live bridge then reads GLOBAL_POSITION_INT and sends global
+    /// setpoints, with x north, y east and z up from this point.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub origin: Option<Vec<f64>>,
 }
 
 /// The `[formation]` table.

@@ -301,6 +301,8 @@ pub struct LiveWorld {
     sockets: Vec<UdpSocket>,
     fleet: Fleet,
     system_ids: Vec<u8>,
+    /// The scenario's frame on the Earth, when it has an origin (global messages).
+    geodetic: Option<messages::Geodetic>,
     started: Instant,
     log: EventLog,
     stop: Arc<AtomicBool>,
@@ -358,6 +360,7 @@ impl LiveWorld {
             sockets,
             fleet: Fleet::new(&system_ids, &flying, params.heartbeat_timeout_s),
             system_ids,
+            geodetic: scenario.geodetic_origin().map(messages::Geodetic::at),
             started: Instant::now(),
             log: EventLog::create(log)?,
             stop,
@@ -386,6 +389,14 @@ impl LiveWorld {
                 ("listen", json!(listen)),
                 ("vehicles", json!(flying.iter().filter(|&&f| f).count())),
                 ("dry_run", json!(params.dry_run)),
+                (
+                    "frame",
+                    json!(if scenario.geodetic_origin().is_some() {
+                        "global (GLOBAL_POSITION_INT in, SET_POSITION_TARGET_GLOBAL_INT out)"
+                    } else {
+                        "local NED (LOCAL_POSITION_NED in, SET_POSITION_TARGET_LOCAL_NED out)"
+                    }),
+                ),
             ],
         )?;
         loop {
@@ -462,7 +473,12 @@ impl LiveWorld {
         }
         if !no_position.is_empty() {
             parts.push(format!(
-                "no LOCAL_POSITION_NED from {}",
+                "no {} from {}",
+                if self.geodetic.is_some() {
+                    "GLOBAL_POSITION_INT (the scenario has an origin)"
+                } else {
+                    "LOCAL_POSITION_NED"
+                },
                 no_position.join(", ")
             ));
         }
@@ -501,7 +517,7 @@ impl LiveWorld {
                         t,
                         endpoint,
                         frame.system_id,
-                        messages::report_of(&frame.message),
+                        messages::report_of(&frame.message, self.geodetic.as_ref()),
                         &mut self.notes,
                     );
                 }
@@ -671,14 +687,15 @@ impl LiveWorld {
             if let Some(endpoint) = self.fleet.command_endpoint(leg.drone) {
                 let position = command.timing.position(&leg.from, &leg.to, t);
                 let velocity = command.timing.velocity(&leg.from, &leg.to, t);
+                let id = self.system_ids[leg.drone];
                 out.push((
                     endpoint,
-                    messages::setpoint(
-                        self.system_ids[leg.drone],
-                        time_boot_ms,
-                        &position,
-                        &velocity,
-                    ),
+                    match &self.geodetic {
+                        Some(g) => {
+                            messages::global_setpoint(g, id, time_boot_ms, &position, &velocity)
+                        }
+                        None => messages::setpoint(id, time_boot_ms, &position, &velocity),
+                    },
                 ));
             }
         }

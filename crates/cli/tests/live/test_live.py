@@ -6,6 +6,7 @@ hand:
     python crates/cli/tests/live/test_live.py --regroup target/debug/regroup rate
     python crates/cli/tests/live/test_live.py --regroup target/debug/regroup flood
     python crates/cli/tests/live/test_live.py --regroup target/debug/regroup modes
+    python crates/cli/tests/live/test_live.py --regroup target/debug/regroup global
     python crates/cli/tests/live/test_live.py --regroup target/debug/regroup rival
 
 Cases:
@@ -24,6 +25,10 @@ Cases:
   modes   --dry-run: 4 vehicles, one silenced: the plan is logged, no setpoint is ever sent, the
           bridge's heartbeat is. Then Ctrl-C (SIGINT) on a normal run: exit 0, the log's end
           says interrupted, and no setpoint comes after it.
+  global  6 vehicles with a scenario origin: they report GLOBAL_POSITION_INT (and, in frames of
+          their own, LOCAL_POSITION_NED, which must be ignored) and follow
+          SET_POSITION_TARGET_GLOBAL_INT; one is silenced and the five survivors must end within
+          0.3 m of slots 1..5, every setpoint in the global message.
   rival   3 vehicles; a second socket claims system id 2 for 2 s: the log must say so, drone 2
           must get no setpoints during the claim and get them again after it, and the rival
           nothing.
@@ -350,6 +355,41 @@ def case_modes(regroup, tmp):
     check(not late, f"Ctrl-C: no setpoint after the bridge exited ({len(late)})")
 
 
+def case_global(regroup, tmp):
+    slots = grid(3, 2, 4.0)
+    origin = (47.397742, 8.545594, 488.0)
+    scenario = os.path.join(tmp, "global.toml")
+    write_scenario(scenario, slots, extra=f"[vehicles]\norigin = [{origin[0]}, {origin[1]}, "
+                                          f"{origin[2]}]\n")
+    port, log_path = free_port(), os.path.join(tmp, "global.jsonl")
+    bridge = start_bridge(regroup, scenario, port, log_path, 16, ["--max-speed", "2"])
+    swarm = Swarm([ned(s) for s in slots], f"127.0.0.1:{port}", geodetic=origin)
+    log = Log(log_path)
+    deadline = time.monotonic() + 20
+    while not log.of("hold") and time.monotonic() < deadline:
+        swarm.run_for(0.2, log.poll)
+    check(bool(log.of("hold")), "the bridge heard every vehicle and held them")
+    swarm.run_for(1.0)
+    victim = 2
+    swarm.vehicles[victim - 1].silence(time.monotonic())
+    finish(bridge, swarm, log.poll)
+    log.poll(time.monotonic())
+    check([e["drone"] for e in log.of("failure_detected")] == [victim],
+          f"drone {victim} detected")
+    survivors = [v for v in swarm.vehicles if v.system_id != victim]
+    taken, worst = set(), 0.0
+    for v in survivors:
+        distance, slot = min((_dist(v.p, ned(s)), k + 1) for k, s in enumerate(slots))
+        worst = max(worst, distance)
+        taken.add(slot)
+    check(worst <= 0.3 and taken == set(range(1, 6)),
+          f"the five survivors are within 0.3 m of slots 1..5 (worst {worst:.3f} m, slots "
+          f"{sorted(taken)})")
+    check(all(v.wrong_frame == 0 and v.setpoints for v in survivors),
+          "every setpoint came as SET_POSITION_TARGET_GLOBAL_INT")
+    check(swarm.closest > 1.0, f"every pair stayed more than 1 m apart ({swarm.closest:.3f} m)")
+
+
 def case_rival(regroup, tmp):
     slots = grid(3, 1, 4.0)
     scenario = os.path.join(tmp, "rival.toml")
@@ -398,11 +438,11 @@ def case_rival(regroup, tmp):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--regroup", required=True)
-    parser.add_argument("case", choices=["flight", "rate", "flood", "modes", "rival"])
+    parser.add_argument("case", choices=["flight", "rate", "flood", "modes", "global", "rival"])
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         {"flight": case_flight, "rate": case_rate, "flood": case_flood, "modes": case_modes,
-         "rival": case_rival}[args.case](
+         "global": case_global, "rival": case_rival}[args.case](
             os.path.abspath(args.regroup), tmp)
     if failures:
         print(f"{len(failures)} check(s) failed", flush=True)
