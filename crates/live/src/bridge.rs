@@ -138,7 +138,7 @@ pub enum LiveError {
     #[error("{0}")]
     Scenario(String),
     /// A listening address could not be bound.
-    #[error("cannot listen on udpin:{address}: {source}")]
+    #[error("cannot listen on udpin:{address}")]
     Bind {
         /// The address.
         address: SocketAddr,
@@ -147,7 +147,7 @@ pub enum LiveError {
         source: io::Error,
     },
     /// The log could not be written.
-    #[error("cannot write the log {}: {source}", .path.display())]
+    #[error("cannot write the log {}", .path.display())]
     Log {
         /// The log's path.
         path: PathBuf,
@@ -399,25 +399,39 @@ impl LiveWorld {
                 ),
             ],
         )?;
-        loop {
-            world.turn()?;
+        // A run shorter than the wait ends with it.
+        let wait_s = params
+            .duration_s
+            .map_or(params.wait_s, |d| d.min(params.wait_s));
+        let failed = loop {
+            if let Err(e) = world.turn() {
+                break e;
+            }
             let missing = world.fleet.not_ready();
             if missing.is_empty() {
                 return Ok(world);
             }
             if world.stop.load(Ordering::Relaxed) {
-                return Err(LiveError::Stopped);
+                break LiveError::Stopped;
             }
             let now = world.now();
-            if now >= params.wait_s {
-                return Err(LiveError::Wait {
-                    waited_s: params.wait_s,
+            if now >= wait_s {
+                break LiveError::Wait {
+                    waited_s: wait_s,
                     missing: world.missing_in_words(&missing),
-                });
+                };
             }
             world.show_status();
             world.sleep_until(now + POLL_S);
-        }
+        };
+        // The log says how the run ended, even when it never began.
+        let reason = match failed {
+            LiveError::Stopped => "interrupted",
+            LiveError::Wait { .. } => "vehicles_missing",
+            _ => "error",
+        };
+        let _ = world.finish(reason);
+        Err(failed)
     }
 
     /// Calls `status` with the bridge's state about four times a second (a live status line).

@@ -118,8 +118,18 @@ fn resample(flight: &FlightFrames, frame_dt: f64) -> (usize, Vec<Vec<Option<Poin
         while sample + 1 < flight.times.len() && flight.times[sample + 1] <= t + 1e-9 {
             sample += 1;
         }
+        // Linear between the samples around t (a frame rate that is no divisor of the sample
+        // rate falls between samples).
+        let next = sample + 1;
+        let w = match (flight.times.get(sample), flight.times.get(next)) {
+            (Some(&a), Some(&b)) if b > a => ((t - a) / (b - a)).clamp(0.0, 1.0),
+            _ => 0.0,
+        };
         for (j, (_, positions)) in flight.drones.iter().enumerate() {
-            row[j] = positions.get(sample).copied();
+            row[j] = positions.get(sample).map(|&p| match positions.get(next) {
+                Some(&q) if w > 0.0 => p + (q - p) * w,
+                _ => p,
+            });
         }
     }
     (frames, out)
@@ -160,9 +170,9 @@ pub fn player_html(
     flight: &FlightFrames,
     options: &PlayerOptions,
 ) -> Result<String, PlayerError> {
-    if !(options.frame_rate_hz.is_finite() && (0.5..=100.0).contains(&options.frame_rate_hz)) {
+    if !(options.frame_rate_hz.is_finite() && (1.0..=100.0).contains(&options.frame_rate_hz)) {
         return Err(PlayerError::Invalid(format!(
-            "the frame rate must be 0.5 to 100 frames per second, not {}",
+            "the frame rate must be 1 to 100 frames per second, not {}",
             options.frame_rate_hz
         )));
     }

@@ -528,6 +528,8 @@ pub struct ScenarioStudy {
     pub min_separation_required: f64,
     /// The reference the flights used (`step` or `synchronized`).
     pub reference: &'static str,
+    /// Failures during the flight: when, s, and which drones (1-based).
+    pub events: Vec<(f64, Vec<usize>)>,
     /// D_C is listed for the pairs that came within this many metres (`None`: every pair).
     pub pairs_within: Option<f64>,
     /// The planners, in the order asked for.
@@ -584,6 +586,11 @@ pub fn scenario_study(
         failed: scenario.failed().iter().map(|&d| number(d)).collect(),
         min_separation_required: scenario.min_separation(),
         reference: sim.reference.name(),
+        events: scenario
+            .events()
+            .iter()
+            .map(|e| (e.time_s, e.drones.iter().map(|&d| number(d)).collect()))
+            .collect(),
         pairs_within,
         methods,
         slots: scenario

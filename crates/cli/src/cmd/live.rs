@@ -127,11 +127,20 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         // Ctrl-C stops commanding: each vehicle keeps its last setpoint, which is a hold.
         ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))?;
     }
+    if !scenario.events().is_empty() {
+        return Err(UsageError(format!(
+            "{} has scripted [[failure.events]]: those are for `regroup simulate`; a live run \
+             detects its failures",
+            scenario.name()
+        ))
+        .into());
+    }
     let expected = scenario.survivor_count();
+    let wait = args.duration.map_or(args.wait, |d| d.min(args.wait));
     crate::note!(
         "regroup live: listening on {}; waiting up to {} s for {expected} vehicles{}",
         args.connect.join(", "),
-        args.wait,
+        wait,
         if args.dry_run {
             " (dry run: no setpoints will be sent)"
         } else {
@@ -202,7 +211,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let traffic = world.traffic();
     let failed: usize = log.decisions.iter().map(|d| d.failed.len()).sum();
     eprintln!(
-        "regroup live: {} after {:.1} s: {failed} failures handled, {} plans, {} holds; {} \
+        "regroup live: {} after {:.1} s: {failed} failure{} handled, {} plan{}, {} hold{}; {} \
          setpoint rounds ({} late){}, {} datagrams ({} bad bytes, {} bad checksums)",
         match reason {
             "none_left" => "every vehicle has failed; stopped",
@@ -210,8 +219,11 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             _ => "done",
         },
         regroup_mission::World::now_s(&world),
+        if failed == 1 { "" } else { "s" },
         log.decisions.len(),
+        if log.decisions.len() == 1 { "" } else { "s" },
         log.holds.len(),
+        if log.holds.len() == 1 { "" } else { "s" },
         traffic.setpoint_rounds,
         traffic.late_rounds,
         if args.dry_run {

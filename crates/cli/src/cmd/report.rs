@@ -128,6 +128,18 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             }
         );
     }
+    let required = scenario.min_separation();
+    for m in &study.methods {
+        if let (Some(d), Some([p, q])) = (m.min_separation, m.min_separation_pair)
+            && d <= required
+        {
+            eprintln!(
+                "regroup: warning: collision ({}): drones {p} and {q} came within {d:.4} m of \
+                 each other (2 r_d = {required} m)",
+                m.planner.name()
+            );
+        }
+    }
     crate::note!(
         "regroup: wrote {}/index.html (and results.json, plans.csv, pairs.csv, figures, players)",
         out.display()

@@ -309,18 +309,37 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         _ => metrics.min_separation,
     };
     if let Some(worst) = closest.filter(|p| p.distance <= required) {
-        eprintln!(
-            "regroup: warning: collision: drones {} and {} came within {} m of each other at \
-             t = {} s (2 r_d = {} m)",
-            number(worst.p),
-            number(worst.q),
-            fixed(worst.distance, 4),
-            fixed(worst.time_s, 2),
-            scenario.min_separation()
-        );
+        warn_collision(&scenario, &worst, "");
         return Ok(ExitCode::from(crate::EXIT_UNACCEPTABLE));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The closest pair of `trace` if it came within 2 r_d of `scenario`: a collision.
+pub fn collision(
+    scenario: &regroup_core::Scenario,
+    trace: &Trace,
+) -> Option<regroup_metrics::PairDistance> {
+    let required = scenario.min_separation();
+    regroup_metrics::min_separation(&regroup_metrics::pair_min_distances_within(trace, required))
+        .filter(|p| p.distance <= required)
+}
+
+/// Tells the user, on stderr, that `pair` collided (`who`: which flight, or empty).
+pub fn warn_collision(
+    scenario: &regroup_core::Scenario,
+    pair: &regroup_metrics::PairDistance,
+    who: &str,
+) {
+    eprintln!(
+        "regroup: warning: collision{who}: drones {} and {} came within {} m of each other at \
+         t = {} s (2 r_d = {} m)",
+        number(pair.p),
+        number(pair.q),
+        fixed(pair.distance, 4),
+        fixed(pair.time_s, 2),
+        scenario.min_separation()
+    );
 }
 
 /// A simulator parameter's error, naming the command-line flag rather than the field.

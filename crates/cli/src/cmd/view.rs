@@ -46,8 +46,8 @@ pub struct Args {
     /// slot changes).
     #[arg(long, value_name = "FILE.csv")]
     trace: Option<PathBuf>,
-    /// Frames per second kept in the page (the page interpolates between them); lower it for
-    /// very large swarms.
+    /// Frames per second kept in the page, 1 to 100 (the page interpolates between them);
+    /// lower it for very large swarms.
     #[arg(
         long,
         value_name = "HZ",
@@ -68,15 +68,15 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         frame_rate_hz: args.frame_rate,
         title: None,
     };
-    if !(args.frame_rate.is_finite() && (0.5..=100.0).contains(&args.frame_rate)) {
+    if !(args.frame_rate.is_finite() && (1.0..=100.0).contains(&args.frame_rate)) {
         return Err(UsageError(format!(
-            "--frame-rate must be 0.5 to 100 frames per second, not {}",
+            "--frame-rate must be 1 to 100 frames per second, not {}",
             args.frame_rate
         ))
         .into());
     }
-    let flight = match &args.trace {
-        Some(path) => read_trace(path, &scenario)?,
+    let (flight, collided) = match &args.trace {
+        Some(path) => (read_trace(path, &scenario)?, None),
         None => fly(args, &scenario)?,
     };
     let page = player_html(&scenario, &flight, &options)?;
@@ -90,10 +90,19 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             page.len() / 1000
         );
     }
+    // As `simulate`: a flight that collided is written (to be seen), warned of, and exit 3.
+    if let Some(pair) = collided {
+        super::simulate::warn_collision(&scenario, &pair, "");
+        return Ok(ExitCode::from(crate::EXIT_UNACCEPTABLE));
+    }
     Ok(ExitCode::SUCCESS)
 }
 
-fn fly(args: &Args, scenario: &regroup_core::Scenario) -> anyhow::Result<FlightFrames> {
+/// The flight of `scenario` as the page's frames, and its collision if it had one.
+fn fly(
+    args: &Args,
+    scenario: &regroup_core::Scenario,
+) -> anyhow::Result<(FlightFrames, Option<regroup_metrics::PairDistance>)> {
     let planner = choose(&args.planner)?;
     let reference = match (args.reference, args.planner.safe) {
         (Some(Reference::Step), true) => {
@@ -110,16 +119,17 @@ fn fly(args: &Args, scenario: &regroup_core::Scenario) -> anyhow::Result<FlightF
         },
     };
     // The page keeps `--frame-rate` frames per second, so the flight need record no more
-    // samples than that (a 10,000-drone flight at the default 100 Hz would hold gigabytes).
+    // samples than about that (a 10,000-drone flight at 100 Hz would hold gigabytes): a whole
+    // number of RK4 steps per sample, the rate just above `--frame-rate`.
+    let defaults = SimParams::default();
+    let steps = (1.0 / (args.frame_rate * defaults.dt)).floor().max(1.0);
     let params = SimParams {
         reference,
         time_limit_s: args.time_limit,
-        sample_rate_hz: args.frame_rate,
-        ..SimParams::default()
+        sample_rate_hz: 1.0 / (steps * defaults.dt),
+        ..defaults
     };
-    params
-        .validate()
-        .map_err(|e| UsageError(format!("{e} (the flight is sampled at --frame-rate)")))?;
+    params.validate().map_err(|e| UsageError(e.to_string()))?;
     let controller = regroup_sim::Controller::design(&params.quad, &params.weights)
         .map_err(|e| crate::InputOr::classify(regroup_sim::SimError::from(e)))?;
     note_if_slow(args.planner.planner, scenario.survivor_count());
@@ -140,7 +150,15 @@ fn fly(args: &Args, scenario: &regroup_core::Scenario) -> anyhow::Result<FlightF
             args.time_limit
         );
     }
-    Ok(FlightFrames::of_trace(&trace))
+    for (t, phase) in trace.phases.iter().map(|p| (p.start_s, p)).skip(1) {
+        let failed: Vec<usize> = phase.failed.clone();
+        eprintln!(
+            "regroup: t = {t} s: drone(s) {} failed; replanned",
+            super::number_list(&failed)
+        );
+    }
+    let collided = super::simulate::collision(scenario, &trace);
+    Ok((FlightFrames::of_trace(&trace), collided))
 }
 
 /// A trace CSV of `regroup simulate --trace` (t,drone,slot,x,y,z,...; drones and slots 1-based)
