@@ -112,8 +112,21 @@
         ctx.moveTo(x + r, y); ctx.arc(x, y, r, 0, 2 * Math.PI);
       }
       ctx.fill();
+      if (M <= 60) {
+        // Small swarms: each drone's number beside it (the closest pair is named by number).
+        ctx.fillStyle = "#333"; ctx.font = "11px sans-serif";
+        for (let j = 0; j < M; j++) {
+          if (!at(j, time, p)) continue;
+          ctx.fillText(String(data.flown[j] + 1), v.px(p[v.a]) + r + 2, v.py(p[v.b]) - r - 1);
+        }
+      }
       ctx.strokeStyle = "#d22"; ctx.lineWidth = 2;
       ctx.beginPath();
+      for (const q of data.failed_at_start_positions) {
+        const x = v.px(q[v.a]), y = v.py(q[v.b]), s = Math.max(3, r * 0.7);
+        ctx.moveTo(x - s, y - s); ctx.lineTo(x + s, y + s);
+        ctx.moveTo(x - s, y + s); ctx.lineTo(x + s, y - s);
+      }
       for (const e of data.failures) {
         if (e.t > time) continue;
         const x = v.px(e.position[v.a]), y = v.py(e.position[v.b]), s = Math.max(4, r);

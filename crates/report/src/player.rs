@@ -94,6 +94,8 @@ struct Data<'a> {
     max_error_m: f64,
     slots: Vec<[f64; 3]>,
     failed_at_start: Vec<usize>,
+    /// Where the drones that failed before the flight were, by `failed_at_start`.
+    failed_at_start_positions: Vec<[f64; 3]>,
     failures: Vec<Failure>,
     replans: Vec<f64>,
     /// Per frame: the closest flying pair `[a, b, distance]` (drone indices), or null.
@@ -264,6 +266,14 @@ pub fn player_html(
             .map(|s| [s.x, s.y, s.z])
             .collect(),
         failed_at_start: scenario.failed().to_vec(),
+        failed_at_start_positions: scenario
+            .failed()
+            .iter()
+            .map(|&d| {
+                let p = scenario.positions()[d];
+                [p.x, p.y, p.z]
+            })
+            .collect(),
         failures,
         replans: flight.replans.clone(),
         closest,

@@ -240,6 +240,34 @@ fn read_trace(path: &Path, scenario: &regroup_core::Scenario) -> anyhow::Result<
     if times.is_empty() {
         return Err(bad(2, "the trace has no samples".into()).into());
     }
+    // A trace of another scenario would play over the wrong slots: each drone must start where
+    // the scenario puts it, and no drone the scenario lists as failed may fly.
+    for (d, positions) in by_drone.iter().enumerate() {
+        let Some(first) = positions.as_ref().and_then(|p| p.first()) else {
+            continue;
+        };
+        let expected = scenario.positions()[d];
+        if scenario.is_failed(d) || (first - expected).norm() > 1.0 {
+            return Err(UsageError(format!(
+                "{}: drone {} {} in {}; is this trace of {}? (`regroup simulate {} --trace \
+                 FILE.csv` writes one that is)",
+                path.display(),
+                d + 1,
+                if scenario.is_failed(d) {
+                    "flies in the trace but has failed".to_owned()
+                } else {
+                    format!(
+                        "starts at ({}, {}, {}) in the trace but at ({}, {}, {})",
+                        first.x, first.y, first.z, expected.x, expected.y, expected.z
+                    )
+                },
+                scenario.name(),
+                scenario.name(),
+                scenario.name()
+            ))
+            .into());
+        }
+    }
     Ok(FlightFrames {
         times,
         drones: by_drone
