@@ -183,10 +183,11 @@ impl Supervisor {
         } else {
             match self.decide(scenario, 0.0, Vec::new()) {
                 Ok(first) => {
+                    // The world hears of the decision before it acts on it (a log in order).
+                    world.decided(&first);
                     world
                         .command(legs_of(scenario, &first.plan), self.timing(&first.plan))
                         .map_err(Into::into)?;
-                    world.decided(&first);
                     note_slots(&mut slots, &first.plan);
                     log.decisions.push(first);
                 }
@@ -229,7 +230,6 @@ impl Supervisor {
             // (Scripted failures still to come when the mission ends are reported below.)
             match self.replan(scenario, world, &mut failed_so_far, detected)? {
                 Replanned::Decision(decision) => {
-                    world.decided(&decision);
                     note_slots(&mut slots, &decision.plan);
                     log.decisions.push(*decision);
                 }
@@ -298,6 +298,7 @@ impl Supervisor {
             Err(error) if self.holds_on(&error) => return Ok(Replanned::Hold(error.to_string())),
             Err(error) => return Err(error),
         };
+        world.decided(&decision);
         world
             .command(legs_of(&now, &decision.plan), self.timing(&decision.plan))
             .map_err(Into::into)?;

@@ -112,8 +112,14 @@ fn formation_panel(
                 .map(|&p| Circle::new(p, 10, RECONFIGURED.stroke_width(3))),
         )
         .map_err(fail)?;
+    // Numbers only where they can be read.
+    let labelled: &[[usize; 2]] = if assignment.len() <= 100 {
+        assignment
+    } else {
+        &[]
+    };
     chart
-        .draw_series(assignment.iter().map(|&[d, _]| {
+        .draw_series(labelled.iter().map(|&[d, _]| {
             let [x, y] = formation.starts[d - 1];
             Text::new(format!("{d}"), (x + 0.35, y + 0.35), (FONT, 12))
         }))
