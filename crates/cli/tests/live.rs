@@ -6,28 +6,17 @@
 //! its venv, built from tests/live/requirements.txt), else `python3`. Without one they are
 //! skipped locally, with a message, and fail under CI.
 
-use std::path::PathBuf;
-use std::process::Command;
 use std::sync::Mutex;
 
 mod common;
-use common::{regroup, stderr, write_scenario};
+use common::{python_with, regroup, run_python_test, stderr, write_scenario};
 
 /// The Python cases run one at a time: each times a bridge and its vehicles in real time.
 static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
-fn python_with_pymavlink() -> Option<String> {
-    let python = std::env::var("REGROUP_TEST_PYTHON").unwrap_or_else(|_| "python3".into());
-    let ok = Command::new(&python)
-        .args(["-c", "import pymavlink"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    ok.then_some(python)
-}
-
 fn run_case(case: &str) {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let Some(python) = python_with_pymavlink() else {
+    let Some(python) = python_with("pymavlink") else {
         assert!(
             std::env::var_os("CI").is_none(),
             "CI must have pymavlink: .ci/run installs tests/live/requirements.txt"
@@ -38,18 +27,7 @@ fn run_case(case: &str) {
         );
         return;
     };
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/live/test_live.py");
-    let output = Command::new(python)
-        .arg(script)
-        .args(["--regroup", env!("CARGO_BIN_EXE_regroup"), case])
-        .output()
-        .unwrap();
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&output.stdout),
-        String::from_utf8_lossy(&output.stderr)
-    );
-    assert!(output.status.success(), "case {case}:\n{text}");
+    let text = run_python_test(&python, "live/test_live.py", &[case]);
     assert!(text.contains("ok "), "case {case} checked nothing:\n{text}");
 }
 

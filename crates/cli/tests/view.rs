@@ -8,30 +8,17 @@
 //! (scripts/test's venv); skipped locally without it, failed under CI.
 
 use std::path::Path;
-use std::process::Command;
 
 mod common;
-use common::{chromium, regroup, stderr, write_scenario};
+use common::{chromium, dump_dom, python_with, regroup, run_python_test, stderr, write_scenario};
 
 /// The page's self-test output after seeking to `t`.
 fn seek(browser: &Path, page: &Path, profile: &Path, t: f64) -> serde_json::Value {
-    let output = Command::new(browser)
-        .args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--no-first-run",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-        ])
-        .arg(format!("--user-data-dir={}", profile.display()))
-        .arg("--dump-dom")
-        .arg(format!("file://{}#seek={t}", page.display()))
-        .output()
-        .expect("the browser runs");
-    assert!(output.status.success(), "the browser failed");
-    let dom = String::from_utf8_lossy(&output.stdout);
+    let (dom, _) = dump_dom(
+        browser,
+        &format!("file://{}#seek={t}", page.display()),
+        profile,
+    );
     let start = dom
         .find("id=\"regroup-selftest\"")
         .expect("the self-test element");
@@ -167,12 +154,8 @@ fn view_refuses_bad_input_with_its_name() {
 
 #[test]
 fn playwright_drives_the_page_seeks_plays_and_sees_no_network() {
-    let python = std::env::var("REGROUP_TEST_PYTHON").unwrap_or_else(|_| "python3".into());
-    let has_playwright = Command::new(&python)
-        .args(["-c", "import playwright.sync_api"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !has_playwright || chromium().is_none() {
+    let python = python_with("playwright.sync_api");
+    let (Some(python), Some(_)) = (python, chromium()) else {
         assert!(
             std::env::var_os("CI").is_none(),
             "CI must have Playwright and chromium: scripts/test and .ci/run install them"
@@ -182,18 +165,7 @@ fn playwright_drives_the_page_seeks_plays_and_sees_no_network() {
              or no chromium"
         );
         return;
-    }
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/view/test_view.py");
-    let output = Command::new(python)
-        .arg(script)
-        .args(["--regroup", env!("CARGO_BIN_EXE_regroup"), "check"])
-        .output()
-        .unwrap();
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&output.stdout),
-        String::from_utf8_lossy(&output.stderr)
-    );
-    assert!(output.status.success(), "{text}");
+    };
+    let text = run_python_test(&python, "view/test_view.py", &["check"]);
     assert!(text.contains("no network request"), "{text}");
 }

@@ -44,3 +44,67 @@ pub fn chromium() -> Option<PathBuf> {
             })
         })
 }
+
+/// The page at `url` (a `file://` address) as headless Chromium leaves its DOM after loading
+/// (`--dump-dom`), and what the browser logged on stderr. `profile`: a scratch folder.
+pub fn dump_dom(
+    browser: &std::path::Path,
+    url: &str,
+    profile: &std::path::Path,
+) -> (String, String) {
+    let output = std::process::Command::new(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--enable-logging=stderr",
+            "--v=0",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg("--dump-dom")
+        .arg(url)
+        .output()
+        .expect("the browser runs");
+    assert!(output.status.success(), "the browser failed");
+    (
+        String::from_utf8_lossy(&output.stdout).into_owned(),
+        String::from_utf8_lossy(&output.stderr).into_owned(),
+    )
+}
+
+/// The Python of `REGROUP_TEST_PYTHON` (scripts/test's venv), else `python3`, if it can import
+/// `module`.
+pub fn python_with(module: &str) -> Option<String> {
+    let python = std::env::var("REGROUP_TEST_PYTHON").unwrap_or_else(|_| "python3".into());
+    let ok = std::process::Command::new(&python)
+        .args(["-c", &format!("import {module}")])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    ok.then_some(python)
+}
+
+/// Runs the test script `tests/SCRIPT` with `python` against this build's `regroup`, with
+/// `args` after `--regroup BIN`; panics with its whole output unless it exits 0.
+pub fn run_python_test(python: &str, script: &str, args: &[&str]) -> String {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests")
+        .join(script);
+    let output = std::process::Command::new(python)
+        .arg(path)
+        .args(["--regroup", env!("CARGO_BIN_EXE_regroup")])
+        .args(args)
+        .output()
+        .expect("python runs");
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    );
+    assert!(output.status.success(), "{script} {args:?}:\n{text}");
+    text
+}

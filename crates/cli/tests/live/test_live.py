@@ -120,6 +120,26 @@ def start_bridge(regroup, scenario, port, log, duration, extra=()):
     return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
+def begin(regroup, tmp, name, slots, duration, extra=(), scenario_extra="", **swarm_options):
+    """Writes a scenario of `slots`, starts `regroup live` on it and the vehicles at the slots,
+    and flies them until the bridge has heard everyone and holds them (at most 20 s). Returns
+    the bridge process, the swarm, the log and the bridge's port."""
+    scenario = os.path.join(tmp, f"{name}.toml")
+    write_scenario(scenario, slots, extra=scenario_extra)
+    port, log_path = free_port(), os.path.join(tmp, f"{name}.jsonl")
+    bridge = start_bridge(regroup, scenario, port, log_path, duration, list(extra))
+    swarm = Swarm([ned(s) for s in slots], f"127.0.0.1:{port}", **swarm_options)
+    log = Log(log_path)
+    wait_for_hold(swarm, log, log.poll)
+    return bridge, swarm, log, port
+
+
+def wait_for_hold(swarm, log, on_tick):
+    deadline = time.monotonic() + 20
+    while not log.of("hold") and time.monotonic() < deadline:
+        swarm.run_for(0.2, on_tick)
+
+
 def finish(bridge, swarm, on_tick=None):
     """Keeps the vehicles flying until the bridge's --duration ends it."""
     deadline = time.monotonic() + 30
@@ -163,9 +183,7 @@ def case_flight(regroup, tmp):
             rogue_sent[0] += 2
 
     # Hold until the bridge has seen everyone and held them, plus a little.
-    deadline = time.monotonic() + 20
-    while not log.of("hold") and time.monotonic() < deadline:
-        swarm.run_for(0.2, tick)
+    wait_for_hold(swarm, log, tick)
     check(bool(log.of("hold")), "the bridge heard every vehicle and held them")
     swarm.run_for(2.0, tick)
     victims = [3, 8]  # system ids (= drones) of slots 3 and 8
@@ -238,15 +256,7 @@ def _dist(a, b):
 
 def case_rate(regroup, tmp):
     slots = grid(10, 10, 4.0)
-    scenario = os.path.join(tmp, "rate.toml")
-    write_scenario(scenario, slots)
-    port, log_path = free_port(), os.path.join(tmp, "rate.jsonl")
-    bridge = start_bridge(regroup, scenario, port, log_path, 12)
-    swarm = Swarm([ned(s) for s in slots], f"127.0.0.1:{port}", track_separation=False)
-    log = Log(log_path)
-    deadline = time.monotonic() + 20
-    while not log.of("hold") and time.monotonic() < deadline:
-        swarm.run_for(0.2, log.poll)
+    bridge, swarm, log, port = begin(regroup, tmp, "rate", slots, 12, track_separation=False)
     check(bool(log.of("hold")), "the bridge heard all 100 vehicles and held them")
     swarm.run_for(1.0)
     window_start = time.monotonic()
@@ -281,15 +291,7 @@ print(sent)
 
 def case_flood(regroup, tmp):
     slots = grid(4, 3, 4.0)
-    scenario = os.path.join(tmp, "flood.toml")
-    write_scenario(scenario, slots)
-    port, log_path = free_port(), os.path.join(tmp, "flood.jsonl")
-    bridge = start_bridge(regroup, scenario, port, log_path, 12)
-    swarm = Swarm([ned(s) for s in slots], f"127.0.0.1:{port}", track_separation=False)
-    log = Log(log_path)
-    deadline = time.monotonic() + 20
-    while not log.of("hold") and time.monotonic() < deadline:
-        swarm.run_for(0.2, log.poll)
+    bridge, swarm, log, port = begin(regroup, tmp, "flood", slots, 12, track_separation=False)
     swarm.run_for(1.0)
     flooder = subprocess.Popen([sys.executable, "-c", FLOODER, str(port), "4", "20000"],
                                stdout=subprocess.PIPE, text=True)
@@ -313,15 +315,7 @@ def case_flood(regroup, tmp):
 
 def case_modes(regroup, tmp):
     slots = grid(4, 1, 4.0)
-    scenario = os.path.join(tmp, "modes.toml")
-    write_scenario(scenario, slots)
-    port, log_path = free_port(), os.path.join(tmp, "dry.jsonl")
-    bridge = start_bridge(regroup, scenario, port, log_path, 8, ["--dry-run"])
-    swarm = Swarm([ned(s) for s in slots], f"127.0.0.1:{port}")
-    log = Log(log_path)
-    deadline = time.monotonic() + 20
-    while not log.of("hold") and time.monotonic() < deadline:
-        swarm.run_for(0.2, log.poll)
+    bridge, swarm, log, port = begin(regroup, tmp, "modes", slots, 8, ["--dry-run"])
     swarm.run_for(0.5)
     swarm.vehicles[0].silence(time.monotonic())
     finish(bridge, swarm, log.poll)
@@ -333,13 +327,7 @@ def case_modes(regroup, tmp):
     check(all(not v.setpoints for v in swarm.vehicles), "--dry-run: no vehicle got a setpoint")
     check(all(v.other > 0 for v in swarm.vehicles[1:]), "--dry-run: the bridge's heartbeat came")
 
-    port, log_path = free_port(), os.path.join(tmp, "interrupt.jsonl")
-    bridge = start_bridge(regroup, scenario, port, log_path, 60)
-    swarm = Swarm([ned(s) for s in slots], f"127.0.0.1:{port}")
-    log = Log(log_path)
-    deadline = time.monotonic() + 20
-    while not log.of("hold") and time.monotonic() < deadline:
-        swarm.run_for(0.2, log.poll)
+    bridge, swarm, log, port = begin(regroup, tmp, "interrupt", slots, 60)
     swarm.run_for(1.0)
     bridge.send_signal(signal.SIGINT)
     interrupted_at = time.monotonic()
@@ -358,16 +346,9 @@ def case_modes(regroup, tmp):
 def case_global(regroup, tmp):
     slots = grid(3, 2, 4.0)
     origin = (47.397742, 8.545594, 488.0)
-    scenario = os.path.join(tmp, "global.toml")
-    write_scenario(scenario, slots, extra=f"[vehicles]\norigin = [{origin[0]}, {origin[1]}, "
-                                          f"{origin[2]}]\n")
-    port, log_path = free_port(), os.path.join(tmp, "global.jsonl")
-    bridge = start_bridge(regroup, scenario, port, log_path, 16, ["--max-speed", "2"])
-    swarm = Swarm([ned(s) for s in slots], f"127.0.0.1:{port}", geodetic=origin)
-    log = Log(log_path)
-    deadline = time.monotonic() + 20
-    while not log.of("hold") and time.monotonic() < deadline:
-        swarm.run_for(0.2, log.poll)
+    bridge, swarm, log, port = begin(
+        regroup, tmp, "global", slots, 16, ["--max-speed", "2"], geodetic=origin,
+        scenario_extra=f"[vehicles]\norigin = [{origin[0]}, {origin[1]}, {origin[2]}]\n")
     check(bool(log.of("hold")), "the bridge heard every vehicle and held them")
     swarm.run_for(1.0)
     victim = 2
@@ -392,15 +373,7 @@ def case_global(regroup, tmp):
 
 def case_rival(regroup, tmp):
     slots = grid(3, 1, 4.0)
-    scenario = os.path.join(tmp, "rival.toml")
-    write_scenario(scenario, slots)
-    port, log_path = free_port(), os.path.join(tmp, "rival.jsonl")
-    bridge = start_bridge(regroup, scenario, port, log_path, 10)
-    swarm = Swarm([ned(s) for s in slots], f"127.0.0.1:{port}")
-    log = Log(log_path)
-    deadline = time.monotonic() + 20
-    while not log.of("hold") and time.monotonic() < deadline:
-        swarm.run_for(0.2, log.poll)
+    bridge, swarm, log, port = begin(regroup, tmp, "rival", slots, 10)
     swarm.run_for(1.0)
     rival = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=2,
                                        source_component=1, dialect="common")
