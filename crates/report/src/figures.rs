@@ -43,13 +43,13 @@ fn bounds(slots: &[[f64; 2]]) -> ((f64, f64), (f64, f64)) {
 fn formation_panel(
     area: &DrawingArea<SVGBackend<'_>, Shift>,
     title: &str,
-    formation: &Formation2d<'_>,
+    formation: &Formation2d,
     assignment: &[[usize; 2]],
     paths: &[Vec<[f64; 2]>],
     straight: bool,
 ) -> Result<(), FigureError> {
     let mut extent: Vec<[f64; 2]> = formation.slots.to_vec();
-    extent.extend_from_slice(formation.starts);
+    extent.extend_from_slice(&formation.starts);
     let ((x0, x1), (y0, y1)) = bounds(&extent);
     let mut chart = ChartBuilder::on(area)
         .caption(title, (FONT, 17))
@@ -89,15 +89,15 @@ fn formation_panel(
     let failed: Vec<(f64, f64)> = formation
         .failed
         .iter()
-        .map(|&d| at(formation.starts, d))
+        .map(|&d| at(&formation.starts, d))
         .collect();
     let starts: Vec<(f64, f64)> = assignment
         .iter()
-        .map(|&[d, _]| at(formation.starts, d))
+        .map(|&[d, _]| at(&formation.starts, d))
         .collect();
     let targets: Vec<(f64, f64)> = assignment
         .iter()
-        .map(|&[_, s]| at(formation.slots, s))
+        .map(|&[_, s]| at(&formation.slots, s))
         .collect();
     chart
         .draw_series(failed.iter().map(|&p| Circle::new(p, 7, FAILED.filled())))
@@ -194,26 +194,42 @@ pub fn formation_figure(case: &CaseStudy) -> Result<String, FigureError> {
             "{}: swarm {} failure case {}, flown with the LQR-I (step reference)",
             case.name, case.swarm, case.case
         ),
-        &case.formation(),
+        &Formation2d::of(&case.scenario),
         &case.methods,
     )
 }
 
 /// A formation as the figures draw it (x, y), drones and slots 1-based.
-pub struct Formation2d<'a> {
+pub struct Formation2d {
     /// Slot positions, by slot.
-    pub slots: &'a [[f64; 2]],
+    pub slots: Vec<[f64; 2]>,
     /// Where each drone started, by drone (failed ones included).
-    pub starts: &'a [[f64; 2]],
+    pub starts: Vec<[f64; 2]>,
     /// The failed drones, 1-based.
-    pub failed: &'a [usize],
+    pub failed: Vec<usize>,
+}
+
+impl Formation2d {
+    /// `scenario` seen from above.
+    pub fn of(scenario: &regroup_core::Scenario) -> Formation2d {
+        let xy = |p: &regroup_core::Point| [p.x, p.y];
+        Formation2d {
+            slots: scenario.formation().slots().iter().map(xy).collect(),
+            starts: scenario.positions().iter().map(xy).collect(),
+            failed: scenario
+                .failed()
+                .iter()
+                .map(|&d| regroup_core::number(d))
+                .collect(),
+        }
+    }
 }
 
 /// One panel per planner of `methods` on `formation`: where the drones started, their slots,
 /// the flown paths; titled `title`.
 pub fn formation_figure_of(
     title: &str,
-    formation: &Formation2d<'_>,
+    formation: &Formation2d,
     methods: &[crate::study::MethodStudy],
 ) -> Result<String, FigureError> {
     let mut svg = String::new();
@@ -261,9 +277,10 @@ pub fn stiff_tps_figure(
         root.fill(&WHITE).map_err(fail)?;
         let (legend, root) = root.split_vertically(LEGEND_HEIGHT);
         legend_strip(&legend, &formation_legend(false))?;
+        let formation = Formation2d::of(&case.scenario);
         let moves: Vec<Vec<[f64; 2]>> = assignment
             .iter()
-            .map(|&[d, s]| vec![case.slots[d - 1], case.slots[s - 1]])
+            .map(|&[d, s]| vec![formation.slots[d - 1], formation.slots[s - 1]])
             .collect();
         let title = format!(
             "{}: TPS with lambda = {} (invalid)",
@@ -271,7 +288,7 @@ pub fn stiff_tps_figure(
             crate::summary::format_lambda(lambda)
         );
         let (upper, lower) = root.split_vertically(660);
-        formation_panel(&upper, &title, &case.formation(), assignment, &moves, true)?;
+        formation_panel(&upper, &title, &formation, assignment, &moves, true)?;
         lower
             .draw(&Text::new(problems.to_owned(), (20, 20), (FONT, 13)))
             .map_err(fail)?;

@@ -181,26 +181,9 @@ pub struct CaseStudy {
     pub methods: Vec<MethodStudy>,
     /// Table 7.
     pub lambda_limit: LambdaLimit,
-    /// Slot positions (x, y), for the figures.
-    #[serde(skip)]
-    pub slots: Vec<[f64; 2]>,
-    /// The scenario, for the players.
+    /// The scenario, for the figures and the players.
     #[serde(skip)]
     pub scenario: Scenario,
-    /// Where each drone started (x, y), by drone, for the figures.
-    #[serde(skip)]
-    pub starts: Vec<[f64; 2]>,
-}
-
-impl CaseStudy {
-    /// The case's formation as the figures draw it.
-    pub fn formation(&self) -> crate::figures::Formation2d<'_> {
-        crate::figures::Formation2d {
-            slots: &self.slots,
-            starts: &self.starts,
-            failed: &self.failed,
-        }
-    }
 }
 
 /// The whole study.
@@ -534,26 +517,9 @@ pub struct ScenarioStudy {
     pub pairs_within: Option<f64>,
     /// The planners, in the order asked for.
     pub methods: Vec<MethodStudy>,
-    /// Slot positions (x, y), for the figures.
-    #[serde(skip)]
-    pub slots: Vec<[f64; 2]>,
-    /// Where each drone started (x, y), for the figures.
-    #[serde(skip)]
-    pub starts: Vec<[f64; 2]>,
-    /// The scenario, for the players.
+    /// The scenario, for the figures and the players.
     #[serde(skip)]
     pub scenario: Scenario,
-}
-
-impl ScenarioStudy {
-    /// The formation as the figures draw it.
-    pub fn formation(&self) -> crate::figures::Formation2d<'_> {
-        crate::figures::Formation2d {
-            slots: &self.slots,
-            starts: &self.starts,
-            failed: &self.failed,
-        }
-    }
 }
 
 /// Plans `scenario` with each of `planners`, flies each plan with `sim` and measures it
@@ -593,13 +559,6 @@ pub fn scenario_study(
             .collect(),
         pairs_within,
         methods,
-        slots: scenario
-            .formation()
-            .slots()
-            .iter()
-            .map(|p| [p.x, p.y])
-            .collect(),
-        starts: scenario.positions().iter().map(|p| [p.x, p.y]).collect(),
         scenario: scenario.clone(),
     })
 }
@@ -668,13 +627,6 @@ fn case_study(
         min_separation_required: scenario.min_separation(),
         methods,
         lambda_limit: lambda,
-        slots: scenario
-            .formation()
-            .slots()
-            .iter()
-            .map(|p| [p.x, p.y])
-            .collect(),
-        starts: scenario.positions().iter().map(|p| [p.x, p.y]).collect(),
         scenario,
     })
 }

@@ -283,7 +283,13 @@ fn tps_differs(study: &Study) -> Option<FindingData> {
 fn affine_exact(c: &CaseStudy) -> bool {
     let survivors: Vec<[f64; 2]> = (1..=c.drones)
         .filter(|d| !c.failed.contains(d))
-        .filter_map(|d| c.slots.get(d - 1).copied())
+        .filter_map(|d| {
+            c.scenario
+                .formation()
+                .slots()
+                .get(d - 1)
+                .map(|p| [p.x, p.y])
+        })
         .collect();
     let [a, b, p] = survivors[..] else {
         return false;

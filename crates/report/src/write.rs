@@ -415,6 +415,7 @@ pub fn write_report(study: &Study, dt_ms: f64, out: &Path) -> Result<Summary, Re
     std::fs::write(dir.join("results.json"), json).map_err(io_error(dir))?;
 
     let mut env = Environment::new();
+    env.add_template("report.css", include_str!("../templates/report.css"))?;
     env.add_template("index.html", include_str!("../templates/index.html"))?;
     let html = env.get_template("index.html")?.render(context! {
         study => v(study),
@@ -516,7 +517,7 @@ pub fn write_scenario_report(
             "{}: flown with the LQR-I ({} reference)",
             study.name, study.reference
         ),
-        &study.formation(),
+        &crate::figures::Formation2d::of(&study.scenario),
         &study.methods,
     )?;
     std::fs::write(dir.join("figures/formation.svg"), &figure)
@@ -612,6 +613,7 @@ pub fn write_scenario_report(
         .map_err(|e| ReportError::NotFinite(format!("results.json ({e})")))?;
     std::fs::write(dir.join("results.json"), json).map_err(io_error(dir))?;
     let mut env = Environment::new();
+    env.add_template("report.css", include_str!("../templates/report.css"))?;
     env.add_template("scenario.html", include_str!("../templates/scenario.html"))?;
     let html = env.get_template("scenario.html")?.render(context! {
         study => v(study),
