@@ -25,6 +25,8 @@ Run (from the repository root, with the package installed):
     python bench/python_bench.py                                   # everything, default sizes
     python bench/python_bench.py --n 1000 --trials 200 --plan-calls 1000   # a quick look
     python bench/python_bench.py --skip lsa,assign,plan --trials 5000 --serial-trials 1000
+    python bench/python_bench.py --skip lsa,assign,plan --trial-set flight-margin \
+        --planners capt --trials 100000 --serial-trials 1000      # the flight-margin study
 
 --json FILE writes every number measured.
 """
@@ -184,33 +186,49 @@ def tally(frame):
                 min_separation_all=float(frame.min_separation.min()))
 
 
-def bench_sweep(counts, serial_trials, check, planners):
+def flight_margin_trial(k):
+    """Trial k of the Rust flight-margin study (crates/metrics/examples/flight_margin.rs)."""
+    return regroup.random_trial(k)
+
+
+TRIAL_SETS = {"generated": trial, "flight-margin": flight_margin_trial}
+
+
+def worker_cpu(client):
+    """The CPU seconds the Dask workers' processes have used so far, summed."""
+    return sum(client.run(time.process_time).values())
+
+
+def bench_sweep(counts, serial_trials, check, planners, make=trial):
     import pandas as pd
     from dask.distributed import Client, LocalCluster
 
-    print("\n## sweep: generated random trials x (" + ", ".join(planners) +
+    print(f"\n## sweep: {make.__doc__.split(':')[0].split(',')[0]} x (" + ", ".join(planners) +
           "), simulate=True, reference=synchronized\n")
     t, cluster = timed(LocalCluster, n_workers=2, threads_per_worker=1, processes=True,
                        dashboard_address=None)
     client = Client(cluster)
     print(f"LocalCluster(n_workers=2, threads_per_worker=1) up in {t:.1f} s\n")
     print("| trials | rows | make scenarios | serial (trials) | serial per row | "
-          "serial CPU / wall | Dask, 2 workers | Dask per row | serial / Dask (per row) | "
-          "rows identical | certified | of those within 2 r_d in flight | load avg before |")
-    print("| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- | ---: | ---: | "
-          "--- |")
+          "serial CPU / wall | Dask, 2 workers | Dask per row | workers' CPU per row | "
+          "serial / Dask (per row) | rows identical | certified | "
+          "of those within 2 r_d in flight | load avg before |")
+    print("| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- | ---: | "
+          "---: | --- |")
     results = []
     try:
         for n in counts:
             load = os.getloadavg()
-            tm, scenarios = timed(lambda: [trial(k) for k in range(n)])
+            tm, scenarios = timed(lambda: [make(k) for k in range(n)])
             k = n if serial_trials is None else min(n, serial_trials)
             ts, serial = median_time(1, regroup.sweep, scenarios[:k], planners, simulate=True,
                                      reference="synchronized")
             cpu = median_time.cpu
             client.run(lambda: None)  # workers alive
+            cpu_before = worker_cpu(client)
             td, dasked = timed(regroup.sweep, scenarios, planners, simulate=True,
                                client=client, reference="synchronized")
+            dask_cpu = worker_cpu(client) - cpu_before
             m = min(check, k) * len(planners)
             try:
                 pd.testing.assert_frame_equal(
@@ -224,12 +242,13 @@ def bench_sweep(counts, serial_trials, check, planners):
             results.append(dict(trials=n, rows=len(dasked), serial_trials=k,
                                 make_scenarios_s=tm, serial_s=ts, dask_s=td,
                                 serial_per_row_s=per_s, dask_per_row_s=per_d,
-                                serial_cpu_s=cpu,
+                                serial_cpu_s=cpu, dask_worker_cpu_s=dask_cpu,
                                 speedup=per_s / per_d, identical=identical, loadavg=load,
                                 **tl))
             print(f"| {n:,} | {len(dasked):,} | {tm:.1f} s | {ts:.1f} s ({k:,}) | "
                   f"{per_s * 1e3:.1f} ms | {cpu / ts:.2f} | {td:.1f} s | {per_d * 1e3:.1f} ms | "
-                  f"{per_s / per_d:.2f} | {identical} | {tl['certified']:,} | "
+                  f"{dask_cpu / len(dasked) * 1e3:.1f} ms | {per_s / per_d:.2f} | {identical} | "
+                  f"{tl['certified']:,} | "
                   f"{tl['certified_within_2rd']} | {load[0]:.2f} |", flush=True)
     finally:
         client.close()
@@ -248,6 +267,10 @@ def main():
     ap.add_argument("--check", type=int, default=1000,
                     help="compare serial and Dask rows on the first CHECK trials")
     ap.add_argument("--planners", default="capt,min-total")
+    ap.add_argument("--trial-set", choices=sorted(TRIAL_SETS), default="generated",
+                    help="generated: the shapes above (no 3D lifting); flight-margin: "
+                    "regroup.random_trial(k), the Rust flight-margin study's trials (run it "
+                    "with --planners capt for that study)")
     ap.add_argument("--skip", default="", help="comma list of lsa, assign, plan, sweep")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--json", help="write the results here")
@@ -269,7 +292,8 @@ def main():
     if "sweep" not in skip:
         out["sweep"] = bench_sweep([int(x) for x in args.trials.split(",") if x],
                                    args.serial_trials, args.check,
-                                   [p for p in args.planners.split(",") if p])
+                                   [p for p in args.planners.split(",") if p],
+                                   TRIAL_SETS[args.trial_set])
     out["loadavg_end"] = os.getloadavg()
     print(f"\nload average at the end: {out['loadavg_end']}")
     if args.json:

@@ -33,6 +33,7 @@ __all__ = [
     "simulate",
     "sweep",
     "generate",
+    "random_trial",
     "PLANNERS",
 ]
 
@@ -377,6 +378,18 @@ def generate(shape: str, n: int, spacing: float = 4.0, fail_fraction: float = 0.
     return Scenario._wrap(_regroup.generate(str(shape), int(n), _number(spacing, "spacing"),
                                             _number(fail_fraction, "fail_fraction"), int(seed),
                                             str(failure), None if name is None else str(name)))
+
+
+def random_trial(seed: int) -> Scenario:
+    """Random trial ``seed`` of regroup's safety studies (docs/SAFETY.md; the Rust
+    ``flight_margin`` study flies seeds 0..100,000): from the seed, a grid, ring, jittered
+    (``random``) or sphere formation of 2-60 slots, 1.3-5 m apart (2.6-6 m jittered; r_d =
+    0.5 m, so some are too tight for capt's guarantee), 5-60 % of the drones failed, and a
+    quarter of the planar ones lifted to random altitudes (3D). Named ``trial-SEED``."""
+    if (isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer))
+            or not 0 <= seed < 2**64):
+        raise ValueError(f"seed must be an integer in [0, 2**64), not {seed!r}")
+    return Scenario._wrap(_regroup.random_trial(int(seed)))
 
 
 from ._sweep import sweep  # noqa: E402  (uses the names above)

@@ -195,6 +195,13 @@ fn generate(
     Ok(PyScenario { inner })
 }
 
+/// Random trial `seed` of the safety studies (`regroup_core::generate::random_trial`).
+#[pyfunction]
+fn random_trial(seed: u64) -> PyResult<PyScenario> {
+    let inner = regroup_core::generate::random_trial(seed).map_err(value_error)?;
+    Ok(PyScenario { inner })
+}
+
 /// A plan: which surviving drone takes which slot.
 #[pyclass(name = "_Plan", module = "regroup._regroup", frozen)]
 pub struct PyPlan {
@@ -747,6 +754,7 @@ fn _regroup(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(load, m)?)?;
     m.add_function(wrap_pyfunction!(builtin_names, m)?)?;
     m.add_function(wrap_pyfunction!(generate, m)?)?;
+    m.add_function(wrap_pyfunction!(random_trial, m)?)?;
     m.add_function(wrap_pyfunction!(plan, m)?)?;
     m.add_function(wrap_pyfunction!(assign, m)?)?;
     m.add_function(wrap_pyfunction!(linear_sum_assignment, m)?)?;

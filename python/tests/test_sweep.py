@@ -117,3 +117,27 @@ def test_sweep_scenario_with_failures_during_the_flight():
 def test_sweep_empty():
     frame = regroup.sweep([], PLANNERS)
     assert list(frame.columns) == COLUMNS and len(frame) == 0
+
+
+def test_random_trials_are_the_safety_studies_trials():
+    a, b = regroup.random_trial(7), regroup.random_trial(7)
+    assert a.to_toml() == b.to_toml()
+    sizes = set()
+    for seed in range(200):
+        trial = regroup.random_trial(seed)
+        assert 2 <= len(trial) <= 60
+        assert trial.name == f"trial-{seed}"
+        sizes.add(len(trial))
+    assert len(sizes) > 20  # sizes vary
+    with pytest.raises(ValueError, match="seed must be an integer"):
+        regroup.random_trial(-1)
+
+
+def test_certified_random_trials_stay_apart_in_flight():
+    # docs/SAFETY.md's property on the Rust study's own trials: a certified capt plan, flown
+    # through the nonlinear model, keeps every pair more than 2 r_d = 1 m apart.
+    frame = regroup.sweep([regroup.random_trial(seed) for seed in range(40)], ["capt"],
+                          simulate=True, reference="synchronized")
+    certified = frame[frame.certified]
+    assert len(certified) >= 20
+    assert (certified.min_separation > 1.0).all()

@@ -5,18 +5,30 @@
 //! Stage 1 finds the bottleneck t* without an n x n matrix. No threshold can be below the largest
 //! of the survivors' nearest-slot distances (nor, when every slot must be filled, the slots'
 //! nearest-survivor distances). From that bound the threshold grows by 25 % until the pairs
-//! within it, found with a spatial grid, admit a perfect matching (Hopcroft-Karp); t* is then one
-//! of the pair distances in the last step, found by binary search over them. The graphs are
-//! sparse for drones spread over an area (a few neighbours each), so this costs little next to
-//! stage 2: the least sum of squares with every pair longer than t* forbidden, a linear sum
-//! assignment ([`crate::lsap`]).
+//! within it, found with a spatial grid and kept nearest first (so that the pairs within any
+//! smaller threshold are a prefix of each row's list), admit a perfect matching (Hopcroft-Karp,
+//! each threshold resuming from the last one's matching); t* is then one of the pair distances
+//! above the last threshold that failed: bisection on values narrows the window, then a binary
+//! search over the pair distances left in it, every matching resuming from the last perfect
+//! one. That t* is the least is proven by the failed matching just below it.
+//!
+//! Stage 2 is the least sum of squares with every pair longer than t* forbidden. When the pairs
+//! within t* are few (drones spread over an area: a few neighbours each), on the sparse graph of
+//! exactly those pairs. When they are many (survivors that must close ranks over long
+//! distances: hundreds of slots within t* of each), on capt's sparse solver with its certificate
+//! over all pairs, for the cost d^2 plus a penalty on every pair longer than t*: an assignment
+//! without a penalised pair that is optimal for the penalised cost is optimal among those within
+//! t* (they cost the same under both). Should the optimum still hold a penalised pair, the
+//! penalty grows and the solve is repeated. Small problems solve stage 2 densely.
 
+use rayon::prelude::*;
 use regroup_core::spatial::{CellGrid, NearestTree};
 
 use crate::Planner;
 use crate::error::PlanError;
 use crate::lsap;
-use crate::matching::{bottleneck_threshold, maximum_matching};
+use crate::matching::maximum_matching;
+use crate::matching::maximum_matching_from;
 use crate::plan::Solution;
 use crate::problem::{FillPolicy, Problem};
 
@@ -24,36 +36,171 @@ use crate::problem::{FillPolicy, Problem};
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct MinMax;
 
-/// Each row's columns within `threshold`, with their distances, ascending by column; or `None`
-/// when there would be more than `budget` pairs in all.
-fn pairs_within(
-    problem: &Problem<'_>,
-    threshold: f64,
-    cell: f64,
-    budget: usize,
-) -> Option<Vec<Vec<(usize, f64)>>> {
-    // Cells of side `cell` >= threshold: every pair within the threshold is in a neighbouring
-    // cell.
-    let grid = CellGrid::new(&problem.targets, cell);
-    let mut total = 0;
-    let mut adjacency = Vec::with_capacity(problem.rows());
-    for (r, start) in problem.starts.iter().enumerate() {
-        let mut list = Vec::new();
-        grid.for_each_near(start, threshold, |c| {
-            let d = problem.distance(r, c);
-            if d <= threshold {
-                list.push((c, d));
-            }
-        });
-        total += list.len();
-        if total > budget {
+/// Each row's columns within a threshold, nearest first (ties by column), as `u32`: four bytes
+/// a pair. The columns within any smaller threshold are a prefix of each list.
+struct NearestFirst<'a, 'p> {
+    problem: &'a Problem<'p>,
+    lists: Vec<Vec<u32>>,
+}
+
+/// A row's columns, as `usize`, with `nth` in O(1) (Hopcroft-Karp's depth-first search resumes
+/// a row's list where it left it).
+struct Columns<'a>(std::slice::Iter<'a, u32>);
+
+impl Iterator for Columns<'_> {
+    type Item = usize;
+    fn next(&mut self) -> Option<usize> {
+        self.0.next().map(|&c| c as usize)
+    }
+    fn nth(&mut self, n: usize) -> Option<usize> {
+        self.0.nth(n).map(|&c| c as usize)
+    }
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        self.0.size_hint()
+    }
+}
+
+impl<'a, 'p> NearestFirst<'a, 'p> {
+    /// The pairs within `threshold`; `None` when there would be more than `budget` in all, or
+    /// more columns than a `u32` counts.
+    fn within(problem: &'a Problem<'p>, threshold: f64, budget: usize) -> Option<Self> {
+        if problem.columns() > u32::MAX as usize {
             return None;
         }
-        list.sort_unstable_by_key(|e| e.0);
-        adjacency.push(list);
+        // Cells of side `threshold`: every pair within it is in a neighbouring cell.
+        let grid = CellGrid::new(&problem.targets, threshold);
+        let total = std::sync::atomic::AtomicUsize::new(0);
+        let lists = (0..problem.rows())
+            .into_par_iter()
+            .map(|r| {
+                let mut near: Vec<(f64, u32)> = Vec::new();
+                grid.for_each_near(&problem.starts[r], threshold, |c| {
+                    let d = problem.distance(r, c);
+                    if d <= threshold {
+                        near.push((d, c as u32));
+                    }
+                });
+                let before = total.fetch_add(near.len(), std::sync::atomic::Ordering::Relaxed);
+                if before + near.len() > budget {
+                    return None;
+                }
+                near.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                Some(near.into_iter().map(|e| e.1).collect::<Vec<u32>>())
+            })
+            .collect::<Option<Vec<_>>>()?;
+        Some(NearestFirst { problem, lists })
     }
-    Some(adjacency)
+
+    /// How many of each row's columns lie within `t` (or strictly below it).
+    fn limits(&self, t: f64, strictly: bool) -> Vec<usize> {
+        self.lists
+            .par_iter()
+            .enumerate()
+            .map(|(r, list)| {
+                list.partition_point(|&c| {
+                    let d = self.problem.distance(r, c as usize);
+                    if strictly { d < t } else { d <= t }
+                })
+            })
+            .collect()
+    }
+
+    /// A maximum matching within the first `limits[row]` columns of each row, resuming from
+    /// `initial`: its size and the matching.
+    fn matching(&self, limits: &[usize], initial: Option<&[usize]>) -> (usize, Vec<usize>) {
+        maximum_matching_from(
+            self.problem.rows(),
+            self.problem.columns(),
+            |r| Columns(self.lists[r][..limits[r]].iter()),
+            initial,
+        )
+    }
+
+    /// The longest pair of a perfect matching.
+    fn longest(&self, column_of: &[usize]) -> f64 {
+        column_of
+            .iter()
+            .enumerate()
+            .map(|(r, &c)| self.problem.distance(r, c))
+            .fold(0.0, f64::max)
+    }
+
+    /// The bottleneck, given a perfect matching within these pairs and a value `floor` that
+    /// every assignment's longest move exceeds.
+    fn refine(&self, floor: f64, mut perfect: Vec<usize>) -> f64 {
+        let rows = self.problem.rows();
+        let mut high = self.longest(&perfect);
+        let mut low = floor;
+        // Bisection on values while the window is wide (each step one matching, resumed from the
+        // last perfect one, so only the rows whose pair is now too long are augmented again).
+        for _ in 0..BISECTIONS {
+            if high - low <= 1e-3 * high {
+                break;
+            }
+            let middle = 0.5 * (low + high);
+            let (size, matching) = self.matching(&self.limits(middle, false), Some(&perfect));
+            if size == rows {
+                perfect = matching;
+                high = self.longest(&perfect);
+            } else {
+                low = middle;
+            }
+        }
+        // Then exactly: t* is the least pair distance in (low, high] with a perfect matching.
+        let low_limits = self.limits(low, false);
+        let high_limits = self.limits(high, false);
+        let mut candidates: Vec<f64> = (0..rows)
+            .into_par_iter()
+            .flat_map_iter(|r| {
+                self.lists[r][low_limits[r]..high_limits[r]]
+                    .iter()
+                    .map(move |&c| self.problem.distance(r, c as usize))
+            })
+            .collect();
+        candidates.par_sort_unstable_by(f64::total_cmp);
+        candidates.dedup_by(|a, b| a.total_cmp(b).is_eq());
+        // candidates[hi] is feasible (`high` is among them: the longest pair of `perfect`);
+        // everything below candidates[lo] is not.
+        let (mut lo, mut hi) = (0, candidates.len() - 1);
+        while lo < hi {
+            let middle = lo + (hi - lo) / 2;
+            let (size, matching) =
+                self.matching(&self.limits(candidates[middle], false), Some(&perfect));
+            if size == rows {
+                hi = middle;
+                perfect = matching;
+            } else {
+                lo = middle + 1;
+            }
+        }
+        candidates[hi]
+    }
+
+    /// The pairs within `t`, with their distances, ascending by column (stage 2's sparse graph).
+    fn graph_within(&self, t: f64) -> Vec<Vec<(usize, f64)>> {
+        let limits = self.limits(t, false);
+        self.lists
+            .par_iter()
+            .zip(limits)
+            .enumerate()
+            .map(|(r, (list, limit))| {
+                let mut row: Vec<(usize, f64)> = list[..limit]
+                    .iter()
+                    .map(|&c| (c as usize, self.problem.distance(r, c as usize)))
+                    .collect();
+                row.sort_unstable_by_key(|e| e.0);
+                row
+            })
+            .collect()
+    }
 }
+
+/// Bisection steps on values before the exact search over pair distances.
+const BISECTIONS: usize = 16;
+
+/// Stage 2 runs on the sparse graph of the pairs within the bottleneck when they average at
+/// most this many per row; beyond, on the penalised sparse solver (see the module's docs).
+const GRAPH_PAIRS_PER_ROW: usize = 64;
 
 /// The distance from each of `from` to the nearest of `to`, by a k-d tree: O(n log n)
 /// rather than the O(n m) of comparing every pair.
@@ -68,12 +215,12 @@ fn nearest_distances(
     Ok(from.iter().map(|p| tree.nearest_distance(p)).collect())
 }
 
-/// Most pairs kept in memory for the sparse search (16 bytes each); beyond, the search scans
-/// pairs on the fly.
-const PAIR_BUDGET: usize = 20_000_000;
+/// Most pairs kept in memory for the sparse search (4 bytes each: 1.6 GB); beyond, the search
+/// scans pairs on the fly.
+const PAIR_BUDGET: usize = 400_000_000;
 
-/// The bottleneck value, and (when the sparse search found it) every pair within it with its
-/// distance, by row.
+/// The bottleneck value, and (when the sparse search found it and they are few) every pair
+/// within it with its distance, by row.
 type Bottleneck = (f64, Option<Vec<Vec<(usize, f64)>>>);
 
 fn bottleneck(problem: &Problem<'_>, pair_budget: usize) -> Result<Bottleneck, PlanError> {
@@ -103,30 +250,27 @@ fn bottleneck(problem: &Problem<'_>, pair_budget: usize) -> Result<Bottleneck, P
     let diameter = (extent.1 - extent.0) * 3f64.sqrt() + 1e-9;
     let tiny = diameter * 1e-9;
 
-    let mut threshold = lower.max(tiny);
+    // Every assignment's longest move exceeds `floor` (the lower bound, then each threshold
+    // whose pairs held no perfect matching); `matching` is the largest matching found so far.
+    let mut floor = if lower > 0.0 { lower } else { -1.0 };
+    let mut matching: Option<Vec<usize>> = None;
+    // The first threshold just above the bound: after failures the bound is often the
+    // bottleneck itself (the survivor farthest from every slot sets both).
+    let mut threshold = (lower * (1.0 + 1e-9)).max(tiny);
     loop {
-        let cell = threshold.max(tiny);
-        match pairs_within(problem, threshold, cell, pair_budget) {
-            Some(adjacency) => {
-                let perfect =
-                    maximum_matching(rows, columns, |r| adjacency[r].iter().map(|e| e.0)) == rows;
-                if perfect {
-                    let mut candidates: Vec<f64> = adjacency
-                        .iter()
-                        .flatten()
-                        .map(|e| e.1)
-                        .filter(|&d| d >= lower)
-                        .collect();
-                    candidates.sort_by(f64::total_cmp);
-                    candidates.dedup_by(|a, b| a.total_cmp(b).is_eq());
-                    let t = bottleneck_threshold(rows, columns, &candidates, &adjacency)
-                        .ok_or(PlanError::Infeasible { planner: "min-max" })?;
-                    let within: Vec<Vec<(usize, f64)>> = adjacency
-                        .into_iter()
-                        .map(|list| list.into_iter().filter(|e| e.1 <= t).collect())
-                        .collect();
-                    return Ok((t, Some(within)));
+        match NearestFirst::within(problem, threshold, pair_budget) {
+            Some(pairs) => {
+                let all: Vec<usize> = pairs.lists.iter().map(Vec::len).collect();
+                let (size, found) = pairs.matching(&all, matching.as_deref());
+                if size == rows {
+                    let t = pairs.refine(floor, found);
+                    let count: usize = pairs.limits(t, false).iter().sum();
+                    let within =
+                        (count <= GRAPH_PAIRS_PER_ROW * rows).then(|| pairs.graph_within(t));
+                    return Ok((t, within));
                 }
+                floor = floor.max(threshold);
+                matching = Some(found);
             }
             None => {
                 // Too many pairs to hold: test on the fly, then bisect on values.
@@ -167,44 +311,215 @@ fn bottleneck(problem: &Problem<'_>, pair_budget: usize) -> Result<Bottleneck, P
     }
 }
 
+/// The penalties stage 2 tries, in units of t^2, until one keeps the optimum within t. A small
+/// one first: a large one distorts the prices of the coarse start (its problems on a quarter of
+/// the drones need longer moves) and costs certificate rounds. Measured (2 cores): on the
+/// fill-first grid of 100,000, 0.01 t^2 keeps the optimum within in one solve of 12 s, where
+/// t^2 takes 19 s; on the grid of 10,000 with a clustered failure, whose capt plan moves 97 m
+/// against a bottleneck of 72 m, 0.01 t^2 and 0.16 t^2 are not enough, 2.56 t^2 is, each solve
+/// about 3 s.
+const PENALTIES: [f64; 4] = [0.01, 4.0, 64.0, 1024.0];
+
+/// How many of [`PENALTIES`] the bound-first attempt of [`solve_with`] tries.
+const BOUND_FIRST_PENALTIES: usize = 2;
+
+/// Stage 2 on capt's sparse solver: the least sum of squares among assignments whose moves are
+/// all within `threshold`, as the optimum of `d^2 + penalty` on longer pairs that uses none of
+/// them (see the module's docs), for each of `penalties` (x t^2) in turn. `None` if none keeps
+/// the optimum within.
+fn penalised_squares(
+    problem: &Problem<'_>,
+    threshold: f64,
+    penalties: &[f64],
+) -> Option<Vec<usize>> {
+    // The certificate's tolerance from the costs without the penalty (as capt's: relative to
+    // the scale of the costs), so that a large penalty does not loosen it.
+    let scale = problem
+        .starts
+        .iter()
+        .zip(&problem.targets)
+        .map(|(a, b)| (a - b).norm_squared())
+        .fold(threshold * threshold, f64::max)
+        .max(1.0);
+    for &factor in penalties {
+        let penalty = factor * threshold * threshold;
+        let cost = |d: f64| {
+            if d <= threshold {
+                d * d
+            } else {
+                d * d + penalty
+            }
+        };
+        let solved = crate::sparse::solve_nearest(
+            &problem.starts,
+            &problem.targets,
+            cost,
+            crate::sparse::initial_candidates(problem.rows()),
+            1e-9 * scale,
+        )
+        .ok()?;
+        let within = solved
+            .column_of
+            .iter()
+            .enumerate()
+            .all(|(r, &c)| problem.distance(r, c) <= threshold);
+        if within {
+            return Some(solved.column_of);
+        }
+    }
+    None
+}
+
 impl Planner for MinMax {
     fn kind(&self) -> crate::PlannerKind {
         crate::PlannerKind::MinMax
     }
 
     fn solve(&self, problem: &Problem<'_>) -> Result<Solution, PlanError> {
-        let (threshold, within) = bottleneck(problem, PAIR_BUDGET)?;
-        let infeasible = PlanError::Infeasible { planner: "min-max" };
-        // Stage 2: least sum of squares among the moves no longer than the threshold. For large
-        // problems on the sparse graph of exactly those pairs (every other pair is forbidden, so
-        // no certificate is needed); for small ones densely, with the others forbidden.
-        let column_of = match within {
-            Some(pairs) if problem.rows() >= crate::sparse::SPARSE_FROM_ROWS => {
-                let squared: Vec<Vec<(usize, f64)>> = pairs
-                    .into_iter()
-                    .map(|list| list.into_iter().map(|(c, d)| (c, d * d)).collect())
-                    .collect();
-                crate::sparse::solve_graph(problem.rows(), problem.columns(), &squared, None)
-                    .ok_or(infeasible)?
-                    .0
-            }
-            _ => {
-                lsap::solve(problem.rows(), problem.columns(), |r, c| {
-                    if problem.distance(r, c) <= threshold {
-                        problem.squared_distance(r, c)
-                    } else {
-                        f64::INFINITY
-                    }
-                })
-                .map_err(|_| infeasible)?
-                .column_of
-            }
-        };
-        Ok(Solution {
-            column_of,
-            ..Solution::default()
-        })
+        solve_with(problem, &Tuning::default())
     }
+}
+
+/// Where min-max's paths begin (a parameter so that the tests reach each on small problems).
+#[derive(Debug, Clone, Copy)]
+struct Tuning {
+    /// Pairs kept in memory for stage 1 (see [`PAIR_BUDGET`]).
+    pair_budget: usize,
+    /// Try the bound first (see [`solve_with`]) when the pairs within it average more than
+    /// this many per row.
+    bound_first_pairs_per_row: f64,
+}
+
+impl Default for Tuning {
+    fn default() -> Self {
+        Tuning {
+            pair_budget: PAIR_BUDGET,
+            bound_first_pairs_per_row: BOUND_FIRST_PAIRS_PER_ROW,
+        }
+    }
+}
+
+/// See [`Tuning::bound_first_pairs_per_row`]. At 4 x [`GRAPH_PAIRS_PER_ROW`] the graph of stage
+/// 1 costs more to build and match than a stage 2 solve (fill-first grid of 100,000: 17 s
+/// against 12 s).
+const BOUND_FIRST_PAIRS_PER_ROW: f64 = 256.0;
+
+/// Both stages. Large problems whose lower bound holds many pairs first try the bound itself:
+/// after failures it is often the bottleneck (the survivor farthest from every slot, or the
+/// slot farthest from every survivor, sets both), and a stage 2 solve at the bound that keeps
+/// every move within it proves it: no assignment does better than the bound, and this one
+/// reaches it. Only if it does not is stage 1 run.
+fn solve_with(problem: &Problem<'_>, tuning: &Tuning) -> Result<Solution, PlanError> {
+    let infeasible = PlanError::Infeasible { planner: "min-max" };
+    let large = problem.rows() >= crate::sparse::SPARSE_FROM_ROWS;
+    let mut tried_at_bound = None;
+    if large {
+        let bound = exact_lower_bound(problem);
+        if pairs_per_row(problem, bound) > tuning.bound_first_pairs_per_row {
+            if let Some(column_of) =
+                penalised_squares(problem, bound, &PENALTIES[..BOUND_FIRST_PENALTIES])
+            {
+                return Ok(Solution {
+                    column_of,
+                    ..Solution::default()
+                });
+            }
+            tried_at_bound = Some(bound);
+        }
+    }
+    let (threshold, within) = bottleneck(problem, tuning.pair_budget)?;
+    // Penalties already tried at this threshold need not be tried again.
+    let penalties = if tried_at_bound.is_some_and(|b: f64| b.total_cmp(&threshold).is_eq()) {
+        &PENALTIES[BOUND_FIRST_PENALTIES..]
+    } else {
+        &PENALTIES[..]
+    };
+    // Stage 2: least sum of squares among the moves no longer than the threshold. For large
+    // problems on the sparse graph of exactly those pairs when they are few (every other pair
+    // is forbidden, so no certificate is needed), else on the penalised sparse solver; for
+    // small ones densely, with the others forbidden.
+    let column_of = match within {
+        None if large && let Some(column_of) = penalised_squares(problem, threshold, penalties) => {
+            column_of
+        }
+        Some(pairs) if large => {
+            let squared: Vec<Vec<(usize, f64)>> = pairs
+                .into_iter()
+                .map(|list| list.into_iter().map(|(c, d)| (c, d * d)).collect())
+                .collect();
+            crate::sparse::solve_graph(problem.rows(), problem.columns(), &squared, None)
+                .ok_or(infeasible)?
+                .0
+        }
+        _ => {
+            lsap::solve(problem.rows(), problem.columns(), |r, c| {
+                if problem.distance(r, c) <= threshold {
+                    problem.squared_distance(r, c)
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .map_err(|_| infeasible)?
+            .column_of
+        }
+    };
+    Ok(Solution {
+        column_of,
+        ..Solution::default()
+    })
+}
+
+/// A lower bound on every assignment's longest move, exactly a pair distance: the survivor
+/// farthest from its nearest slot must move at least that far (and, when every slot must be
+/// filled, some survivor must reach the slot farthest from its nearest survivor). The k-d tree
+/// finds which survivor and slot; their nearest distances are then taken over every pair, so
+/// that the bound is the same number `Problem::distance` gives.
+fn exact_lower_bound(problem: &Problem<'_>) -> f64 {
+    let farthest = |distances: Vec<f64>| {
+        distances
+            .iter()
+            .enumerate()
+            .fold((0, f64::NEG_INFINITY), |best, (i, &d)| {
+                if d > best.1 { (i, d) } else { best }
+            })
+            .0
+    };
+    let Ok(rows) = nearest_distances(&problem.starts, &problem.targets) else {
+        return 0.0;
+    };
+    let row = farthest(rows);
+    let mut bound = (0..problem.columns())
+        .map(|c| problem.distance(row, c))
+        .fold(f64::INFINITY, f64::min);
+    if problem.fill == FillPolicy::First
+        && let Ok(slots) = nearest_distances(&problem.targets, &problem.starts)
+    {
+        let slot = farthest(slots);
+        bound = bound.max(
+            (0..problem.rows())
+                .map(|r| problem.distance(r, slot))
+                .fold(f64::INFINITY, f64::min),
+        );
+    }
+    bound
+}
+
+/// About how many columns lie within `radius` of a row, on average: counted for up to 64 rows
+/// spread over the problem.
+fn pairs_per_row(problem: &Problem<'_>, radius: f64) -> f64 {
+    let rows = problem.rows();
+    if rows == 0 || radius.is_nan() || radius <= 0.0 {
+        return 0.0;
+    }
+    let grid = CellGrid::new(&problem.targets, radius);
+    let sample: Vec<usize> = (0..64.min(rows)).map(|i| i * rows / 64.min(rows)).collect();
+    let mut count = 0usize;
+    for &r in &sample {
+        grid.for_each_near(&problem.starts[r], radius, |c| {
+            count += usize::from(problem.distance(r, c) <= radius);
+        });
+    }
+    count as f64 / sample.len() as f64
 }
 
 #[cfg(test)]
@@ -284,6 +599,167 @@ mod tests {
                     scenario.name()
                 );
             }
+        }
+    }
+
+    /// Fill-first grids whose survivors must close ranks (10 % failed anywhere, or in one
+    /// region), large enough for the sparse paths.
+    fn closing_ranks(drones: usize, seed: u64, cluster: bool) -> regroup_core::Scenario {
+        let mut spec = regroup_core::generate::generate(&GenerateOptions {
+            shape: Shape::Grid,
+            drones,
+            spacing: 4.0,
+            fail_fraction: 0.1,
+            seed,
+        })
+        .unwrap();
+        if cluster {
+            regroup_core::generate::cluster_failures(&mut spec, seed);
+        }
+        regroup_core::Scenario::from_spec(spec, "test", "test").unwrap()
+    }
+
+    /// The dense reference: the on-the-fly bottleneck search (no pairs kept), then every pair
+    /// longer than it forbidden in the dense solver. Returns (longest move, sum of squares).
+    fn dense_reference(problem: &Problem<'_>) -> (f64, f64) {
+        let (t, _) = bottleneck(problem, 0).unwrap();
+        let dense = lsap::solve(problem.rows(), problem.columns(), |r, c| {
+            if problem.distance(r, c) <= t {
+                problem.squared_distance(r, c)
+            } else {
+                f64::INFINITY
+            }
+        })
+        .unwrap();
+        (t, dense.total)
+    }
+
+    fn longest_and_squares(problem: &Problem<'_>, column_of: &[usize]) -> (f64, f64) {
+        column_of
+            .iter()
+            .enumerate()
+            .fold((0.0, 0.0), |(longest, squares), (r, &c)| {
+                (
+                    f64::max(longest, problem.distance(r, c)),
+                    squares + problem.squared_distance(r, c),
+                )
+            })
+    }
+
+    /// Every path of min-max on formations that must close ranks (far slots: the survivors of
+    /// the last rows move across the grid), against the dense reference: the bound tried first
+    /// (forced), stage 1 with its pairs kept and stage 2 on the penalised sparse solver, and
+    /// stage 2 on the graph of the pairs within the bottleneck.
+    #[test]
+    fn closing_ranks_every_path_equals_the_dense_reference() {
+        let mut bound_first_hits = 0;
+        for (drones, seed, cluster) in [(500, 1, false), (700, 2, true), (900, 3, false)] {
+            let scenario = closing_ranks(drones, seed, cluster);
+            let problem = Problem::new(&scenario, FillPolicy::First);
+            assert!(problem.rows() >= crate::sparse::SPARSE_FROM_ROWS);
+            let (t, squares) = dense_reference(&problem);
+            // The bound never exceeds the bottleneck.
+            let bound = exact_lower_bound(&problem);
+            assert!(bound <= t, "bound {bound} above the bottleneck {t}");
+            bound_first_hits += usize::from(bound.total_cmp(&t).is_eq());
+
+            let forced = Tuning {
+                bound_first_pairs_per_row: -1.0,
+                ..Tuning::default()
+            };
+            let never = Tuning {
+                bound_first_pairs_per_row: f64::INFINITY,
+                ..Tuning::default()
+            };
+            for tuning in [forced, never] {
+                let column_of = solve_with(&problem, &tuning).unwrap().column_of;
+                let (longest, got) = longest_and_squares(&problem, &column_of);
+                assert!(longest.total_cmp(&t).is_eq(), "{drones}: {longest} vs {t}");
+                assert!(
+                    (got - squares).abs() <= 1e-9 * squares,
+                    "{drones}: {got} vs {squares}"
+                );
+            }
+            // Stage 1's kept pairs give the dense search's bottleneck.
+            let (sparse_t, within) = bottleneck(&problem, PAIR_BUDGET).unwrap();
+            assert!(sparse_t.total_cmp(&t).is_eq());
+            // Stage 2 both ways: the penalised sparse solver and the graph within t.
+            let penalised = penalised_squares(&problem, t, &PENALTIES).unwrap();
+            let (longest, got) = longest_and_squares(&problem, &penalised);
+            assert!(longest <= t && (got - squares).abs() <= 1e-9 * squares);
+            let squared: Vec<Vec<(usize, f64)>> = within
+                .unwrap()
+                .into_iter()
+                .map(|list| list.into_iter().map(|(c, d)| (c, d * d)).collect())
+                .collect();
+            let graph =
+                crate::sparse::solve_graph(problem.rows(), problem.columns(), &squared, None)
+                    .unwrap()
+                    .0;
+            let (longest, got) = longest_and_squares(&problem, &graph);
+            assert!(longest <= t && (got - squares).abs() <= 1e-9 * squares);
+        }
+        // Closing ranks, the bound is the bottleneck (the path that makes 100,000 fast).
+        assert!(bound_first_hits >= 2, "{bound_first_hits} of 3");
+    }
+
+    /// Random points to more random slots (fill best): the bound is below the bottleneck, so
+    /// trying it first must fall through to stage 1 and still give the dense reference.
+    #[test]
+    fn a_bound_below_the_bottleneck_falls_through() {
+        let layout = |seed| {
+            regroup_core::generate::generate(&GenerateOptions {
+                shape: Shape::Random,
+                drones: 500,
+                spacing: 10.0,
+                fail_fraction: 0.1,
+                seed,
+            })
+            .unwrap()
+        };
+        let mut spec = layout(5);
+        spec.failure.positions = Some(layout(6).formation.slots);
+        let scenario = regroup_core::Scenario::from_spec(spec, "test", "test").unwrap();
+        let problem = Problem::new(&scenario, FillPolicy::Best);
+        let (t, squares) = dense_reference(&problem);
+        assert!(
+            exact_lower_bound(&problem) < t,
+            "{} vs {t}",
+            exact_lower_bound(&problem)
+        );
+        let forced = Tuning {
+            bound_first_pairs_per_row: -1.0,
+            ..Tuning::default()
+        };
+        let column_of = solve_with(&problem, &forced).unwrap().column_of;
+        let (longest, got) = longest_and_squares(&problem, &column_of);
+        assert!(longest.total_cmp(&t).is_eq() && (got - squares).abs() <= 1e-9 * squares);
+    }
+
+    /// The same plan with one thread as with two (stage 1's pairs and matchings, the
+    /// penalised solve), on a grid that takes the bound-first path.
+    #[test]
+    fn one_thread_and_two_give_the_same_plan() {
+        let scenario = closing_ranks(3_000, 4, false);
+        let problem = Problem::new(&scenario, FillPolicy::First);
+        let run = |threads: usize, tuning: Tuning| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| solve_with(&problem, &tuning).unwrap().column_of)
+        };
+        for tuning in [
+            Tuning {
+                bound_first_pairs_per_row: -1.0,
+                ..Tuning::default()
+            },
+            Tuning {
+                bound_first_pairs_per_row: f64::INFINITY,
+                ..Tuning::default()
+            },
+        ] {
+            assert_eq!(run(1, tuning), run(2, tuning));
         }
     }
 }

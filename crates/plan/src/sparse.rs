@@ -530,7 +530,7 @@ pub const SPARSE_FROM_ROWS: usize = 400;
 /// cost little and save certificate rounds where the layouts differ (uniform random points: 32
 /// nearest take 40 % less time than 8 at 1,000 drones); on large near-regular ones (jittered
 /// grids of 100,000) every extra candidate costs search time and 8 are the fastest.
-fn initial_candidates(rows: usize) -> usize {
+pub(crate) fn initial_candidates(rows: usize) -> usize {
     if rows < 20_000 { 32 } else { 8 }
 }
 
