@@ -39,6 +39,10 @@ def _row(index: int, scenario, planner: str, simulate: bool, reference: str) -> 
     return row
 
 
+#: The most rows a Dask task of ``sweep`` takes by default.
+MAX_BATCH = 1000
+
+
 def _rows(batch):
     return [_row(*task) for task in batch]
 
@@ -53,7 +57,8 @@ def sweep(scenarios: Iterable, planners: Iterable[str], simulate: bool = True, c
     energy and settle_time_s (NaN otherwise). client: a ``dask.distributed.Client`` to run the
     rows on its workers; None runs them here. The rows come sorted in input order (scenario,
     then planner), the same whoever runs them; planning_time_s is a measurement and varies.
-    batch_size: rows per Dask task (default: about 4 tasks per worker thread).
+    batch_size: rows per Dask task (default: about 4 tasks per worker thread, and at most
+    1,000 rows a task, so that a long sweep spreads evenly and a lost worker loses little).
     """
     import pandas as pd
 
@@ -66,9 +71,12 @@ def sweep(scenarios: Iterable, planners: Iterable[str], simulate: bool = True, c
     else:
         if batch_size is None:
             threads = max(1, sum(client.nthreads().values()))
-            batch_size = max(1, math.ceil(len(tasks) / (4 * threads)))
+            batch_size = max(1, min(MAX_BATCH, math.ceil(len(tasks) / (4 * threads))))
         batches = [tasks[k:k + batch_size] for k in range(0, len(tasks), batch_size)]
-        futures = client.map(_rows, batches, pure=False)
+        # The scenarios go to the workers as data (scattered), not inside the task graph: a
+        # 100,000-scenario graph is some 180 MB, which the scheduler warns of and digests
+        # slowly.
+        futures = client.map(_rows, client.scatter(batches), pure=False)
         rows = [row for batch in client.gather(futures) for row in batch]
     frame = pd.DataFrame(rows, columns=["index"] + COLUMNS)
     return frame.sort_values("index").drop(columns="index").reset_index(drop=True)

@@ -141,3 +141,16 @@ def test_certified_random_trials_stay_apart_in_flight():
     certified = frame[frame.certified]
     assert len(certified) >= 20
     assert (certified.min_separation > 1.0).all()
+
+
+def test_large_sweep_sends_scenarios_as_data(client):
+    # 6,000 scenarios are about 15 MB pickled: inside the task graph, Dask warns ("Sending
+    # large graph") and the scheduler digests it slowly; scattered, they travel as data.
+    import warnings
+    scenarios = [regroup.random_trial(seed) for seed in range(6000)]
+    with warnings.catch_warnings():
+        warnings.filterwarnings("error", message=".*large graph.*")
+        dasked = regroup.sweep(scenarios, ["capt"], simulate=False, client=client)
+    serial = regroup.sweep(scenarios, ["capt"], simulate=False)
+    pd.testing.assert_frame_equal(dasked.drop(columns="planning_time_s"),
+                                  serial.drop(columns="planning_time_s"))
