@@ -73,6 +73,10 @@ impl<'a, 'p> NearestFirst<'a, 'p> {
         let lists = (0..problem.rows())
             .into_par_iter()
             .map(|r| {
+                // Once over the budget, the other rows need not be built.
+                if total.load(std::sync::atomic::Ordering::Relaxed) > budget {
+                    return None;
+                }
                 let mut near: Vec<(f64, u32)> = Vec::new();
                 grid.for_each_near(&problem.starts[r], threshold, |c| {
                     let d = problem.distance(r, c);
@@ -91,17 +95,12 @@ impl<'a, 'p> NearestFirst<'a, 'p> {
         Some(NearestFirst { problem, lists })
     }
 
-    /// How many of each row's columns lie within `t` (or strictly below it).
-    fn limits(&self, t: f64, strictly: bool) -> Vec<usize> {
+    /// How many of each row's columns lie within `t`.
+    fn limits(&self, t: f64) -> Vec<usize> {
         self.lists
             .par_iter()
             .enumerate()
-            .map(|(r, list)| {
-                list.partition_point(|&c| {
-                    let d = self.problem.distance(r, c as usize);
-                    if strictly { d < t } else { d <= t }
-                })
-            })
+            .map(|(r, list)| list.partition_point(|&c| self.problem.distance(r, c as usize) <= t))
             .collect()
     }
 
@@ -126,11 +125,15 @@ impl<'a, 'p> NearestFirst<'a, 'p> {
     }
 
     /// The bottleneck, given a perfect matching within these pairs and a value `floor` that
-    /// every assignment's longest move exceeds.
-    fn refine(&self, floor: f64, mut perfect: Vec<usize>) -> f64 {
+    /// every assignment's longest move exceeds; with a perfect matching within it.
+    fn refine(&self, floor: f64, mut perfect: Vec<usize>) -> (f64, Vec<usize>) {
         let rows = self.problem.rows();
         let mut high = self.longest(&perfect);
         let mut low = floor;
+        if high <= 0.0 || high <= low {
+            // Every survivor on a slot (or nothing to place): nothing to search.
+            return (high.max(0.0), perfect);
+        }
         // Bisection on values while the window is wide (each step one matching, resumed from the
         // last perfect one, so only the rows whose pair is now too long are augmented again).
         for _ in 0..BISECTIONS {
@@ -138,7 +141,7 @@ impl<'a, 'p> NearestFirst<'a, 'p> {
                 break;
             }
             let middle = 0.5 * (low + high);
-            let (size, matching) = self.matching(&self.limits(middle, false), Some(&perfect));
+            let (size, matching) = self.matching(&self.limits(middle), Some(&perfect));
             if size == rows {
                 perfect = matching;
                 high = self.longest(&perfect);
@@ -147,8 +150,8 @@ impl<'a, 'p> NearestFirst<'a, 'p> {
             }
         }
         // Then exactly: t* is the least pair distance in (low, high] with a perfect matching.
-        let low_limits = self.limits(low, false);
-        let high_limits = self.limits(high, false);
+        let low_limits = self.limits(low);
+        let high_limits = self.limits(high);
         let mut candidates: Vec<f64> = (0..rows)
             .into_par_iter()
             .flat_map_iter(|r| {
@@ -159,13 +162,15 @@ impl<'a, 'p> NearestFirst<'a, 'p> {
             .collect();
         candidates.par_sort_unstable_by(f64::total_cmp);
         candidates.dedup_by(|a, b| a.total_cmp(b).is_eq());
+        if candidates.is_empty() {
+            return (high, perfect);
+        }
         // candidates[hi] is feasible (`high` is among them: the longest pair of `perfect`);
         // everything below candidates[lo] is not.
         let (mut lo, mut hi) = (0, candidates.len() - 1);
         while lo < hi {
             let middle = lo + (hi - lo) / 2;
-            let (size, matching) =
-                self.matching(&self.limits(candidates[middle], false), Some(&perfect));
+            let (size, matching) = self.matching(&self.limits(candidates[middle]), Some(&perfect));
             if size == rows {
                 hi = middle;
                 perfect = matching;
@@ -173,12 +178,12 @@ impl<'a, 'p> NearestFirst<'a, 'p> {
                 lo = middle + 1;
             }
         }
-        candidates[hi]
+        (candidates[hi], perfect)
     }
 
     /// The pairs within `t`, with their distances, ascending by column (stage 2's sparse graph).
     fn graph_within(&self, t: f64) -> Vec<Vec<(usize, f64)>> {
-        let limits = self.limits(t, false);
+        let limits = self.limits(t);
         self.lists
             .par_iter()
             .zip(limits)
@@ -219,9 +224,14 @@ fn nearest_distances(
 /// scans pairs on the fly.
 const PAIR_BUDGET: usize = 400_000_000;
 
-/// The bottleneck value, and (when the sparse search found it and they are few) every pair
-/// within it with its distance, by row.
-type Bottleneck = (f64, Option<Vec<Vec<(usize, f64)>>>);
+/// The bottleneck value t*; when the sparse search found it, every pair within it with its
+/// distance, by row (if they are few); and the sum of squares of an assignment within t* (an
+/// upper bound on stage 2's optimum).
+struct Bottleneck {
+    threshold: f64,
+    within: Option<Vec<Vec<(usize, f64)>>>,
+    squares_within: Option<f64>,
+}
 
 fn bottleneck(problem: &Problem<'_>, pair_budget: usize) -> Result<Bottleneck, PlanError> {
     let (rows, columns) = (problem.rows(), problem.columns());
@@ -263,11 +273,20 @@ fn bottleneck(problem: &Problem<'_>, pair_budget: usize) -> Result<Bottleneck, P
                 let all: Vec<usize> = pairs.lists.iter().map(Vec::len).collect();
                 let (size, found) = pairs.matching(&all, matching.as_deref());
                 if size == rows {
-                    let t = pairs.refine(floor, found);
-                    let count: usize = pairs.limits(t, false).iter().sum();
+                    let (t, perfect) = pairs.refine(floor, found);
+                    let count: usize = pairs.limits(t).iter().sum();
                     let within =
                         (count <= GRAPH_PAIRS_PER_ROW * rows).then(|| pairs.graph_within(t));
-                    return Ok((t, within));
+                    let squares = perfect
+                        .iter()
+                        .enumerate()
+                        .map(|(r, &c)| problem.squared_distance(r, c))
+                        .sum();
+                    return Ok(Bottleneck {
+                        threshold: t,
+                        within,
+                        squares_within: Some(squares),
+                    });
                 }
                 floor = floor.max(threshold);
                 matching = Some(found);
@@ -288,7 +307,11 @@ fn bottleneck(problem: &Problem<'_>, pair_budget: usize) -> Result<Bottleneck, P
                             (0..columns).filter(move |&c| distance(r, c) < high)
                         }) == rows;
                         if !strictly_below {
-                            return Ok((high, None));
+                            return Ok(Bottleneck {
+                                threshold: high,
+                                within: None,
+                                squares_within: None,
+                            });
                         }
                         let middle = 0.5 * (low + high);
                         if feasible(middle) {
@@ -332,15 +355,9 @@ fn penalised_squares(
     threshold: f64,
     penalties: &[f64],
 ) -> Option<Vec<usize>> {
-    // The certificate's tolerance from the costs without the penalty (as capt's: relative to
-    // the scale of the costs), so that a large penalty does not loosen it.
-    let scale = problem
-        .starts
-        .iter()
-        .zip(&problem.targets)
-        .map(|(a, b)| (a - b).norm_squared())
-        .fold(threshold * threshold, f64::max)
-        .max(1.0);
+    // The certificate's tolerance relative to the largest cost an allowed pair has (t^2), so
+    // that neither a large penalty nor the formation's width loosens it.
+    let scale = (threshold * threshold).max(1.0);
     for &factor in penalties {
         let penalty = factor * threshold * threshold;
         let cost = |d: f64| {
@@ -410,10 +427,15 @@ const BOUND_FIRST_PAIRS_PER_ROW: f64 = 256.0;
 /// every move within it proves it: no assignment does better than the bound, and this one
 /// reaches it. Only if it does not is stage 1 run.
 fn solve_with(problem: &Problem<'_>, tuning: &Tuning) -> Result<Solution, PlanError> {
+    if problem.rows() == 0 {
+        return Ok(Solution::default());
+    }
     let infeasible = PlanError::Infeasible { planner: "min-max" };
     let large = problem.rows() >= crate::sparse::SPARSE_FROM_ROWS;
     let mut tried_at_bound = None;
-    if large {
+    // Only when every slot must be filled: there the slot side of the bound is what closing
+    // ranks makes tight; with spare slots (fill best) the bound is rarely the bottleneck.
+    if large && problem.fill == FillPolicy::First {
         let bound = exact_lower_bound(problem);
         if pairs_per_row(problem, bound) > tuning.bound_first_pairs_per_row {
             if let Some(column_of) =
@@ -427,21 +449,27 @@ fn solve_with(problem: &Problem<'_>, tuning: &Tuning) -> Result<Solution, PlanEr
             tried_at_bound = Some(bound);
         }
     }
-    let (threshold, within) = bottleneck(problem, tuning.pair_budget)?;
-    // Penalties already tried at this threshold need not be tried again.
-    let penalties = if tried_at_bound.is_some_and(|b: f64| b.total_cmp(&threshold).is_eq()) {
-        &PENALTIES[BOUND_FIRST_PENALTIES..]
-    } else {
-        &PENALTIES[..]
-    };
+    let Bottleneck {
+        threshold,
+        within,
+        squares_within,
+    } = bottleneck(problem, tuning.pair_budget)?;
     // Stage 2: least sum of squares among the moves no longer than the threshold. For large
     // problems on the sparse graph of exactly those pairs when they are few (every other pair
     // is forbidden, so no certificate is needed), else on the penalised sparse solver; for
     // small ones densely, with the others forbidden.
+    let dense = || {
+        lsap::solve(problem.rows(), problem.columns(), |r, c| {
+            if problem.distance(r, c) <= threshold {
+                problem.squared_distance(r, c)
+            } else {
+                f64::INFINITY
+            }
+        })
+        .map(|a| a.column_of)
+        .map_err(|_| infeasible.clone())
+    };
     let column_of = match within {
-        None if large && let Some(column_of) = penalised_squares(problem, threshold, penalties) => {
-            column_of
-        }
         Some(pairs) if large => {
             let squared: Vec<Vec<(usize, f64)>> = pairs
                 .into_iter()
@@ -451,17 +479,24 @@ fn solve_with(problem: &Problem<'_>, tuning: &Tuning) -> Result<Solution, PlanEr
                 .ok_or(infeasible)?
                 .0
         }
-        _ => {
-            lsap::solve(problem.rows(), problem.columns(), |r, c| {
-                if problem.distance(r, c) <= threshold {
-                    problem.squared_distance(r, c)
-                } else {
-                    f64::INFINITY
+        None if large => {
+            // Penalties already tried at this threshold need not be tried again; and last, one
+            // that cannot fail: above the sum of squares of an assignment within t*, which no
+            // assignment with a penalised pair can then beat.
+            let tried = tried_at_bound.is_some_and(|b: f64| b.total_cmp(&threshold).is_eq());
+            let mut penalties = PENALTIES[if tried { BOUND_FIRST_PENALTIES } else { 0 }..].to_vec();
+            if let Some(squares) = squares_within {
+                let sure = (squares + 1.0) / (threshold * threshold).max(f64::MIN_POSITIVE);
+                if penalties.last().is_none_or(|&p| sure > p) {
+                    penalties.push(sure * (1.0 + 1e-9));
                 }
-            })
-            .map_err(|_| infeasible)?
-            .column_of
+            }
+            match penalised_squares(problem, threshold, &penalties) {
+                Some(column_of) => column_of,
+                None => dense()?,
+            }
         }
+        _ => dense()?,
     };
     Ok(Solution {
         column_of,
@@ -547,7 +582,7 @@ mod tests {
         let scenario = regroup_core::Scenario::from_spec(spec, "test", "test").unwrap();
         let problem = Problem::new(&scenario, FillPolicy::First);
         let sparse = MinMax.solve(&problem).unwrap().column_of;
-        let (threshold, _) = bottleneck(&problem, PAIR_BUDGET).unwrap();
+        let threshold = bottleneck(&problem, PAIR_BUDGET).unwrap().threshold;
         let dense = lsap::solve(problem.rows(), problem.columns(), |r, c| {
             if problem.distance(r, c) <= threshold {
                 problem.squared_distance(r, c)
@@ -591,8 +626,8 @@ mod tests {
         for scenario in &cases {
             for fill in [FillPolicy::First, FillPolicy::Best] {
                 let problem = Problem::new(scenario, fill);
-                let sparse = bottleneck(&problem, PAIR_BUDGET).unwrap().0;
-                let dense = bottleneck(&problem, 0).unwrap().0;
+                let sparse = bottleneck(&problem, PAIR_BUDGET).unwrap().threshold;
+                let dense = bottleneck(&problem, 0).unwrap().threshold;
                 assert!(
                     sparse.total_cmp(&dense).is_eq(),
                     "{} {fill:?}: {sparse} vs {dense}",
@@ -622,7 +657,7 @@ mod tests {
     /// The dense reference: the on-the-fly bottleneck search (no pairs kept), then every pair
     /// longer than it forbidden in the dense solver. Returns (longest move, sum of squares).
     fn dense_reference(problem: &Problem<'_>) -> (f64, f64) {
-        let (t, _) = bottleneck(problem, 0).unwrap();
+        let t = bottleneck(problem, 0).unwrap().threshold;
         let dense = lsap::solve(problem.rows(), problem.columns(), |r, c| {
             if problem.distance(r, c) <= t {
                 problem.squared_distance(r, c)
@@ -681,10 +716,19 @@ mod tests {
                 );
             }
             // Stage 1's kept pairs give the dense search's bottleneck.
-            let (sparse_t, within) = bottleneck(&problem, PAIR_BUDGET).unwrap();
+            let Bottleneck {
+                threshold: sparse_t,
+                within,
+                squares_within,
+            } = bottleneck(&problem, PAIR_BUDGET).unwrap();
             assert!(sparse_t.total_cmp(&t).is_eq());
             // Stage 2 both ways: the penalised sparse solver and the graph within t.
             let penalised = penalised_squares(&problem, t, &PENALTIES).unwrap();
+            let (longest, got) = longest_and_squares(&problem, &penalised);
+            assert!(longest <= t && (got - squares).abs() <= 1e-9 * squares);
+            // The last resort alone: a penalty above a within-t* assignment's sum of squares.
+            let sure = (squares_within.unwrap() + 1.0) / (t * t);
+            let penalised = penalised_squares(&problem, t, &[sure]).unwrap();
             let (longest, got) = longest_and_squares(&problem, &penalised);
             assert!(longest <= t && (got - squares).abs() <= 1e-9 * squares);
             let squared: Vec<Vec<(usize, f64)>> = within
@@ -703,37 +747,55 @@ mod tests {
         assert!(bound_first_hits >= 2, "{bound_first_hits} of 3");
     }
 
-    /// Random points to more random slots (fill best): the bound is below the bottleneck, so
-    /// trying it first must fall through to stage 1 and still give the dense reference.
+    /// A formation whose bound is far below its bottleneck: 500 slots 4 m apart, the last 50 of
+    /// them 1 km away; 475 drones on the near slots, 25 of them 2 m off, and 25 on far slots.
+    /// Every drone and slot has a neighbour within a few metres, yet 25 drones must cross the
+    /// kilometre:
+    /// trying the bound first must fall through to stage 1 and still give the dense reference
+    /// (both fill policies; with spare slots the bound is not tried, see `solve_with`).
     #[test]
     fn a_bound_below_the_bottleneck_falls_through() {
-        let layout = |seed| {
-            regroup_core::generate::generate(&GenerateOptions {
-                shape: Shape::Random,
-                drones: 500,
-                spacing: 10.0,
-                fail_fraction: 0.1,
-                seed,
-            })
-            .unwrap()
-        };
-        let mut spec = layout(5);
-        spec.failure.positions = Some(layout(6).formation.slots);
+        let mut spec = regroup_core::generate::generate(&GenerateOptions {
+            shape: Shape::Grid,
+            drones: 500,
+            spacing: 4.0,
+            fail_fraction: 0.0,
+            seed: 1,
+        })
+        .unwrap();
+        for slot in &mut spec.formation.slots[450..] {
+            slot[0] += 1000.0;
+        }
+        let slots = spec.formation.slots.clone();
+        let mut positions: Vec<Vec<f64>> = slots[..475].to_vec();
+        positions.extend(slots[..25].iter().map(|p| {
+            let mut q = p.clone();
+            q[1] += 2.0;
+            q
+        }));
+        spec.failure.positions = Some(positions);
+        spec.failure.failed = vec![500];
         let scenario = regroup_core::Scenario::from_spec(spec, "test", "test").unwrap();
-        let problem = Problem::new(&scenario, FillPolicy::Best);
-        let (t, squares) = dense_reference(&problem);
-        assert!(
-            exact_lower_bound(&problem) < t,
-            "{} vs {t}",
-            exact_lower_bound(&problem)
-        );
-        let forced = Tuning {
-            bound_first_pairs_per_row: -1.0,
-            ..Tuning::default()
-        };
-        let column_of = solve_with(&problem, &forced).unwrap().column_of;
-        let (longest, got) = longest_and_squares(&problem, &column_of);
-        assert!(longest.total_cmp(&t).is_eq() && (got - squares).abs() <= 1e-9 * squares);
+        for fill in [FillPolicy::First, FillPolicy::Best] {
+            let problem = Problem::new(&scenario, fill);
+            let (t, squares) = dense_reference(&problem);
+            let bound = exact_lower_bound(&problem);
+            assert!(
+                bound < 10.0 && t > 900.0,
+                "{fill:?}: bound {bound}, bottleneck {t}"
+            );
+            let forced = Tuning {
+                bound_first_pairs_per_row: -1.0,
+                ..Tuning::default()
+            };
+            let column_of = solve_with(&problem, &forced).unwrap().column_of;
+            let (longest, got) = longest_and_squares(&problem, &column_of);
+            assert!(longest.total_cmp(&t).is_eq(), "{fill:?}: {longest} vs {t}");
+            assert!(
+                (got - squares).abs() <= 1e-9 * squares,
+                "{fill:?}: {got} vs {squares}"
+            );
+        }
     }
 
     /// The same plan with one thread as with two (stage 1's pairs and matchings, the
@@ -760,6 +822,28 @@ mod tests {
             },
         ] {
             assert_eq!(run(1, tuning), run(2, tuning));
+        }
+    }
+
+    /// No survivor to place (a replan after every drone failed): an empty plan, whatever the
+    /// fill policy, not a panic.
+    #[test]
+    fn no_survivors_give_an_empty_plan() {
+        let scenario = closing_ranks(500, 9, false);
+        for fill in [FillPolicy::First, FillPolicy::Best] {
+            let mut problem = Problem::new(&scenario, fill);
+            problem.drones.clear();
+            problem.starts.clear();
+            if fill == FillPolicy::First {
+                problem.slots.clear();
+                problem.targets.clear();
+            }
+            assert!(
+                solve_with(&problem, &Tuning::default())
+                    .unwrap()
+                    .column_of
+                    .is_empty()
+            );
         }
     }
 }
