@@ -289,6 +289,18 @@ print(sent)
 """
 
 
+def udp_drops(port):
+    """Datagrams the kernel dropped at the UDP socket bound to 127.0.0.1:port (its receive
+    buffer full), from /proc/net/udp; None where that file does not exist."""
+    try:
+        with open("/proc/net/udp") as f:
+            lines = f.read().splitlines()[1:]
+    except OSError:
+        return None
+    want = f"0100007F:{port:04X}"
+    return sum(int(line.split()[-1]) for line in lines if line.split()[1] == want)
+
+
 def case_flood(regroup, tmp):
     slots = grid(4, 3, 4.0)
     bridge, swarm, log, port = begin(regroup, tmp, "flood", slots, 12, track_separation=False)
@@ -299,6 +311,9 @@ def case_flood(regroup, tmp):
     swarm.run_for(4.0, log.poll)
     window_end = time.monotonic() - 0.2
     sent = int(flooder.communicate(timeout=10)[0].strip() or 0)
+    # Read while the bridge's socket is open. On a loaded machine the kernel may drop some
+    # datagrams before the bridge reads them (UDP does): those are not the bridge's to count.
+    dropped = udp_drops(port) or 0
     finish(bridge, swarm, log.poll)
     log.poll(time.monotonic())
     rates = [sum(window_start <= t < window_end for t in v.setpoints) / (window_end - window_start)
@@ -308,9 +323,9 @@ def case_flood(regroup, tmp):
           f"every vehicle got >= 19 setpoints/s during the flood (lowest {min(rates):.1f})")
     end = log.of("end")
     received = end[0]["traffic"]["datagrams"] if end else 0
-    check(sent > 40000 and received >= sent,
-          f"the bridge counted the flood: {received} datagrams received, {sent} sent by the "
-          f"flooder (plus the vehicles')")
+    check(sent > 40000 and received + dropped >= sent and received >= 0.9 * sent,
+          f"the bridge counted the flood: {received} datagrams received (and {dropped} dropped "
+          f"by the kernel), {sent} sent by the flooder (plus the vehicles')")
 
 
 def case_modes(regroup, tmp):
