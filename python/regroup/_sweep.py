@@ -42,13 +42,35 @@ def _row(index: int, scenario, planner: str, simulate: bool, reference: str) -> 
 #: The most rows a Dask task of ``sweep`` takes by default.
 MAX_BATCH = 1000
 
+#: A serial sweep reports progress after this many rows.
+SERIAL_CHUNK = 50
+
+
+class _Progress:
+    """'sweep: 1,200 / 10,000 rows (12 %), 31 s' on stderr, at most once a second and at the end."""
+
+    def __init__(self, total: int):
+        import time
+        self.total, self.clock = total, time.monotonic
+        self.start = self.last = self.clock()
+
+    def done(self, rows: int) -> None:
+        import sys
+        now = self.clock()
+        if rows < self.total and now - self.last < 1.0:
+            return
+        self.last = now
+        share = 100 * rows // max(1, self.total)
+        print(f"sweep: {rows:,} / {self.total:,} rows ({share} %), {now - self.start:.0f} s",
+              file=sys.stderr, flush=True)
+
 
 def _rows(batch):
     return [_row(*task) for task in batch]
 
 
 def sweep(scenarios: Iterable, planners: Iterable[str], simulate: bool = True, client=None,
-          reference: str = "step", batch_size: Optional[int] = None):
+          reference: str = "step", batch_size: Optional[int] = None, progress: bool = False):
     """One row per scenario x planner: scenario (name), planner, valid, certified,
     min_separation (D_C of the flight, m), total_distance (D_T, m), max_distance (D_M, m),
     energy (E, J), settle_time_s, planning_time_s.
@@ -59,6 +81,8 @@ def sweep(scenarios: Iterable, planners: Iterable[str], simulate: bool = True, c
     then planner), the same whoever runs them; planning_time_s is a measurement and varies.
     batch_size: rows per Dask task (default: about 4 tasks per worker thread, and at most
     1,000 rows a task, so that a long sweep spreads evenly and a lost worker loses little).
+    progress: report progress on stderr (rows done of all, and the elapsed time; with a
+    client, each finished task), as the CLI does on long work.
     """
     import pandas as pd
 
@@ -66,8 +90,13 @@ def sweep(scenarios: Iterable, planners: Iterable[str], simulate: bool = True, c
     planners = [str(p) for p in planners]
     tasks = [(i * len(planners) + j, s, p, bool(simulate), reference)
              for i, s in enumerate(scenarios) for j, p in enumerate(planners)]
+    report = _Progress(len(tasks)) if progress else None
     if client is None:
-        rows = _rows(tasks)
+        rows = []
+        for start in range(0, len(tasks), SERIAL_CHUNK):
+            rows.extend(_rows(tasks[start:start + SERIAL_CHUNK]))
+            if report:
+                report.done(len(rows))
     else:
         if batch_size is None:
             threads = max(1, sum(client.nthreads().values()))
@@ -77,6 +106,13 @@ def sweep(scenarios: Iterable, planners: Iterable[str], simulate: bool = True, c
         # 100,000-scenario graph is some 180 MB, which the scheduler warns of and digests
         # slowly.
         futures = client.map(_rows, client.scatter(batches), pure=False)
+        if report:
+            from dask.distributed import as_completed
+            size = {future.key: len(batch) for future, batch in zip(futures, batches)}
+            finished = 0
+            for future in as_completed(futures):
+                finished += size[future.key]
+                report.done(finished)
         rows = [row for batch in client.gather(futures) for row in batch]
     frame = pd.DataFrame(rows, columns=["index"] + COLUMNS)
     return frame.sort_values("index").drop(columns="index").reset_index(drop=True)

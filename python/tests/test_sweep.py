@@ -154,3 +154,15 @@ def test_large_sweep_sends_scenarios_as_data(client):
     serial = regroup.sweep(scenarios, ["capt"], simulate=False)
     pd.testing.assert_frame_equal(dasked.drop(columns="planning_time_s"),
                                   serial.drop(columns="planning_time_s"))
+
+
+def test_progress_reports_on_stderr_and_changes_no_row(client, capsys):
+    scenarios = [regroup.random_trial(seed) for seed in range(120)]
+    quiet = regroup.sweep(scenarios, ["capt"], simulate=False)
+    capsys.readouterr()
+    for run_on in (None, client):
+        loud = regroup.sweep(scenarios, ["capt"], simulate=False, client=run_on, progress=True)
+        err = capsys.readouterr().err
+        assert "sweep: 120 / 120 rows (100 %)" in err, err
+        pd.testing.assert_frame_equal(loud.drop(columns="planning_time_s"),
+                                      quiet.drop(columns="planning_time_s"))
