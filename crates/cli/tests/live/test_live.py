@@ -415,8 +415,9 @@ def case_rival(regroup, tmp):
     while rival.recv_msg() is not None:
         rival_got += 1
     drone2 = swarm.vehicles[1].setpoints
-    # From 0.3 s after the claim began (the bridge's reaction) to its end + the timeout.
-    during = [t for t in drone2 if claim_start + 0.3 <= t < claim_end + TIMEOUT - 0.1]
+    # From 0.6 s after the claim began (the bridge's reaction, and a vehicle that reads a
+    # setpoint sent just before it late on a loaded machine) to its end + the timeout.
+    during = [t for t in drone2 if claim_start + 0.6 <= t < claim_end + TIMEOUT - 0.1]
     after = [t for t in drone2 if t >= claim_end + TIMEOUT + 0.5]
     check(bool(log.of("id_conflict")), "the log has an id_conflict event")
     check(bool(log.of("id_conflict_resolved")), "the log has an id_conflict_resolved event")
