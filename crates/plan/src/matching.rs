@@ -1,5 +1,5 @@
-//! Maximum bipartite matching (Hopcroft-Karp) on a graph given by a predicate, and the
-//! bottleneck threshold search built on it.
+//! Maximum bipartite matching (Hopcroft-Karp) on a graph given by a predicate (min-max's
+//! bottleneck search, `crate::min_max`, is built on it).
 
 const NONE: usize = usize::MAX;
 
@@ -128,48 +128,6 @@ where
     }
 }
 
-/// The smallest value `t` among `candidates` such that every row can be matched to a distinct
-/// column using only pairs with `cost(row, column) <= t`, or `None` if even the largest candidate
-/// does not allow it. `adjacency[row]` lists the columns a row may take at the largest
-/// candidate, with their costs; `candidates` must be sorted ascending.
-///
-/// Binary search, one matching each; each starts from the last perfect matching found (at a
-/// larger threshold), so only the rows whose pair is now too long are augmented again, which
-/// near the bottleneck is a handful.
-pub fn bottleneck_threshold(
-    rows: usize,
-    columns: usize,
-    candidates: &[f64],
-    adjacency: &[Vec<(usize, f64)>],
-) -> Option<f64> {
-    let matching_within = |t: f64, initial: Option<&[usize]>| {
-        maximum_matching_from(
-            rows,
-            columns,
-            |r| adjacency[r].iter().filter(move |e| e.1 <= t).map(|e| e.0),
-            initial,
-        )
-    };
-    let (size, mut perfect) = matching_within(*candidates.last()?, None);
-    if size < rows {
-        return None;
-    }
-    // Invariant: candidates[high] is feasible, with `perfect` a perfect matching within it;
-    // everything below `low` is not.
-    let (mut low, mut high) = (0, candidates.len() - 1);
-    while low < high {
-        let middle = low + (high - low) / 2;
-        let (size, matching) = matching_within(candidates[middle], Some(&perfect));
-        if size == rows {
-            high = middle;
-            perfect = matching;
-        } else {
-            low = middle + 1;
-        }
-    }
-    Some(candidates[high])
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -254,20 +212,5 @@ mod tests {
             if r == n - 1 { vec![0] } else { vec![r, r + 1] }.into_iter()
         });
         assert_eq!(size, n);
-    }
-
-    #[test]
-    fn threshold_search() {
-        // Costs: row 0 -> [1, 5], row 1 -> [2, 9]. Perfect matchings: {1+9 max 9}, {5+2 max 5}.
-        let adjacency = vec![vec![(0, 1.0), (1, 5.0)], vec![(0, 2.0), (1, 9.0)]];
-        let candidates = [1.0, 2.0, 5.0, 9.0];
-        assert_eq!(
-            bottleneck_threshold(2, 2, &candidates, &adjacency),
-            Some(5.0)
-        );
-        assert_eq!(
-            bottleneck_threshold(2, 2, &candidates[..2], &adjacency),
-            None
-        );
     }
 }

@@ -275,8 +275,10 @@ fn bottleneck(problem: &Problem<'_>, pair_budget: usize) -> Result<Bottleneck, P
                 if size == rows {
                     let (t, perfect) = pairs.refine(floor, found);
                     let count: usize = pairs.limits(t).iter().sum();
-                    let within =
-                        (count <= GRAPH_PAIRS_PER_ROW * rows).then(|| pairs.graph_within(t));
+                    // Only large problems solve stage 2 on this graph (small ones densely).
+                    let within = (rows >= crate::sparse::SPARSE_FROM_ROWS
+                        && count <= GRAPH_PAIRS_PER_ROW * rows)
+                        .then(|| pairs.graph_within(t));
                     let squares = perfect
                         .iter()
                         .enumerate()
