@@ -218,6 +218,11 @@ class Plan:
                                doc="Wall-clock planning time, seconds.")
     repair = property(lambda self: self._inner.repair,
                       doc="With safe=True: what was changed to get a certified plan, or None.")
+    repair_kind = property(lambda self: self._inner.repair_kind,
+                           doc="With safe=True: the repair that made the plan certified, "
+                               "'capt', 'delays' (moves flown in waves) or 'layers' (through "
+                               "altitude layers), or None; the stages are in "
+                               "to_dict()['repair']['stages'] and simulate() flies them.")
 
     def to_dict(self) -> dict:
         """The plan as ``regroup plan --json`` prints it (drones and slots 1-based there)."""

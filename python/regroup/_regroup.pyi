@@ -30,6 +30,7 @@ class _Plan:
     sum_squared_distance: float
     planning_time_s: float
     repair: Optional[str]
+    repair_kind: Optional[str]
     def to_json(self) -> str: ...
 
 class _Flight:

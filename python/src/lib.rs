@@ -269,10 +269,15 @@ impl PyPlan {
     fn repair(&self) -> Option<String> {
         self.repair.clone()
     }
+    /// With safe=True: which repair made the plan certified (`capt`, `delays`, `layers`), or None.
+    #[getter]
+    fn repair_kind(&self) -> Option<&'static str> {
+        regroup_plan::RepairKind::of(&self.inner, self.repair.as_deref()).map(|k| k.name())
+    }
     /// The plan as `regroup plan --json` prints it (drones and slots 1-based), as JSON text.
     fn to_json(&self) -> PyResult<String> {
-        let mut json = PlanJson::new(&self.inner, &self.scenario, self.seconds);
-        json.repair = self.repair.as_deref();
+        let json = PlanJson::new(&self.inner, &self.scenario, self.seconds)
+            .repaired(&self.inner, self.repair.as_deref());
         serde_json::to_string(&json).map_err(value_error)
     }
 }

@@ -38,7 +38,8 @@ def check_against_cli_json(plan: regroup.Plan, expected: dict):
     assert plan.total_distance == expected["total_distance"]
     assert plan.max_distance == expected["max_distance"]
     assert plan.sum_squared_distance == expected["sum_squared_distance"]
-    assert plan.repair == expected.get("repair")
+    assert plan.repair == (expected.get("repair") or {}).get("description")
+    assert plan.repair_kind == (expected.get("repair") or {}).get("kind")
     assert 0 < plan.planning_time_s < 60
 
 
@@ -393,3 +394,26 @@ def test_reprs():
     assert "capt" in repr(regroup.plan(s))
     assert "settled" in repr(regroup.simulate(s, sample_rate=10))
     assert io.StringIO(s.to_toml()).read().startswith("name = ")
+
+
+def test_safe_repairs_with_delays_and_simulate_flies_the_waves():
+    # A ring of four slots 1.3 m apart (r_d = 0.5 m), drones 2 and 3 failed, drone 4 pushed
+    # 3 cm out: capt's quarter turn brings the two survivors within 0.93 m; one waits instead.
+    ring = regroup.Scenario(
+        [[0.92, 0], [0, 0.92], [-0.92, 0], [0, -0.92]],
+        failed=[1, 2],
+        positions=[[0.92, 0, 10], [0, 0.92, 10], [-0.92, 0, 10], [0, -0.95, 10]],
+        drone_radius=0.5,
+    )
+    assert not regroup.plan(ring, "capt").certified
+    p = regroup.plan(ring, "capt", safe=True)
+    assert p.certified and p.repair_kind == "delays"
+    repair = p.to_dict()["repair"]
+    assert repair["kind"] == "delays" and repair["delays"] == [{"drone": 4, "wave": 1}]
+    flight = regroup.simulate(ring, plan=p, reference="synchronized")
+    assert flight.metrics["settled"]
+    assert flight.metrics["min_separation"] > 1.0
+    # Flown in two waves: drone 4 (index 1 of the flying drones) still at its start when drone
+    # 1 has gone half way.
+    half = np.searchsorted(flight.times, 3.0)
+    assert np.linalg.norm(flight.positions[half, 1] - [0, -0.95, 10]) < 0.05

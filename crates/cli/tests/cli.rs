@@ -804,8 +804,9 @@ fn safe_replaces_an_uncertified_plan_or_refuses_the_step_reference() {
     let json: serde_json::Value = serde_json::from_slice(&safe.stdout).unwrap();
     assert_eq!(json["planner"], "capt");
     assert_eq!(json["separation"]["certified"], true);
+    assert_eq!(json["repair"]["kind"], "capt");
     assert!(
-        json["repair"]
+        json["repair"]["description"]
             .as_str()
             .unwrap()
             .contains("replaced by the capt plan")
@@ -939,8 +940,9 @@ fn late_events_are_reported_and_safe_json_says_what_was_repaired() {
     ]);
     assert!(safe.status.success(), "{}", stderr(&safe));
     let json: serde_json::Value = serde_json::from_slice(&safe.stdout).unwrap();
-    let repair = json["repair"].as_str().unwrap_or_default();
+    let repair = json["repair"]["description"].as_str().unwrap_or_default();
     assert!(repair.contains("replaced by the capt plan"), "{json}");
+    assert_eq!(json["repair"]["kind"], "capt", "{json}");
     let plain = regroup(&["simulate", "paper-s2-c1", "--planner", "capt", "--json"]);
     let json: serde_json::Value = serde_json::from_slice(&plain.stdout).unwrap();
     assert!(json.get("repair").is_none(), "no --safe, no repair key");
@@ -1025,4 +1027,71 @@ fn bench_times_the_closing_ranks_layouts() {
     }
     let both = regroup(&["bench", "--layout", "cluster", "--scenario", "paper-s1-c1"]);
     assert_eq!(both.status.code(), Some(2));
+}
+
+/// Issue 19: where neither the plan asked for nor capt's is certified, `--safe` repairs with
+/// start delays or altitude layers, says so in text and JSON, and `simulate --safe` flies the
+/// stages and keeps the pair apart.
+#[test]
+fn safe_repairs_with_delays_or_layers_and_simulate_flies_the_stages() {
+    // A ring of four slots 1.3 m apart, drones 2 and 3 failed, drone 4 pushed 3 cm out: the
+    // survivors rotate a quarter turn and would meet in the middle (0.93 m); one waits instead.
+    let (_dir, ring) = write_scenario(
+        "ring4.toml",
+        "[formation]\nslots = [[0.92, 0], [0, 0.92], [-0.92, 0], [0, -0.92]]\n\
+         [failure]\nfailed = [2, 3]\npositions = [[0.92, 0], [0, 0.92], [-0.92, 0], [0, -0.95]]\n\
+         [safety]\ndrone_radius = 0.5\n",
+    );
+    // Two survivors 0.9 m either side of the midpoint of slots 1.3 m apart: no order of waves
+    // helps (each passes within 1.11 m of the other's start or slot), a layer does.
+    let (_dir2, pinch) = write_scenario(
+        "pinch.toml",
+        "[formation]\nslots = [[0, 0], [1.3, 0], [10, 10]]\n\
+         [failure]\nfailed = [3]\npositions = [[0.65, 0.9], [0.65, -0.9], [10, 10]]\n\
+         [safety]\ndrone_radius = 0.5\n",
+    );
+    let ring = ring.to_str().unwrap();
+    let pinch = pinch.to_str().unwrap();
+    let unsafe_plan = regroup(&["plan", ring, "--json"]);
+    let json: serde_json::Value = serde_json::from_slice(&unsafe_plan.stdout).unwrap();
+    assert_eq!(json["separation"]["certified"], false);
+
+    let safe = regroup(&["plan", ring, "--safe", "--json"]);
+    assert!(safe.status.success(), "{}", stderr(&safe));
+    let json: serde_json::Value = serde_json::from_slice(&safe.stdout).unwrap();
+    assert_eq!(json["separation"]["certified"], true, "{json}");
+    let repair = &json["repair"];
+    assert_eq!(repair["kind"], "delays", "{json}");
+    assert_eq!(
+        repair["delays"],
+        serde_json::json!([{"drone": 4, "wave": 1}])
+    );
+    assert_eq!(repair["stages"].as_array().unwrap().len(), 2);
+    assert_eq!(repair["stages"][0][0]["drone"], 1);
+    assert_eq!(repair["stages"][1][0]["drone"], 4);
+    // The second wave's reference: 1.875 x 1.3225 m at 1 m/s.
+    let added = repair["added_time_s"].as_f64().unwrap();
+    assert!((added - 1.875 * 1.3011).abs() < 1e-3, "{added}");
+    let text = regroup(&["plan", ring, "--safe"]);
+    assert!(stdout(&text).contains("flown in 2 stages (start delays: drone 4 in wave 2)"));
+    assert!(stderr(&text).contains("repaired with delays on the capt plan"));
+
+    let safe = regroup(&["plan", pinch, "--safe", "--json"]);
+    assert!(safe.status.success(), "{}", stderr(&safe));
+    let json: serde_json::Value = serde_json::from_slice(&safe.stdout).unwrap();
+    let repair = &json["repair"];
+    assert_eq!(repair["kind"], "layers", "{json}");
+    assert_eq!(repair["layer_spacing"], 2.5);
+    assert_eq!(repair["layers"][0]["altitude"], 12.5);
+    assert!(stderr(&safe).contains("delays") || stderr(&safe).contains("layers"));
+
+    for (file, min) in [(ring, 1.25), (pinch, 1.25)] {
+        let flown = regroup(&["simulate", file, "--safe", "--json"]);
+        assert!(flown.status.success(), "{}", stderr(&flown));
+        let json: serde_json::Value = serde_json::from_slice(&flown.stdout).unwrap();
+        assert!(json["metrics"]["settled"].as_bool().unwrap(), "{json}");
+        let d = json["metrics"]["min_separation"].as_f64().unwrap();
+        // The certificate's 1.25 m less the flight's loss, well clear of 2 r_d = 1 m.
+        assert!(d > min - 0.1, "{file}: {d}");
+    }
 }

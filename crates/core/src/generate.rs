@@ -334,6 +334,89 @@ pub fn random_trial(seed: u64) -> Result<Scenario, ScenarioError> {
     Scenario::from_spec(spec, "random trial", &format!("trial-{seed}"))
 }
 
+/// The seeded random scenario `seed` of `--safe`'s repair study (issue 19): formations too
+/// tight for CAPT's guarantee. Slots 1.3-1.5 m apart (their closest pair) at r_d = 0.5 m, so
+/// above 2 r_d plus the flight margin (1.25 m) but below the 2 sqrt 2 x 1.25 = 3.54 m that
+/// Turpin et al.'s bound needs; 4-40 slots as a grid, a ring, a random layout (darts thrown at
+/// a square, kept at least the spacing apart, then scaled to it) or a sphere, a quarter of the
+/// flat ones lifted to 3D; 20-50 % failed. In three of five trials every drone is displaced off
+/// its slot (up to 0.6 of the spacing horizontally, as after a disturbance or a replan in mid-flight), staying
+/// 1.3 m clear of every other drone. Same seed, same scenario.
+pub fn tight_trial(seed: u64) -> Result<Scenario, ScenarioError> {
+    let mut rng = StdRng::seed_from_u64(seed ^ 0x7419_7419);
+    let shape = [Shape::Grid, Shape::Ring, Shape::Random, Shape::Sphere][rng.random_range(0..4)];
+    let drones = rng.random_range(4..=40);
+    let spacing = rng.random_range(1.3..1.5);
+    let options = GenerateOptions {
+        shape,
+        drones,
+        spacing,
+        fail_fraction: rng.random_range(0.2..0.5),
+        seed: rng.random(),
+    };
+    let mut spec = generate(&options)?;
+    if shape == Shape::Random {
+        // `generate`'s random layout keeps only 0.4 spacing: throw darts instead.
+        let mut side = spacing * (drones as f64).sqrt() * 1.6;
+        let mut slots: Vec<Point> = Vec::new();
+        let mut attempts = 0;
+        while slots.len() < drones {
+            let p = Point::new(
+                rng.random_range(0.0..side),
+                rng.random_range(0.0..side),
+                DEFAULT_ALTITUDE,
+            );
+            if slots.iter().all(|q| (p - q).norm() >= spacing) {
+                slots.push(p);
+            }
+            attempts += 1;
+            if attempts % 2000 == 0 {
+                side *= 1.1;
+            }
+        }
+        // Scaled so that the closest two are exactly `spacing` apart, as in the other shapes.
+        let scale = spacing / min_pair_distance(&slots).unwrap_or(spacing);
+        spec.formation.slots = slots
+            .iter()
+            .map(|p| vec![p.x * scale, p.y * scale, p.z])
+            .collect();
+    }
+    if shape != Shape::Sphere && rng.random_range(0..4) == 0 {
+        for slot in &mut spec.formation.slots {
+            let z = DEFAULT_ALTITUDE + rng.random_range(0.0..2.0 * spacing);
+            if slot.len() == 2 {
+                slot.push(z);
+            } else {
+                slot[2] = z;
+            }
+        }
+    }
+    if rng.random_range(0..5) < 3 {
+        let altitude = spec.formation.altitude;
+        let at = |v: &Vec<f64>| Point::new(v[0], v[1], v.get(2).copied().unwrap_or(altitude));
+        let mut positions: Vec<Point> = spec.formation.slots.iter().map(at).collect();
+        for k in 0..positions.len() {
+            for _ in 0..20 {
+                let angle = rng.random_range(0.0..std::f64::consts::TAU);
+                let length = rng.random_range(0.0..0.6 * spacing);
+                let p = positions[k] + Point::new(length * angle.cos(), length * angle.sin(), 0.0);
+                if positions
+                    .iter()
+                    .enumerate()
+                    .all(|(j, q)| j == k || (p - q).norm() >= 1.3)
+                {
+                    positions[k] = p;
+                    break;
+                }
+            }
+        }
+        spec.failure.positions = Some(positions.iter().map(|p| vec![p.x, p.y, p.z]).collect());
+    }
+    spec.safety.drone_radius = 0.5;
+    spec.name = Some(format!("tight-{seed}"));
+    Scenario::from_spec(spec, "tight trial", &format!("tight-{seed}"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -345,6 +428,25 @@ mod tests {
             spacing: 4.0,
             fail_fraction: 0.1,
             seed: 7,
+        }
+    }
+
+    #[test]
+    fn tight_trials_are_valid_and_as_tight_as_promised() {
+        for seed in 0..2_000 {
+            let trial = tight_trial(seed).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+            let closest = min_pair_distance(trial.formation().slots()).unwrap();
+            assert!(closest >= 1.3 - 1e-9, "seed {seed}: {closest}");
+            let flat = trial
+                .formation()
+                .slots()
+                .iter()
+                .all(|p| (p.z - DEFAULT_ALTITUDE).abs() < 1e-12);
+            assert!(!flat || closest <= 1.5 + 1e-9, "seed {seed}: {closest}");
+            let starts = min_pair_distance(trial.positions()).unwrap();
+            assert!(starts >= 1.3 - 1e-9, "seed {seed}: starts {starts} apart");
+            assert!((trial.drone_radius() - 0.5).abs() < 1e-15);
+            assert!(!trial.survivors().is_empty());
         }
     }
 

@@ -15,8 +15,10 @@ pub fn closest_parameter_on_segment(p: &Point, a: &Point, b: &Point) -> f64 {
     let length_squared = ab.norm_squared();
     if length_squared > 0.0 {
         // The ratio can overflow to +-inf for a nearly degenerate segment far from p; the clamp
-        // maps that to an end point, which is then the right answer.
-        ((p - a).dot(&ab) / length_squared).clamp(0.0, 1.0)
+        // maps that to an end point, which is then the right answer. Written out rather than
+        // `clamp`, which keeps -0.0 (printed "-0 %" of a move).
+        let t = (p - a).dot(&ab) / length_squared;
+        if t > 0.0 { t.min(1.0) } else { 0.0 }
     } else {
         0.0
     }

@@ -886,6 +886,19 @@ impl World for LiveWorld {
                 }
                 return Ok(Advance::Detected(detected));
             }
+            if let Until::AtRest { deadline } = until {
+                // A stage of a staged plan flown: the supervisor commands the next.
+                if self.all_arrived(now) {
+                    (self.events)(&format!(
+                        "t {now:.2} s: every drone has reached its stage's end"
+                    ));
+                    self.log.write(now, "stage_done", &[])?;
+                    return Ok(Advance::Arrived(now));
+                }
+                if deadline.is_some_and(|t| now >= t) {
+                    return Ok(Advance::Reached);
+                }
+            }
             if self.command.as_ref().is_some_and(|c| c.awaiting_arrival) && self.all_arrived(now) {
                 if let Some(c) = &mut self.command {
                     c.awaiting_arrival = false;
@@ -952,6 +965,17 @@ impl World for LiveWorld {
                 ("assignment", json!(assignment)),
                 ("certified", json!(decision.plan.separation.certified)),
                 ("repair", json!(decision.repair)),
+                (
+                    "repair_kind",
+                    json!(
+                        regroup_plan::RepairKind::of(&decision.plan, decision.repair.as_deref())
+                            .map(|k| k.name())
+                    ),
+                ),
+                (
+                    "stages",
+                    json!(decision.plan.staging.as_ref().map_or(1, |s| s.stages.len())),
+                ),
                 ("max_distance_m", json!(decision.plan.max_distance)),
                 ("planning_time_s", json!(decision.planning_time_s)),
             ],

@@ -247,7 +247,8 @@ pub struct Metrics {
     /// Flown path length, all drones, m.
     pub distance_flown: f64,
     /// D_T (Eq. 2) planned, m: of the one plan, or summed over the plans of every phase when
-    /// failures during the flight caused replans (each from where the drones were then).
+    /// failures during the flight caused replans (each from where the drones were then). A
+    /// staged plan's is the length of its stages' legs (with layers, longer than its moves).
     pub distance_planned: f64,
     /// D_T of each phase's plan, m, in order (one entry without replans).
     pub distance_planned_by_phase: Vec<f64>,
@@ -275,7 +276,15 @@ pub fn evaluate(plan: &Plan, trace: &Trace, pairs_within: Option<f64>) -> Metric
 pub fn evaluate_phases(plans: &[&Plan], trace: &Trace, pairs_within: Option<f64>) -> Metrics {
     assert!(!plans.is_empty(), "a flight flies at least one plan");
     let pairs = pair_min_distances_within(trace, pairs_within.unwrap_or(f64::INFINITY));
-    let by_phase: Vec<f64> = plans.iter().map(|p| p.total_distance).collect();
+    // A staged plan (`--safe`'s delays and layers) is planned to travel its stages' legs.
+    let by_phase: Vec<f64> = plans
+        .iter()
+        .map(|p| {
+            p.staging
+                .as_ref()
+                .map_or(p.total_distance, |s| s.path_length())
+        })
+        .collect();
     Metrics {
         min_separation: min_separation(&pairs),
         pairs,

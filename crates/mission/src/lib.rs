@@ -56,6 +56,28 @@ pub fn legs_of(scenario: &Scenario, plan: &Plan) -> Vec<Leg> {
         .collect()
 }
 
+/// The legs of each stage of a staged plan (`--safe`'s delays and layers: [`Plan::staging`]),
+/// each drone's slot its assigned one; `None` for a plan flown as one move.
+pub fn stage_legs(plan: &Plan) -> Option<Vec<Vec<Leg>>> {
+    let staging = plan.staging.as_ref()?;
+    Some(
+        staging
+            .stages
+            .iter()
+            .map(|legs| {
+                legs.iter()
+                    .map(|l| Leg {
+                        drone: l.drone,
+                        slot: plan.slot_of(l.drone).unwrap_or(l.drone),
+                        from: l.from,
+                        to: l.to,
+                    })
+                    .collect()
+            })
+            .collect(),
+    )
+}
+
 /// Flies `plan` for `scenario` (no failures during the flight: the fast path), after checking
 /// that the plan is valid and that the scenario has no `[[failure.events]]` (which need a
 /// [`Supervisor`] to replan).
@@ -83,11 +105,29 @@ pub fn simulate_with(
     }
     supervisor::check_valid(plan, None)?;
     check_plan_fits(scenario, plan)?;
-    Ok(regroup_sim::simulate_with(
-        &legs_of(scenario, plan),
-        params,
-        controller,
-    )?)
+    let Some(stages) = stage_legs(plan) else {
+        return Ok(regroup_sim::simulate_with(
+            &legs_of(scenario, plan),
+            params,
+            controller,
+        )?);
+    };
+    // A staged plan: each stage on its own synchronized timing, the next one once every drone
+    // has come to rest (regroup-plan's `stages` module: what its certificate assumes).
+    let mut stages = stages.into_iter();
+    let first = stages.next().unwrap_or_default();
+    let timing = regroup_sim::Timing::for_legs(params.reference, &first);
+    let mut flight = regroup_sim::Flight::new(first, timing, params, controller)?;
+    for legs in stages {
+        match flight.run_until_at_rest(None, &|_| {})? {
+            regroup_sim::FlightStatus::AtRest(_) => {}
+            _ => return Ok(flight.finish()),
+        }
+        let timing = regroup_sim::Timing::for_legs(params.reference, &legs);
+        flight.retarget(legs, timing)?;
+    }
+    flight.run_until_settled(&|_| {})?;
+    Ok(flight.finish())
 }
 
 /// An error unless `plan` assigns exactly `scenario`'s survivors to slots it has (a plan made

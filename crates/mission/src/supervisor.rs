@@ -6,9 +6,11 @@ use regroup_core::{FailureEvent, Point, Scenario};
 use regroup_plan::{FillPolicy, Plan, PlanError, Planner, PlannerChoice};
 use regroup_sim::{Leg, ReferenceKind, Timing};
 
+use std::collections::VecDeque;
+
 use crate::error::MissionError;
-use crate::legs_of;
 use crate::world::{Advance, Until, World};
+use crate::{legs_of, stage_legs};
 
 /// Why a drone was declared failed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -74,8 +76,8 @@ pub enum MissionEnd {
 
 /// What a failure led to.
 enum Replanned {
-    /// A new plan, commanded.
-    Decision(Box<Decision>),
+    /// A new plan, commanded (its first stage), and the stages still to fly.
+    Decision(Box<Decision>, VecDeque<Vec<Leg>>),
     /// Nothing to do: the drones reported had already left.
     Nothing,
     /// No drone is left flying.
@@ -178,6 +180,9 @@ impl Supervisor {
         // Each flying drone's slot under the plan it flies (before any plan: drone k's own
         // slot, where it hovers before failures), for holds.
         let mut slots: Vec<usize> = (0..scenario.drone_count()).collect();
+        // The stages of a staged plan (`--safe`'s delays and layers) still to fly, each begun
+        // once the drones are at rest after the one before.
+        let mut pending: VecDeque<Vec<Leg>> = VecDeque::new();
         if self.hold_at_start && scenario.failed().is_empty() {
             self.hold(world, &slots, "start", &mut log)?;
         } else {
@@ -185,9 +190,7 @@ impl Supervisor {
                 Ok(first) => {
                     // The world hears of the decision before it acts on it (a log in order).
                     world.decided(&first);
-                    world
-                        .command(legs_of(scenario, &first.plan), self.timing(&first.plan))
-                        .map_err(Into::into)?;
+                    pending = self.command_plan(world, scenario, &first.plan)?;
                     note_slots(&mut slots, &first.plan);
                     log.decisions.push(first);
                 }
@@ -200,9 +203,12 @@ impl Supervisor {
         let mut failed_so_far: Vec<usize> = scenario.failed().to_vec();
         let mut next_event = 0;
         loop {
-            let until = events
-                .get(next_event)
-                .map_or(Until::Arrived, |e| Until::Time(e.time_s));
+            let next_time = events.get(next_event).map(|e| e.time_s);
+            let until = match (pending.is_empty(), next_time) {
+                (false, deadline) => Until::AtRest { deadline },
+                (true, Some(t)) => Until::Time(t),
+                (true, None) => Until::Arrived,
+            };
             let detected = match world.advance(until).map_err(Into::into)? {
                 Advance::Reached => {
                     let Some(event) = events.get(next_event) else {
@@ -222,6 +228,11 @@ impl Supervisor {
                 }
                 Advance::Detected(detected) => detected,
                 Advance::Arrived(t) => {
+                    if let Some(legs) = pending.pop_front() {
+                        let timing = Timing::for_legs(self.reference, &legs);
+                        world.command(legs, timing).map_err(Into::into)?;
+                        continue;
+                    }
                     log.end = MissionEnd::Arrived(t);
                     break;
                 }
@@ -229,11 +240,15 @@ impl Supervisor {
             };
             // (Scripted failures still to come when the mission ends are reported below.)
             match self.replan(scenario, world, &mut failed_so_far, detected)? {
-                Replanned::Decision(decision) => {
+                Replanned::Decision(decision, stages) => {
                     note_slots(&mut slots, &decision.plan);
                     log.decisions.push(*decision);
+                    pending = stages;
                 }
-                Replanned::Hold(reason) => self.hold(world, &slots, &reason, &mut log)?,
+                Replanned::Hold(reason) => {
+                    pending.clear();
+                    self.hold(world, &slots, &reason, &mut log)?;
+                }
                 Replanned::Nothing => {}
                 Replanned::NoneLeft => {
                     log.end = MissionEnd::NoneLeft;
@@ -299,10 +314,33 @@ impl Supervisor {
             Err(error) => return Err(error),
         };
         world.decided(&decision);
-        world
-            .command(legs_of(&now, &decision.plan), self.timing(&decision.plan))
-            .map_err(Into::into)?;
-        Ok(Replanned::Decision(Box::new(decision)))
+        let stages = self.command_plan(world, &now, &decision.plan)?;
+        Ok(Replanned::Decision(Box::new(decision), stages))
+    }
+
+    /// Commands `plan` for `scenario` (as it is now): its one move, or the first stage of a
+    /// staged plan, returning the stages still to fly.
+    fn command_plan<W: World>(
+        &self,
+        world: &mut W,
+        scenario: &Scenario,
+        plan: &Plan,
+    ) -> Result<VecDeque<Vec<Leg>>, MissionError> {
+        match stage_legs(plan) {
+            None => {
+                world
+                    .command(legs_of(scenario, plan), self.timing(plan))
+                    .map_err(Into::into)?;
+                Ok(VecDeque::new())
+            }
+            Some(stages) => {
+                let mut stages: VecDeque<Vec<Leg>> = stages.into();
+                let first = stages.pop_front().unwrap_or_default();
+                let timing = Timing::for_legs(self.reference, &first);
+                world.command(first, timing).map_err(Into::into)?;
+                Ok(stages)
+            }
+        }
     }
 
     /// Whether `error` is one to hold on rather than end the mission with.

@@ -15,6 +15,13 @@ pub enum Until {
     /// Until every drone has arrived at its slot and settled, or the world's end, or sooner if
     /// the world detects a failure.
     Arrived,
+    /// Until every drone has come to rest at the end of its leg (a stage of a staged plan has
+    /// been flown; the world goes on), or until `deadline` (s) if given, or the world's end, or
+    /// a detected failure. [`Advance::Arrived`] when at rest.
+    AtRest {
+        /// A time to return by, s (the next scripted failure).
+        deadline: Option<f64>,
+    },
 }
 
 /// Why [`World::advance`] returned.
@@ -22,7 +29,8 @@ pub enum Until {
 pub enum Advance {
     /// The time asked for has come.
     Reached,
-    /// Every drone has arrived and settled, at this time, s.
+    /// Every drone has arrived and settled, at this time, s (with [`Until::AtRest`]: come to
+    /// rest at the end of its leg).
     Arrived(f64),
     /// The world has ended (a simulation's time limit, a live mission's duration) before.
     Ended,
@@ -164,10 +172,11 @@ impl World for SimWorld<'_> {
         let status = match until {
             Until::Time(t) => flight.run_until(t, &*self.progress)?,
             Until::Arrived => flight.run_until_settled(&*self.progress)?,
+            Until::AtRest { deadline } => flight.run_until_at_rest(deadline, &*self.progress)?,
         };
         Ok(match status {
             FlightStatus::Reached => Advance::Reached,
-            FlightStatus::Settled(t) => Advance::Arrived(t),
+            FlightStatus::Settled(t) | FlightStatus::AtRest(t) => Advance::Arrived(t),
             FlightStatus::TimeLimit => Advance::Ended,
         })
     }

@@ -29,12 +29,127 @@ pub struct PlanJson<'a> {
     #[serde(skip_serializing_if = "Option::is_none")]
     capt: Option<CaptJson>,
     separation: SeparationJson,
-    /// With `--safe`: what was changed to get a certified plan.
+    /// With `--safe`: what was changed to get a certified plan ([`PlanJson::repaired`]).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub repair: Option<&'a str>,
+    repair: Option<RepairJson<'a>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     explored_nodes: Option<u64>,
     planning_time_s: f64,
+}
+
+impl<'a> PlanJson<'a> {
+    /// With the repair `--safe` made (`change`, from [`crate::make_safe`]); nothing when
+    /// `change` is `None`.
+    pub fn repaired(mut self, plan: &'a Plan, change: Option<&'a str>) -> Self {
+        self.repair = RepairJson::of(plan, change);
+        self
+    }
+}
+
+/// What `--safe` changed, in JSON: `kind` (`capt`, `delays` or `layers`), the sentence, and for
+/// a staged plan its delays or layers and its stages (drones 1-based, metres; only the legs that
+/// move). `added_time_s` is the stages' reference time beyond the one synchronized move, at the
+/// default peak speed of 1 m/s (it scales as 1 / speed; the waits for rest between stages come
+/// on top, in flight).
+#[derive(Serialize)]
+pub struct RepairJson<'a> {
+    kind: &'static str,
+    description: &'a str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    stages: Option<Vec<Vec<LegJson>>>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    delays: Vec<DelayJson>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    layers: Vec<LayerJson>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    layer_spacing: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    path_length: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    added_time_s: Option<f64>,
+    /// The stage of the closest pair, 1-based.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    worst_stage: Option<usize>,
+}
+
+/// A delayed drone: the wave it moves in (1 = the second wave).
+#[derive(Serialize)]
+pub struct DelayJson {
+    drone: usize,
+    wave: usize,
+}
+
+/// A lifted drone: its layer (1 = the lowest) and the layer's altitude, m.
+#[derive(Serialize)]
+pub struct LayerJson {
+    drone: usize,
+    layer: usize,
+    altitude: f64,
+}
+
+/// One leg of a stage, drone 1-based, metres.
+#[derive(Serialize)]
+pub struct LegJson {
+    drone: usize,
+    from: [f64; 3],
+    to: [f64; 3],
+}
+
+impl<'a> RepairJson<'a> {
+    /// The repair of `plan` described by `change`; `None` when nothing was changed.
+    pub fn of(plan: &Plan, change: Option<&'a str>) -> Option<Self> {
+        let description = change?;
+        let kind = crate::RepairKind::of(plan, change)?;
+        let staging = plan.staging.as_ref();
+        Some(RepairJson {
+            kind: kind.name(),
+            description,
+            stages: staging.map(|s| {
+                s.stages
+                    .iter()
+                    .map(|legs| {
+                        legs.iter()
+                            .filter(|l| l.from != l.to)
+                            .map(|l| LegJson {
+                                drone: number(l.drone),
+                                from: xyz(&l.from),
+                                to: xyz(&l.to),
+                            })
+                            .collect()
+                    })
+                    .collect()
+            }),
+            delays: staging
+                .map(|s| {
+                    s.delays
+                        .iter()
+                        .map(|&(d, w)| DelayJson {
+                            drone: number(d),
+                            wave: w,
+                        })
+                        .collect()
+                })
+                .unwrap_or_default(),
+            layers: staging
+                .map(|s| {
+                    s.lifts
+                        .iter()
+                        .map(|l| LayerJson {
+                            drone: number(l.drone),
+                            layer: l.layer,
+                            altitude: l.altitude,
+                        })
+                        .collect()
+                })
+                .unwrap_or_default(),
+            layer_spacing: staging
+                .filter(|s| !s.lifts.is_empty())
+                .map(|s| s.layer_spacing),
+            path_length: staging.map(|s| s.path_length()),
+            added_time_s: staging.map(|s| s.added_time_s(plan.max_distance, 1.0)),
+            worst_stage: staging.and_then(|s| s.worst_stage.map(number)),
+        })
+    }
 }
 
 /// The separation check of a plan in JSON, drones 1-based.

@@ -42,6 +42,7 @@ mod price_tree;
 pub mod problem;
 pub mod safe;
 pub mod sparse;
+pub mod stages;
 #[cfg(test)]
 mod test_points;
 pub mod tps;
@@ -56,7 +57,8 @@ pub use min_max::MinMax;
 pub use min_total::MinTotal;
 pub use plan::{Diagnostics, Move, Plan, Solution, Target};
 pub use problem::{FillPolicy, Problem};
-pub use safe::{SafePlan, make_safe};
+pub use safe::{RepairKind, SafePlan, make_safe};
+pub use stages::{Lift, StageLeg, Staging, StagingKind};
 pub use tps::Tps;
 
 /// A way of assigning survivors to slots.

@@ -58,8 +58,14 @@ pub struct Plan {
     /// explored nodes).
     pub diagnostics: Diagnostics,
     /// Every plan's separation check under synchronized straight-line motion
-    /// ([`mod@crate::certify`]): certified or not, and the closest pair.
+    /// ([`mod@crate::certify`]): certified or not, and the closest pair. For a staged plan, the
+    /// check of its stages ([`crate::stages::certify_stages`]).
     pub separation: SeparationCertificate,
+    /// How the plan is flown when `--safe` repaired it with start delays or altitude layers
+    /// ([`mod@crate::stages`]); `None` for the usual one synchronized move of every drone straight
+    /// to its slot. The totals above stay those of the straight moves (a layered path is longer:
+    /// [`Staging::path_length`](crate::stages::Staging::path_length)).
+    pub staging: Option<crate::stages::Staging>,
 }
 
 /// Planner-specific results, one value per plan.
@@ -280,5 +286,6 @@ pub(crate) fn build(
         problems,
         diagnostics: solution.diagnostics,
         separation,
+        staging: None,
     }
 }

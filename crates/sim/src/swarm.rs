@@ -240,6 +240,9 @@ pub enum FlightStatus {
     Reached,
     /// Every drone settled at its target, at this time, s; the flight is over.
     Settled(f64),
+    /// Every drone came to rest at the end of its leg, at this time, s
+    /// ([`Flight::run_until_at_rest`]); the flight goes on.
+    AtRest(f64),
     /// The time limit ([`SimParams::time_limit_s`]) came first; the flight is over.
     TimeLimit,
 }
@@ -285,7 +288,20 @@ pub struct Flight {
     /// Sample intervals flown.
     done: usize,
     settle_time: Option<f64>,
+    /// Set by [`Flight::run_until_at_rest`] when the drones came to rest.
+    at_rest: Option<f64>,
     over: bool,
+}
+
+/// When [`Flight::fly`] stops before the sample it was asked to reach.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stop {
+    /// Never.
+    Never,
+    /// At the first sample at which every drone has settled (the flight's end).
+    Settled,
+    /// At the end of the first chunk at which every drone is at rest (a stage's end).
+    AtRest,
 }
 
 impl Flight {
@@ -326,6 +342,7 @@ impl Flight {
             times: vec![0.0],
             done: 0,
             settle_time: None,
+            at_rest: None,
             over: false,
         })
     }
@@ -367,7 +384,7 @@ impl Flight {
         progress: &dyn Fn(f64),
     ) -> Result<FlightStatus, SimError> {
         let target = self.sample_at_or_after(t_s);
-        self.fly(target.min(self.max_samples), false, progress)?;
+        self.fly(target.min(self.max_samples), Stop::Never, progress)?;
         Ok(if self.done >= self.max_samples {
             self.over = true;
             FlightStatus::TimeLimit
@@ -379,7 +396,7 @@ impl Flight {
     /// Flies until every drone has settled at its target, after the reference has arrived, or
     /// until the time limit. Either ends the flight: only [`Flight::finish`] is left.
     pub fn run_until_settled(&mut self, progress: &dyn Fn(f64)) -> Result<FlightStatus, SimError> {
-        self.fly(self.max_samples, true, progress)?;
+        self.fly(self.max_samples, Stop::Settled, progress)?;
         self.over = true;
         Ok(match self.settle_time {
             Some(t) => FlightStatus::Settled(t),
@@ -387,14 +404,34 @@ impl Flight {
         })
     }
 
-    /// Flies from sample `self.done` to `until` (exclusive of nothing: `done` becomes `until`),
-    /// stopping early at the first settled sample when `may_settle`.
-    fn fly(
+    /// Flies until every drone has come to rest at the end of its leg (settled as for
+    /// [`Flight::run_until_settled`], after the reference has arrived), checked at the end of
+    /// each half second of flight, or until `deadline` (s), or the time limit. Unlike
+    /// [`Flight::run_until_settled`] the flight goes on: a staged plan's next stage begins from
+    /// rest ([`Flight::retarget`]).
+    pub fn run_until_at_rest(
         &mut self,
-        until: usize,
-        may_settle: bool,
-        on_progress: &dyn Fn(f64),
-    ) -> Result<(), SimError> {
+        deadline: Option<f64>,
+        progress: &dyn Fn(f64),
+    ) -> Result<FlightStatus, SimError> {
+        let until = deadline.map_or(self.max_samples, |t| {
+            self.sample_at_or_after(t).min(self.max_samples)
+        });
+        self.at_rest = None;
+        self.fly(until, Stop::AtRest, progress)?;
+        Ok(if let Some(t) = self.at_rest.take() {
+            FlightStatus::AtRest(t)
+        } else if self.done >= self.max_samples {
+            self.over = true;
+            FlightStatus::TimeLimit
+        } else {
+            FlightStatus::Reached
+        })
+    }
+
+    /// Flies from sample `self.done` to `until` (exclusive of nothing: `done` becomes `until`),
+    /// stopping early as `stop` says.
+    fn fly(&mut self, until: usize, stop: Stop, on_progress: &dyn Fn(f64)) -> Result<(), SimError> {
         if self.over {
             return Err(SimError::Over);
         }
@@ -431,7 +468,7 @@ impl Flight {
             for k in 0..chunk.samples {
                 let t = self.sample_time(self.done + k + 1);
                 self.times.push(t);
-                if may_settle
+                if stop == Stop::Settled
                     && t >= phase_start + timing.duration
                     && self.runs.iter().all(|run| run.settled_in_chunk[k])
                 {
@@ -448,6 +485,20 @@ impl Flight {
                 None => chunk.samples,
             };
             on_progress(self.sample_time(self.done));
+            // At rest: checked on the chunk's last sample only, so that the drones' states
+            // and their traces stay at the same sample (the next stage starts from there).
+            let t = self.sample_time(self.done);
+            if stop == Stop::AtRest
+                && self.settle_time.is_none()
+                && t >= phase_start + timing.duration
+                && self
+                    .runs
+                    .iter()
+                    .all(|run| run.settled_in_chunk.last().copied().unwrap_or(true))
+            {
+                self.at_rest = Some(t);
+                break;
+            }
         }
         Ok(())
     }

@@ -60,7 +60,9 @@ pub struct Args {
     #[arg(long)]
     dry_run: bool,
     /// The planner for every replan (`regroup plan --list`); its plan is always made safe
-    /// (`--safe`): certified, or replaced by the certified capt plan, or everyone holds.
+    /// (`--safe`): certified, or replaced by the certified capt plan, or repaired with start
+    /// delays or altitude layers (each stage begun once every vehicle has arrived), or everyone
+    /// holds.
     #[arg(long, short, default_value = "capt", value_parser = planner_parser())]
     planner: PlannerKind,
     /// Which slots to fill: `first` (slots 1..N) or `best`.

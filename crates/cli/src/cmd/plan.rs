@@ -61,7 +61,9 @@ pub struct PlannerArgs {
     pub budget: Option<u64>,
     /// Never return a plan that fails the separation check (synchronized straight moves, every
     /// pair more than 2 r_d + 0.25 m apart; docs/SAFETY.md): replace it by the capt plan when
-    /// that passes, else stop with exit code 3. What was changed is printed on stderr.
+    /// that passes, else repair it with start delays (moves flown in waves) or altitude layers
+    /// (climb, cross, descend), else stop with exit code 3. What was changed is printed on
+    /// stderr.
     #[arg(long)]
     pub safe: bool,
 }
@@ -182,9 +184,9 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     }
     let seconds = started.elapsed().as_secs_f64();
     if args.json {
-        let mut json = PlanJson::new(&plan, scenario.name(), seconds);
-        json.repair = change.as_deref();
-        print_json(&json)?;
+        print_json(
+            &PlanJson::new(&plan, scenario.name(), seconds).repaired(&plan, change.as_deref()),
+        )?;
     } else {
         print_text(&to_text(&plan, scenario.name(), seconds))?;
     }
@@ -294,6 +296,9 @@ fn to_text(plan: &Plan, scenario: &str, seconds: f64) -> String {
     if !stays.is_empty() && !plan.moves.is_empty() {
         out.push_str(&format!("staying on their slots: {}\n", stays.join(", ")));
     }
+    if let Some(staging) = &plan.staging {
+        out.push_str(&stages_text(plan, staging));
+    }
     out.push_str(&format!(
         "\nD_T (total distance)  {:.4} m\nD_M (longest move)    {:.4} m\nsum of squares        {:.4} m^2\n",
         plan.total_distance, plan.max_distance, plan.sum_squared_distance
@@ -311,15 +316,20 @@ fn to_text(plan: &Plan, scenario: &str, seconds: f64) -> String {
     }
     out.push_str(&format!(
         "separation check      {}: {} (needs > 2 r_d + flight margin = {} + {} m; synchronized \
-         straight moves)\n",
+         straight moves{})\n",
         if plan.separation.certified {
             "certified"
         } else {
             "NOT certified"
         },
-        regroup_plan::safe::describe_worst(&plan.separation),
+        regroup_plan::safe::describe_plan_worst(plan),
         plan.separation.required,
-        plan.separation.margin
+        plan.separation.margin,
+        if plan.staging.is_some() {
+            " in every stage"
+        } else {
+            ""
+        }
     ));
     if let Some(n) = plan.explored_nodes() {
         out.push_str(&format!("search nodes          {n}\n"));
@@ -332,5 +342,61 @@ fn to_text(plan: &Plan, scenario: &str, seconds: f64) -> String {
     for problem in &plan.problems {
         out.push_str(&format!("  problem: {problem}\n"));
     }
+    out
+}
+
+/// The stages of a plan `--safe` repaired with delays or layers: what each drone does in each.
+fn stages_text(plan: &Plan, staging: &regroup_plan::Staging) -> String {
+    let mut out = format!(
+        "\nflown in {} stages ({}), each begun once every drone is at rest; {} m of reference \
+         path, {:.1} s more reference time than one move at 1 m/s peak:\n",
+        staging.stages.len(),
+        match staging.kind {
+            regroup_plan::StagingKind::Delays => format!(
+                "start delays: {}",
+                staging
+                    .delays
+                    .iter()
+                    .map(|&(d, w)| format!("drone {} in wave {}", number(d), w + 1))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+            regroup_plan::StagingKind::Layers => format!(
+                "altitude layers {} m apart: {}",
+                staging.layer_spacing,
+                staging
+                    .lifts
+                    .iter()
+                    .map(|l| format!(
+                        "drone {} through layer {} at {} m",
+                        number(l.drone),
+                        l.layer,
+                        fixed(l.altitude, 3)
+                    ))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        },
+        fixed(staging.path_length(), 4),
+        staging.added_time_s(plan.max_distance, 1.0)
+    );
+    let mut table = Table::new(&[
+        "stage", "drone", "from x", "from y", "from z", "to x", "to y", "to z",
+    ]);
+    for (k, legs) in staging.stages.iter().enumerate() {
+        for leg in legs.iter().filter(|l| l.from != l.to) {
+            table.row(vec![
+                (k + 1).to_string(),
+                number(leg.drone).to_string(),
+                fixed(leg.from.x, 3),
+                fixed(leg.from.y, 3),
+                fixed(leg.from.z, 3),
+                fixed(leg.to.x, 3),
+                fixed(leg.to.y, 3),
+                fixed(leg.to.z, 3),
+            ]);
+        }
+    }
+    out.push_str(&table.render());
     out
 }

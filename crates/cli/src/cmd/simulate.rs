@@ -15,7 +15,7 @@ use super::{print_json, print_text, write_atomically};
 use crate::UsageError;
 use crate::table::{Table, fixed};
 use regroup_metrics::json::MetricsJson;
-use regroup_plan::json::{SeparationJson, TargetJson};
+use regroup_plan::json::{RepairJson, SeparationJson, TargetJson};
 
 /// The reference, as a command-line value.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -101,7 +101,7 @@ struct SimulationJson<'a> {
     separation: SeparationJson,
     /// With `--safe`: what was changed to get a certified first plan (as `plan --safe --json`).
     #[serde(skip_serializing_if = "Option::is_none")]
-    repair: Option<&'a str>,
+    repair: Option<RepairJson<'a>>,
     /// One entry per failure during the flight: who failed, and the new plan.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     replans: Vec<ReplanJson<'a>>,
@@ -117,7 +117,7 @@ struct ReplanJson<'a> {
     separation: SeparationJson,
     /// With `--safe`: what was changed to get this replan certified.
     #[serde(skip_serializing_if = "Option::is_none")]
-    repair: Option<&'a str>,
+    repair: Option<RepairJson<'a>>,
 }
 
 /// Plans, simulates and measures one scenario.
@@ -269,7 +269,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             reference: params.reference.name(),
             assignment: TargetJson::all(plan),
             separation: SeparationJson::of(plan),
-            repair: log.decisions[0].repair.as_deref(),
+            repair: RepairJson::of(plan, log.decisions[0].repair.as_deref()),
             replans: log
                 .decisions
                 .iter()
@@ -280,7 +280,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                     planner: d.plan.planner.name(),
                     assignment: TargetJson::all(&d.plan),
                     separation: SeparationJson::of(&d.plan),
-                    repair: d.repair.as_deref(),
+                    repair: RepairJson::of(&d.plan, d.repair.as_deref()),
                 })
                 .collect(),
             metrics: MetricsJson::new(&metrics),
