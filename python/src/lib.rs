@@ -706,6 +706,14 @@ fn simulate(
             "max_speed must be a positive number of m/s, not {max_speed}"
         )));
     }
+    if reference == ReferenceKind::Step && (safe || plan.is_some_and(|p| p.inner.staging.is_some()))
+    {
+        // As the CLI: certified plans (and their stages) are for the synchronized reference.
+        return Err(value_error(
+            "reference: safe plans are certified for synchronized straight moves; use \
+             reference=\"synchronized\" (the step reference jumps every drone to its slot)",
+        ));
+    }
     let params = SimParams {
         reference,
         dt,

@@ -409,7 +409,7 @@ def test_safe_repairs_with_delays_and_simulate_flies_the_waves():
     p = regroup.plan(ring, "capt", safe=True)
     assert p.certified and p.repair_kind == "delays"
     repair = p.to_dict()["repair"]
-    assert repair["kind"] == "delays" and repair["delays"] == [{"drone": 4, "wave": 1}]
+    assert repair["kind"] == "delays" and repair["delays"] == [{"drone": 4, "wave": 2}]
     flight = regroup.simulate(ring, plan=p, reference="synchronized")
     assert flight.metrics["settled"]
     assert flight.metrics["min_separation"] > 1.0
@@ -417,3 +417,6 @@ def test_safe_repairs_with_delays_and_simulate_flies_the_waves():
     # 1 has gone half way.
     half = np.searchsorted(flight.times, 3.0)
     assert np.linalg.norm(flight.positions[half, 1] - [0, -0.95, 10]) < 0.05
+    # Its stages are certified for the synchronized reference only: the step one is refused.
+    with pytest.raises(ValueError, match="synchronized"):
+        regroup.simulate(ring, plan=p)

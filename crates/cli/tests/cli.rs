@@ -1064,7 +1064,7 @@ fn safe_repairs_with_delays_or_layers_and_simulate_flies_the_stages() {
     assert_eq!(repair["kind"], "delays", "{json}");
     assert_eq!(
         repair["delays"],
-        serde_json::json!([{"drone": 4, "wave": 1}])
+        serde_json::json!([{"drone": 4, "wave": 2}])
     );
     assert_eq!(repair["stages"].as_array().unwrap().len(), 2);
     assert_eq!(repair["stages"][0][0]["drone"], 1);

@@ -16,6 +16,14 @@ use crate::fleet::{Endpoint, Fleet, FleetNote};
 use crate::frame::{Damage, Frame, decode_datagram, encode};
 use crate::messages::{self, BRIDGE_COMPONENT_ID, BRIDGE_SYSTEM_ID};
 
+/// How near its leg's end a vehicle must be for a stage of a staged plan to count as done, m:
+/// well under the flight margin (0.25 m), so that the next stage starts close to where its
+/// certificate assumes.
+pub const REST_DISTANCE_M: f64 = 0.05;
+
+/// How slow it must be, m/s.
+pub const REST_SPEED_M_S: f64 = 0.1;
+
 /// The bridge's parameters (`regroup live`'s flags).
 #[derive(Debug, Clone)]
 pub struct LiveParams {
@@ -755,6 +763,28 @@ impl LiveWorld {
 
     /// Whether every commanded vehicle is within the tolerance of its leg's end, after the
     /// reference has arrived.
+    /// Whether every flying vehicle is at rest at its leg's end, after the profile's end: within
+    /// [`REST_DISTANCE_M`] (or the arrival tolerance, if smaller) and slower than
+    /// [`REST_SPEED_M_S`]. A staged plan's next stage begins only then.
+    fn all_at_rest(&self, now: f64) -> bool {
+        let Some(command) = &self.command else {
+            return false;
+        };
+        if now - command.start_s < command.timing.duration {
+            return false;
+        }
+        let near = REST_DISTANCE_M.min(self.params.arrival_tolerance_m);
+        let vehicles = self.fleet.vehicles();
+        command.legs.iter().all(|leg| {
+            let v = &vehicles[leg.drone];
+            !v.flying
+                || v.declared
+                || v.state.is_some_and(|(p, velocity)| {
+                    (p - leg.to).norm() <= near && velocity.norm() <= REST_SPEED_M_S
+                })
+        })
+    }
+
     fn all_arrived(&self, now: f64) -> bool {
         let Some(command) = &self.command else {
             return false;
@@ -887,8 +917,9 @@ impl World for LiveWorld {
                 return Ok(Advance::Detected(detected));
             }
             if let Until::AtRest { deadline } = until {
-                // A stage of a staged plan flown: the supervisor commands the next.
-                if self.all_arrived(now) {
+                // A stage of a staged plan flown: the supervisor commands the next, from rest
+                // (what the certificate's margin assumes), so nearer and slower than arrival.
+                if self.all_at_rest(now) {
                     (self.events)(&format!(
                         "t {now:.2} s: every drone has reached its stage's end"
                     ));

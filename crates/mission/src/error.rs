@@ -76,6 +76,16 @@ pub enum MissionError {
         /// The scenario's name.
         scenario: String,
     },
+    /// A staged plan (`--safe`'s delays or layers) flown with the step reference: its stages
+    /// are certified for synchronized straight moves only.
+    #[error(
+        "the plan is flown in stages ({kind}), certified for the synchronized reference; it \
+         cannot be flown with the step reference"
+    )]
+    StagedNeedsSynchronized {
+        /// `delays` or `layers`.
+        kind: &'static str,
+    },
 }
 
 impl MissionError {
@@ -86,7 +96,8 @@ impl MissionError {
         match self {
             MissionError::Plan(e) | MissionError::Replan { source: e, .. } => e.is_input_error(),
             MissionError::EventsNeedASupervisor { .. }
-            | MissionError::PlanForAnotherScenario { .. } => true,
+            | MissionError::PlanForAnotherScenario { .. }
+            | MissionError::StagedNeedsSynchronized { .. } => true,
             MissionError::Sim(e) => e.is_input_error(),
             MissionError::InvalidPlan { .. }
             | MissionError::UnknownDrone { .. }

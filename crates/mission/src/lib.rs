@@ -105,6 +105,13 @@ pub fn simulate_with(
     }
     supervisor::check_valid(plan, None)?;
     check_plan_fits(scenario, plan)?;
+    if let Some(staging) = &plan.staging
+        && params.reference == regroup_sim::ReferenceKind::Step
+    {
+        return Err(MissionError::StagedNeedsSynchronized {
+            kind: staging.kind.name(),
+        });
+    }
     let Some(stages) = stage_legs(plan) else {
         return Ok(regroup_sim::simulate_with(
             &legs_of(scenario, plan),

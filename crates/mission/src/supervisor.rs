@@ -396,6 +396,13 @@ impl Supervisor {
             }
         })?;
         check_valid(&plan, (!first).then_some(time_s))?;
+        if let Some(staging) = &plan.staging
+            && self.reference == ReferenceKind::Step
+        {
+            return Err(MissionError::StagedNeedsSynchronized {
+                kind: staging.kind.name(),
+            });
+        }
         Ok(Decision {
             time_s,
             failed,

@@ -72,7 +72,8 @@ pub struct RepairJson<'a> {
     worst_stage: Option<usize>,
 }
 
-/// A delayed drone: the wave it moves in (1 = the second wave).
+/// A delayed drone: the wave it moves in, 1-based (2 = the second wave; drones not listed move
+/// in wave 1).
 #[derive(Serialize)]
 pub struct DelayJson {
     drone: usize,
@@ -125,7 +126,7 @@ impl<'a> RepairJson<'a> {
                         .iter()
                         .map(|&(d, w)| DelayJson {
                             drone: number(d),
-                            wave: w,
+                            wave: w + 1,
                         })
                         .collect()
                 })

@@ -22,7 +22,12 @@
 //!   the drones of one layer, must clear each other on their own.
 
 use regroup_core::Point;
-use regroup_core::geometry::{closest_approach, point_segment_distance};
+use regroup_core::geometry::{closest_approach, point_segment_distance, segment_segment_distance};
+
+/// A point's horizontal projection (z = 0).
+fn flat(p: &Point) -> Point {
+    Point::new(p.x, p.y, 0.0)
+}
 
 use crate::certify::{SeparationCertificate, certify};
 
@@ -191,7 +196,17 @@ fn candidate_pairs(moves: &Moves<'_>, reach: f64) -> Vec<(usize, usize)> {
             if boxes[b].0.x > boxes[a].1.x + reach {
                 break;
             }
-            if boxes[b].0.y <= boxes[a].1.y + reach && boxes[a].0.y <= boxes[b].1.y + reach {
+            if boxes[b].0.y <= boxes[a].1.y + reach
+                && boxes[a].0.y <= boxes[b].1.y + reach
+                // Every position of either drone in any stage lies above or below its segment:
+                // pairs whose horizontal segments stay farther apart cannot conflict.
+                && segment_segment_distance(
+                    &flat(&moves.from[a]),
+                    &flat(&moves.to[a]),
+                    &flat(&moves.from[b]),
+                    &flat(&moves.to[b]),
+                ) <= reach
+            {
                 pairs.push((a.min(b), a.max(b)));
             }
         }
@@ -354,13 +369,26 @@ pub fn delay(moves: &Moves<'_>, threshold: f64) -> Result<Vec<usize>, NoRepair> 
             consider(&|_, _| true);
         }
         if found.is_empty() {
-            let list: Vec<String> = members
+            let mut list: Vec<String> = members
                 .iter()
+                .take(10)
                 .map(|&k| (moves.drones[k] + 1).to_string())
                 .collect();
+            if members.len() > 10 {
+                list.push(format!("and {} more", members.len() - 10));
+            }
+            let exhaustive = free.len() <= EXHAUSTIVE_ORDERS;
             return Err(NoRepair {
-                reason: format!("no order of waves keeps drones {} apart", list.join(", ")),
-                proven: free.len() <= EXHAUSTIVE_ORDERS,
+                reason: format!(
+                    "{} keeps drones {} apart",
+                    if exhaustive {
+                        "no order of waves"
+                    } else {
+                        "none of the orders of waves tried"
+                    },
+                    list.join(", ")
+                ),
+                proven: exhaustive,
             });
         }
         options.push((members, found));
@@ -457,7 +485,6 @@ pub fn wave_stages(moves: &Moves<'_>, waves: &[usize]) -> Vec<Vec<StageLeg>> {
 pub fn lift(moves: &Moves<'_>, threshold: f64) -> Result<Vec<usize>, NoRepair> {
     let n = moves.drones.len();
     let moving: Vec<bool> = (0..n).map(|k| moves.from[k] != moves.to[k]).collect();
-    let flat = |p: &Point| Point::new(p.x, p.y, 0.0);
     let mut plane_conflicts: Vec<Vec<usize>> = vec![Vec::new(); n];
     let mut layer_conflicts: Vec<Vec<usize>> = vec![Vec::new(); n];
     let mut must_lift = vec![false; n];
@@ -485,10 +512,9 @@ pub fn lift(moves: &Moves<'_>, threshold: f64) -> Result<Vec<usize>, NoRepair> {
                 (false, false) => unreachable!("two hovering drones apart at the start stay so"),
             }
         }
-        if moving[a]
-            && moving[b]
-            && closest_approach(&flat(a0), &flat(a1), &flat(b0), &flat(b1)).distance <= threshold
-        {
+        // Any two drones that may share a layer, hovering ones too (a drone lifted because it
+        // hovers over another's climb crosses nothing, but others cross its column).
+        if closest_approach(&flat(a0), &flat(a1), &flat(b0), &flat(b1)).distance <= threshold {
             layer_conflicts[a].push(b);
             layer_conflicts[b].push(a);
         }

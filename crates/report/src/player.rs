@@ -62,7 +62,14 @@ impl FlightFrames {
                 .iter()
                 .map(|d| (d.drone, d.position.clone()))
                 .collect(),
-            replans: trace.phases.iter().skip(1).map(|p| p.start_s).collect(),
+            // Replans only: a staged plan's next stage (no failures) is not one.
+            replans: trace
+                .phases
+                .iter()
+                .skip(1)
+                .filter(|p| !p.failed.is_empty())
+                .map(|p| p.start_s)
+                .collect(),
         }
     }
 }

@@ -17,7 +17,8 @@ pub struct Leg {
     pub to: Point,
 }
 
-/// A stretch of the flight under one plan: from the start, or from a replan after failures.
+/// A stretch of the flight under one set of legs: from the start, from a replan after failures,
+/// or the next stage of a staged plan (`--safe`'s delays and layers: `failed` is empty).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Phase {
     /// When the phase began, s (0 for the first).

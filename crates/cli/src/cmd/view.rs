@@ -151,10 +151,14 @@ fn fly(
         );
     }
     for (t, phase) in trace.phases.iter().map(|p| (p.start_s, p)).skip(1) {
-        let failed: Vec<usize> = phase.failed.clone();
+        if phase.failed.is_empty() {
+            // The next stage of a staged `--safe` plan (delays, layers), not a replan.
+            eprintln!("regroup: t = {t} s: next stage of the plan");
+            continue;
+        }
         eprintln!(
             "regroup: t = {t} s: drone(s) {} failed; replanned",
-            super::number_list(&failed)
+            super::number_list(&phase.failed)
         );
     }
     let collided = super::simulate::collision(scenario, &trace);
