@@ -61,6 +61,11 @@ fn a_second_vehicle_claiming_a_known_id_stops_its_commands_until_it_is_silent() 
     run_case("rival");
 }
 
+#[test]
+fn a_replan_only_a_staged_repair_makes_safe_is_flown_stage_by_stage() {
+    run_case("staged");
+}
+
 const THREE: &str = "[formation]\nslots = [[0, 0], [4, 0], [8, 0]]\n";
 
 #[test]

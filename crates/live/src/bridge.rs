@@ -930,7 +930,11 @@ impl World for LiveWorld {
                     return Ok(Advance::Reached);
                 }
             }
-            if self.command.as_ref().is_some_and(|c| c.awaiting_arrival) && self.all_arrived(now) {
+            // (Between the stages of a staged plan nobody holds: the next stage follows.)
+            if !matches!(until, Until::AtRest { .. })
+                && self.command.as_ref().is_some_and(|c| c.awaiting_arrival)
+                && self.all_arrived(now)
+            {
                 if let Some(c) = &mut self.command {
                     c.awaiting_arrival = false;
                 }

@@ -36,6 +36,7 @@ Exit 0 when every check passes; the failed checks are printed otherwise.
 """
 import argparse
 import json
+import math
 import os
 import random
 import signal
@@ -427,14 +428,57 @@ def case_rival(regroup, tmp):
     check(not log.of("failure_detected"), "no failure was declared")
 
 
+def case_staged(regroup, tmp):
+    """Issue 19: a replan that only a staged repair makes safe is flown stage by stage."""
+    # A ring of four slots 1.3 m apart (r_d = 0.5 m, so 2 r_d + margin = 1.25 m). When drones
+    # 2 and 3 fail, drones 1 and 4 must take slots 1 and 2: every single move of theirs comes
+    # within 0.92 m, so --safe (always on live) flies them in waves or through a layer.
+    r = 0.92
+    slots = [[r, 0.0, 10.0], [0.0, r, 10.0], [-r, 0.0, 10.0], [0.0, -r, 10.0]]
+    bridge, swarm, log, port = begin(regroup, tmp, "staged", slots, 30, ["--max-speed", "1"])
+    check(bool(log.of("hold")), "the bridge heard the four vehicles and held them")
+    swarm.run_for(1.0, log.poll)
+    victims = [2, 3]
+    for v in swarm.vehicles:
+        if v.system_id in victims:
+            v.silence(time.monotonic())
+    swarm.closest = math.inf  # from the failure on: the survivors only
+    deadline = time.monotonic() + 26
+    while not log.of("arrived") and time.monotonic() < deadline:
+        swarm.run_for(0.2, log.poll)
+    finish(bridge, swarm, log.poll)
+    log.poll(time.monotonic())
+    plans = log.of("plan")
+    check(len(plans) >= 1, f"{len(plans)} plan(s) after the failures")
+    if plans:
+        last = plans[-1]
+        check(last["certified"], "the plan is certified")
+        check(last["repair_kind"] in ("delays", "layers") and last["stages"] > 1,
+              f"it is a staged repair ({last['repair_kind']}, {last['stages']} stages)")
+        check(len(log.of("stage_done")) == last["stages"] - 1,
+              f"{len(log.of('stage_done'))} stage_done events for {last['stages']} stages")
+        check(sorted(a["slot"] for a in last["assignment"]) == [1, 2], "slots 1 and 2 filled")
+    arrived = [t for e, t in zip(log.events, log.seen) if e["event"] == "arrived"]
+    done = [t for e, t in zip(log.events, log.seen) if e["event"] == "stage_done"]
+    check(len(arrived) == 1 and all(t <= arrived[0] for t in done),
+          f"one arrived event, after the last stage ({len(arrived)})")
+    check(not log.of("failure_detected")[2:], "no failure but the two silenced")
+    check(swarm.closest > 1.0, f"the survivors kept {swarm.closest:.3f} m apart (> 2 r_d = 1 m)")
+    taken = sorted(
+        min(range(2), key=lambda k: math.dist(v.p, ned(slots[k])))
+        for v in swarm.vehicles if v.system_id not in victims)
+    check(taken == [0, 1], f"the survivors hover on slots 1 and 2 ({taken})")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--regroup", required=True)
-    parser.add_argument("case", choices=["flight", "rate", "flood", "modes", "global", "rival"])
+    parser.add_argument("case", choices=["flight", "rate", "flood", "modes", "global", "rival",
+                                         "staged"])
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         {"flight": case_flight, "rate": case_rate, "flood": case_flood, "modes": case_modes,
-         "global": case_global, "rival": case_rival}[args.case](
+         "global": case_global, "rival": case_rival, "staged": case_staged}[args.case](
             os.path.abspath(args.regroup), tmp)
     if failures:
         print(f"{len(failures)} check(s) failed", flush=True)
