@@ -41,16 +41,16 @@ impl<'a> PlanJson<'a> {
     /// With the repair `--safe` made (`change`, from [`crate::make_safe`]); nothing when
     /// `change` is `None`.
     pub fn repaired(mut self, plan: &'a Plan, change: Option<&'a str>) -> Self {
-        self.repair = RepairJson::of(plan, change);
+        self.repair = RepairJson::of(plan, change, 1.0);
         self
     }
 }
 
 /// What `--safe` changed, in JSON: `kind` (`capt`, `delays` or `layers`), the sentence, and for
 /// a staged plan its delays or layers and its stages (drones 1-based, metres; only the legs that
-/// move). `added_time_s` is the stages' reference time beyond the one synchronized move, at the
-/// default peak speed of 1 m/s (it scales as 1 / speed; the waits for rest between stages come
-/// on top, in flight).
+/// move). `added_time_s` is the stages' reference time beyond the one synchronized move at the
+/// reference's peak speed (`plan --json`, which flies nothing: the default 1 m/s; it scales as
+/// 1 / speed; the waits for rest between stages come on top, in flight).
 #[derive(Serialize)]
 pub struct RepairJson<'a> {
     kind: &'static str,
@@ -97,8 +97,9 @@ pub struct LegJson {
 }
 
 impl<'a> RepairJson<'a> {
-    /// The repair of `plan` described by `change`; `None` when nothing was changed.
-    pub fn of(plan: &Plan, change: Option<&'a str>) -> Option<Self> {
+    /// The repair of `plan` described by `change`, its added time at a peak reference speed of
+    /// `max_speed` m/s; `None` when nothing was changed.
+    pub fn of(plan: &Plan, change: Option<&'a str>, max_speed: f64) -> Option<Self> {
         let description = change?;
         let kind = crate::RepairKind::of(plan, change)?;
         let staging = plan.staging.as_ref();
@@ -147,7 +148,7 @@ impl<'a> RepairJson<'a> {
                 .filter(|s| !s.lifts.is_empty())
                 .map(|s| s.layer_spacing),
             path_length: staging.map(|s| s.path_length()),
-            added_time_s: staging.map(|s| s.added_time_s(plan.max_distance, 1.0)),
+            added_time_s: staging.map(|s| s.added_time_s(plan.max_distance, max_speed)),
             worst_stage: staging.and_then(|s| s.worst_stage.map(number)),
         })
     }

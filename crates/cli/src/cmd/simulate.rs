@@ -248,9 +248,16 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         }
     }
     if !trace.settled {
+        // A staged repair flies several moves, each waiting for rest: it may need longer.
+        let staged = log.decisions.iter().any(|d| d.plan.staging.is_some());
         eprintln!(
-            "regroup: warning: not every drone settled within {} s",
-            args.time_limit
+            "regroup: warning: not every drone settled within {} s{}",
+            args.time_limit,
+            if staged {
+                " (the plan is flown in stages: a longer --time-limit may let it finish)"
+            } else {
+                ""
+            }
         );
     }
     for event in &log.unreached_events {
@@ -263,13 +270,18 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         );
     }
     if args.json {
+        // The stages' added reference time at the flight's own peak speed.
+        let max_speed = match params.reference {
+            ReferenceKind::Synchronized { max_speed } => max_speed,
+            ReferenceKind::Step => 1.0,
+        };
         print_json(&SimulationJson {
             planner: plan.planner.name(),
             scenario: scenario.name(),
             reference: params.reference.name(),
             assignment: TargetJson::all(plan),
             separation: SeparationJson::of(plan),
-            repair: RepairJson::of(plan, log.decisions[0].repair.as_deref()),
+            repair: RepairJson::of(plan, log.decisions[0].repair.as_deref(), max_speed),
             replans: log
                 .decisions
                 .iter()
@@ -280,7 +292,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                     planner: d.plan.planner.name(),
                     assignment: TargetJson::all(&d.plan),
                     separation: SeparationJson::of(&d.plan),
-                    repair: RepairJson::of(&d.plan, d.repair.as_deref()),
+                    repair: RepairJson::of(&d.plan, d.repair.as_deref(), max_speed),
                 })
                 .collect(),
             metrics: MetricsJson::new(&metrics),
