@@ -40,18 +40,31 @@ fn params() -> SimParams {
     }
 }
 
-#[test]
-fn a_layered_repair_is_flown_in_its_three_stages_and_keeps_apart() {
-    let scenario = layered_scenario(Vec::new());
+fn controller() -> Controller {
     let params = params();
-    let controller = Controller::design(&params.quad, &params.weights).unwrap();
+    Controller::design(&params.quad, &params.weights).unwrap()
+}
+
+/// Flies `scenario` under the supervisor with capt made safe: its log and trace.
+fn fly_safe(
+    scenario: &Scenario,
+    params: &SimParams,
+    controller: &Controller,
+) -> (regroup_mission::MissionLog, regroup_sim::Trace) {
     let supervisor = Supervisor {
         safe: true,
         ..Supervisor::new(PlannerKind::Capt.with_defaults(), params.reference)
     };
-    let mut world = SimWorld::new(&scenario, &params, &controller);
-    let log = supervisor.run(&scenario, &mut world).unwrap();
-    let trace = world.finish().unwrap();
+    let mut world = SimWorld::new(scenario, params, controller);
+    let log = supervisor.run(scenario, &mut world).unwrap();
+    (log, world.finish().unwrap())
+}
+
+#[test]
+fn a_layered_repair_is_flown_in_its_three_stages_and_keeps_apart() {
+    let scenario = layered_scenario(Vec::new());
+    let (params, controller) = (params(), controller());
+    let (log, trace) = fly_safe(&scenario, &params, &controller);
     let plan = &log.decisions[0].plan;
     assert_eq!(
         RepairKind::of(plan, log.decisions[0].repair.as_deref()),
@@ -95,15 +108,8 @@ fn a_failure_during_a_staged_plan_replans_from_where_the_drones_are() {
         time: 2.0,
         drones: vec![4],
     }]);
-    let params = params();
-    let controller = Controller::design(&params.quad, &params.weights).unwrap();
-    let supervisor = Supervisor {
-        safe: true,
-        ..Supervisor::new(PlannerKind::Capt.with_defaults(), params.reference)
-    };
-    let mut world = SimWorld::new(&scenario, &params, &controller);
-    let log = supervisor.run(&scenario, &mut world).unwrap();
-    let trace = world.finish().unwrap();
+    let (params, controller) = (params(), controller());
+    let (log, trace) = fly_safe(&scenario, &params, &controller);
     assert_eq!(log.decisions.len(), 2);
     assert!(log.decisions[1].plan.separation.certified);
     assert!(matches!(log.end, MissionEnd::Arrived(_)));
