@@ -798,6 +798,36 @@ fn safe_replaces_an_uncertified_plan_or_refuses_the_step_reference() {
         json["separation"]["worst"]["drones"],
         serde_json::json!([5, 6])
     );
+    // The margin rule is the documented one, and the worst pair's margin follows it: drone 6
+    // flies through hovering drone 5, so their relative move is drone 6's move, the longest.
+    let rule = &json["separation"]["margin_rule"];
+    assert_eq!(
+        (rule["base"].as_f64(), rule["per_speed"].as_f64()),
+        (Some(0.05), Some(0.3))
+    );
+    assert_eq!(
+        (rule["cap"].as_f64(), rule["peak_speed"].as_f64()),
+        (Some(0.25), Some(1.0))
+    );
+    // A drone that keeps its place is not among the moves: its displacement is zero.
+    let displacement = |drone: u64| -> [f64; 3] {
+        json["moves"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|m| m["drone"].as_u64() == Some(drone))
+            .map_or([0.0; 3], |m| {
+                let at = |key: &str, k: usize| m[key][k].as_f64().unwrap();
+                [0, 1, 2].map(|k| at("to", k) - at("from", k))
+            })
+    };
+    let (d5, d6) = (displacement(5), displacement(6));
+    let relative = (0..3).map(|k| (d5[k] - d6[k]).powi(2)).sum::<f64>().sqrt();
+    let longest = json["max_distance"].as_f64().unwrap();
+    let expected = (0.05 + 0.3 * relative / longest).min(0.25);
+    let margin = json["separation"]["worst"]["margin"].as_f64().unwrap();
+    assert!((margin - expected).abs() < 1e-9, "{margin} vs {expected}");
+    assert_eq!(json["separation"]["margin"].as_f64(), Some(margin));
 
     let safe = regroup(&["plan", "paper-s2-c1", "-p", "min-total", "--safe", "--json"]);
     assert!(safe.status.success(), "{}", stderr(&safe));

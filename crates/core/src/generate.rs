@@ -335,9 +335,9 @@ pub fn random_trial(seed: u64) -> Result<Scenario, ScenarioError> {
 }
 
 /// The seeded random scenario `seed` of `--safe`'s repair study (issue 19): formations too
-/// tight for CAPT's guarantee. Slots 1.3-1.5 m apart (their closest pair) at r_d = 0.5 m, so
-/// above 2 r_d plus the flight margin (1.25 m) but below the 2 sqrt 2 x 1.25 = 3.54 m that
-/// Turpin et al.'s bound needs; 4-40 slots as a grid, a ring, a random layout (darts thrown at
+/// tight for CAPT's guarantee. Slots 1.3-1.4 m apart (their closest pair) at r_d = 0.5 m, so
+/// above 2 r_d plus the largest flight margin (1.25 m) but below the 2 sqrt 2 x 1.25 = 3.54 m
+/// that Turpin et al.'s bound needs; 6-48 slots as a grid, a ring, a random layout (darts thrown at
 /// a square, kept at least the spacing apart, then scaled to it) or a sphere, a quarter of the
 /// flat ones lifted to 3D; 20-50 % failed. In three of five trials every drone is displaced off
 /// its slot (up to 0.6 of the spacing horizontally, as after a disturbance or a replan in mid-flight), staying
@@ -345,8 +345,8 @@ pub fn random_trial(seed: u64) -> Result<Scenario, ScenarioError> {
 pub fn tight_trial(seed: u64) -> Result<Scenario, ScenarioError> {
     let mut rng = StdRng::seed_from_u64(seed ^ 0x7419_7419);
     let shape = [Shape::Grid, Shape::Ring, Shape::Random, Shape::Sphere][rng.random_range(0..4)];
-    let drones = rng.random_range(4..=40);
-    let spacing = rng.random_range(1.3..1.5);
+    let drones = rng.random_range(6..=48);
+    let spacing = rng.random_range(1.3..1.4);
     let options = GenerateOptions {
         shape,
         drones,

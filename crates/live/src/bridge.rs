@@ -17,9 +17,10 @@ use crate::frame::{Damage, Frame, decode_datagram, encode};
 use crate::messages::{self, BRIDGE_COMPONENT_ID, BRIDGE_SYSTEM_ID};
 
 /// How near its leg's end a vehicle must be for a stage of a staged plan to count as done, m:
-/// well under the flight margin (0.25 m), so that the next stage starts close to where its
-/// certificate assumes.
-pub const REST_DISTANCE_M: f64 = 0.05;
+/// two vehicles this far from where the next stage's certificate assumes lose at most 4 cm of
+/// the least flight margin (0.05 m, kept by pairs moving in step), which leaves the 0.007 m
+/// such pairs were measured to lose in flight (docs/SAFETY.md).
+pub const REST_DISTANCE_M: f64 = 0.02;
 
 /// How slow it must be, m/s.
 pub const REST_SPEED_M_S: f64 = 0.1;

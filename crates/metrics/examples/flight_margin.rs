@@ -15,19 +15,42 @@ use rayon::prelude::*;
 use regroup_core::Scenario;
 use regroup_metrics::{evaluate, max_tracking_error};
 use regroup_mission::simulate_with;
-use regroup_plan::{FillPolicy, Plan, Planner, PlannerKind};
+use regroup_plan::{FillPolicy, FlightMargin, Plan, Planner, PlannerKind};
 use regroup_sim::{Controller, ReferenceKind, SimParams};
 
-#[derive(Default, Clone, Copy)]
+#[derive(Clone, Copy)]
 struct Tally {
     flights: usize,
     certified: usize,
     certified_too_close: usize,
+    /// Plans certified with the constant 0.25 m margin of earlier releases, and those of them
+    /// too close in flight.
+    constant_certified: usize,
+    constant_certified_too_close: usize,
+    /// The least flown D_C - 2 r_d of a certified plan.
+    least_certified_headroom: f64,
     /// Plans whose straight lines pass 2 r_d (no margin), and those of them too close in flight.
     straight_clear: usize,
     straight_clear_too_close: usize,
     worst_error: f64,
     worst_loss: f64,
+}
+
+impl Default for Tally {
+    fn default() -> Self {
+        Tally {
+            flights: 0,
+            certified: 0,
+            certified_too_close: 0,
+            constant_certified: 0,
+            constant_certified_too_close: 0,
+            least_certified_headroom: f64::INFINITY,
+            straight_clear: 0,
+            straight_clear_too_close: 0,
+            worst_error: 0.0,
+            worst_loss: 0.0,
+        }
+    }
 }
 
 impl Tally {
@@ -36,6 +59,12 @@ impl Tally {
             flights: self.flights + o.flights,
             certified: self.certified + o.certified,
             certified_too_close: self.certified_too_close + o.certified_too_close,
+            constant_certified: self.constant_certified + o.constant_certified,
+            constant_certified_too_close: self.constant_certified_too_close
+                + o.constant_certified_too_close,
+            least_certified_headroom: self
+                .least_certified_headroom
+                .min(o.least_certified_headroom),
             straight_clear: self.straight_clear + o.straight_clear,
             straight_clear_too_close: self.straight_clear_too_close + o.straight_clear_too_close,
             worst_error: self.worst_error.max(o.worst_error),
@@ -49,9 +78,12 @@ fn fly(scenario: &Scenario, plan: &Plan, params: &SimParams, controller: &Contro
     let metrics = evaluate(plan, &trace, None);
     let error = max_tracking_error(&trace).map_or(0.0, |e| e.error);
     let flown = metrics.min_separation.map_or(f64::INFINITY, |p| p.distance);
-    let planned = plan.separation.worst.map_or(f64::INFINITY, |w| w.distance);
-    let certified = plan.separation.certified;
     let required = plan.separation.required;
+    let constant = plan.certify_with(scenario, FlightMargin::constant(0.25));
+    let planned = plan
+        .closest_pair(scenario)
+        .map_or(f64::INFINITY, |w| w.distance);
+    let certified = plan.separation.certified;
     let clear = planned > required;
     let too_close = flown <= required;
     Tally {
@@ -60,6 +92,13 @@ fn fly(scenario: &Scenario, plan: &Plan, params: &SimParams, controller: &Contro
         flights: 1,
         certified: usize::from(certified),
         certified_too_close: usize::from(certified && too_close),
+        constant_certified: usize::from(constant.certified),
+        constant_certified_too_close: usize::from(constant.certified && too_close),
+        least_certified_headroom: if certified {
+            flown - required
+        } else {
+            f64::INFINITY
+        },
         worst_error: error,
         worst_loss: if planned.is_finite() {
             planned - flown
@@ -114,13 +153,18 @@ fn main() {
 
 fn report(what: &str, t: Tally) {
     println!(
-        "{what}: {} flights; {} certified (margin {} m), {} of those within 2 r_d in flight; {} \
+        "{what}: {} flights; {} certified (margin {}), {} of those within 2 r_d in flight, the \
+         closest of them {:.4} m above 2 r_d; {} certified with the constant 0.25 m margin, {} \
+         of those within 2 r_d in flight; {} \
          clear of 2 r_d on straight lines, {} of those within 2 r_d in flight; largest tracking \
          error {:.4} m; largest loss of separation (planned - flown) {:.4} m",
         t.flights,
         t.certified,
         regroup_plan::FLIGHT_MARGIN,
         t.certified_too_close,
+        t.least_certified_headroom,
+        t.constant_certified,
+        t.constant_certified_too_close,
         t.straight_clear,
         t.straight_clear_too_close,
         t.worst_error,

@@ -21,8 +21,9 @@ use regroup_plan::{FillPolicy, Planner, PlannerKind};
 use regroup_sim::reference::MIN_JERK_PEAK_RATE;
 use regroup_sim::{Controller, ReferenceKind, SimParams};
 
-/// One pair's measurement: relative displacement (m), relative peak speed (m/s), loss (m).
-type Sample = (f64, f64, f64);
+/// One pair's measurement: relative displacement (m), relative peak speed (m/s), loss (m),
+/// relative reference speed at the planned closest approach (m/s).
+type Sample = (f64, f64, f64, f64);
 
 fn main() {
     let count: u64 = std::env::args()
@@ -54,8 +55,8 @@ fn main() {
                 .into_iter()
                 .filter_map(|pair| {
                     let (a, b) = (pair.p, pair.q);
-                    let planned =
-                        closest_approach(&start(a), &slot(a), &start(b), &slot(b)).distance;
+                    let approach = closest_approach(&start(a), &slot(a), &start(b), &slot(b));
+                    let planned = approach.distance;
                     if planned > required + 2.0 {
                         return None;
                     }
@@ -65,7 +66,12 @@ fn main() {
                     } else {
                         0.0
                     };
-                    Some((relative, speed, planned - pair.distance))
+                    let at_approach = if duration > 0.0 {
+                        relative * min_jerk_rate_at(approach.fraction) / duration
+                    } else {
+                        0.0
+                    };
+                    Some((relative, speed, planned - pair.distance, at_approach))
                 })
                 .collect::<Vec<_>>()
         })
@@ -77,10 +83,87 @@ fn main() {
     );
     envelope("relative displacement (m)", &samples, |s| s.0, 2.0);
     envelope("relative peak speed (m/s)", &samples, |s| s.1, 0.1);
+    envelope(
+        "relative speed at the planned closest approach (m/s)",
+        &samples,
+        |s| s.3,
+        0.1,
+    );
 
-    // The margin a + b d covering every loss: b from the least-squares line through the
-    // per-bin worst losses, a the largest residual above b d.
-    let bins = binned(&samples, |s| s.0, 2.0);
+    let worst = samples
+        .iter()
+        .map(|s| s.2)
+        .fold(f64::NEG_INFINITY, f64::max);
+    println!();
+    println!(
+        "largest loss {worst:.4} m; correlation of loss with relative displacement {:.3}, with \
+         relative peak speed {:.3}",
+        pearson(&samples, |s| s.0),
+        pearson(&samples, |s| s.1)
+    );
+    println!(
+        "correlation with the relative speed at the planned closest approach {:.3}",
+        pearson(&samples, |s| s.3)
+    );
+    covering_line("relative displacement", "m", &samples, |s| s.0, 2.0);
+    covering_line("relative peak speed", "m/s", &samples, |s| s.1, 0.1);
+    covering_line("speed at closest approach", "m/s", &samples, |s| s.3, 0.1);
+
+    // The adopted margin against each bin's worst loss, at the bin's lower edge (where the
+    // margin is least).
+    let margin = regroup_plan::FLIGHT_MARGIN;
+    println!();
+    println!("the adopted flight margin, {margin}, against each relative-peak-speed bin:");
+    println!(
+        "| relative peak speed (m/s) | worst loss (m) | margin at the lower edge (m) | ratio |"
+    );
+    println!("| ---: | ---: | ---: | ---: |");
+    let mut least_ratio = f64::INFINITY;
+    for (middle, worst, _) in binned(&samples, |s| s.1, 0.1) {
+        let edge = middle - 0.05;
+        let m = (margin.base + margin.per_speed * edge).min(margin.cap);
+        let ratio = if worst > 0.0 {
+            m / worst
+        } else {
+            f64::INFINITY
+        };
+        least_ratio = least_ratio.min(ratio);
+        println!(
+            "| {edge:.1}-{:.1} | {worst:.4} | {m:.3} | {ratio:.2} |",
+            edge + 0.1
+        );
+    }
+    println!("least ratio of margin to worst loss: {least_ratio:.2}");
+}
+
+/// ds/dtau of the min-jerk profile s = 10 tau^3 - 15 tau^4 + 6 tau^5 where s = `fraction`
+/// (tau found by bisection; s is increasing).
+fn min_jerk_rate_at(fraction: f64) -> f64 {
+    let s = |t: f64| t * t * t * (10.0 - 15.0 * t + 6.0 * t * t);
+    let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if s(mid) < fraction {
+            lo = mid
+        } else {
+            hi = mid
+        }
+    }
+    let t = 0.5 * (lo + hi);
+    30.0 * t * t * (1.0 - t) * (1.0 - t)
+}
+
+/// The margin a + b x covering every loss: b from the least-squares line through the origin
+/// and the per-bin worst losses, a the largest residual above b x; printed with its smallest
+/// headroom (margin - loss, 0 at the pair that sets a).
+fn covering_line(
+    what: &str,
+    unit: &str,
+    samples: &[Sample],
+    key: impl Fn(&Sample) -> f64 + Copy,
+    width: f64,
+) {
+    let bins = binned(samples, key, width);
     let (sxy, sxx) = bins
         .iter()
         .filter(|b| b.2 > 0)
@@ -90,30 +173,19 @@ fn main() {
     let b = if sxx > 0.0 { sxy / sxx } else { 0.0 };
     let a = samples
         .iter()
-        .map(|s| s.2 - b * s.0)
+        .map(|s| s.2 - b * key(s))
         .fold(f64::NEG_INFINITY, f64::max)
         .max(0.0);
-    let worst = samples
-        .iter()
-        .map(|s| s.2)
-        .fold(f64::NEG_INFINITY, f64::max);
-    let correlation = pearson(&samples);
-    println!();
-    println!(
-        "largest loss {worst:.4} m; correlation of loss with relative displacement {correlation:.3}"
-    );
-    println!(
-        "covering margin: {a:.4} m + {b:.5} x relative displacement (m); at 10 m: {:.3} m, at 50 \
-         m: {:.3} m, at 100 m: {:.3} m",
-        a + 10.0 * b,
-        a + 50.0 * b,
-        a + 100.0 * b
-    );
     let residual = samples
         .iter()
-        .map(|s| a + b * s.0 - s.2)
+        .map(|s| a + b * key(s) - s.2)
         .fold(f64::INFINITY, f64::min);
-    println!("smallest headroom under it (margin - loss): {residual:.4} m");
+    let largest = samples.iter().map(key).fold(0.0, f64::max);
+    println!(
+        "covering margin against {what}: {a:.4} m + {b:.5} m per {unit}; at the largest \
+         {what} seen ({largest:.2} {unit}): {:.3} m; smallest headroom under it: {residual:.4} m",
+        a + b * largest
+    );
 }
 
 /// Per bin of `key` (width `width`): the bin's middle, the worst loss, the count.
@@ -143,16 +215,16 @@ fn envelope(what: &str, samples: &[Sample], key: impl Fn(&Sample) -> f64, width:
     }
 }
 
-fn pearson(samples: &[Sample]) -> f64 {
+fn pearson(samples: &[Sample], key: impl Fn(&Sample) -> f64) -> f64 {
     let n = samples.len() as f64;
     if n < 2.0 {
         return 0.0;
     }
     let (mx, my) = samples
         .iter()
-        .fold((0.0, 0.0), |(x, y), s| (x + s.0 / n, y + s.2 / n));
+        .fold((0.0, 0.0), |(x, y), s| (x + key(s) / n, y + s.2 / n));
     let (sxy, sxx, syy) = samples.iter().fold((0.0, 0.0, 0.0), |(a, b, c), s| {
-        let (dx, dy) = (s.0 - mx, s.2 - my);
+        let (dx, dy) = (key(s) - mx, s.2 - my);
         (a + dx * dy, b + dx * dx, c + dy * dy)
     });
     sxy / (sxx * syy).sqrt().max(f64::MIN_POSITIVE)

@@ -2,8 +2,8 @@
 //! refusing, and what it returns is safe in flight.
 //!
 //! Seeded tight trials (`regroup_core::generate::tight_trial`: grid, ring, random and sphere
-//! formations of 4-40 slots 1.3-1.7 m apart at r_d = 0.5 m, a quarter of the flat ones lifted
-//! to 3D, two in five with every drone displaced off its slot), where capt's plan alone is not
+//! formations of 6-48 slots 1.3-1.4 m apart at r_d = 0.5 m, a quarter of the flat ones lifted
+//! to 3D, three in five with every drone displaced off its slot), where capt's plan alone is not
 //! certified in at least a third. For each, the supervisor's `--safe` plan (keep, capt, delays,
 //! layers): it must be certified whenever it is returned, it must be returned in every trial
 //! (each trial has a repair: the ones found; a refusal would fail the test with its reason), and

@@ -9,14 +9,16 @@
 //! pairs without looking at all n^2 / 2 of them: the move is cut into slices short enough that
 //! a drone stays near its position at the slice's middle, and in each slice the middles are hashed
 //! into a grid so that only neighbours are measured (see `search`). The search radius R starts at
-//! 2 r_d + margin and grows until some pair is found within it; the closest pair found is then the
-//! closest of all.
+//! 2 r_d + the largest margin and grows until the pair of least slack is found within it.
 //!
-//! A plan is certified when its closest pair stays more than 2 r_d + [`FLIGHT_MARGIN`] apart.
-//! The margin is for the flown paths: the LQR-I lags its reference by up to 2.4 m at the default
-//! 1 m/s peak speed, but the drones lag alike, so the separation they lose against the straight
-//! lines is far smaller; the largest loss measured over the paper's cases and 100,000 random
-//! trials, and how the margin was chosen from it, are in docs/SAFETY.md.
+//! A plan is certified when every pair stays more than 2 r_d + its flight margin apart
+//! ([`FLIGHT_MARGIN`]). The margin is for the flown paths: the LQR-I lags its reference by up to
+//! 2.4 m at the default 1 m/s peak speed, but the drones lag alike, so the separation they lose
+//! against the straight lines is far smaller, and it grows with how fast the two move relative to
+//! each other (two drones moving in step lag identically). So a pair's margin grows with its
+//! relative peak speed, up to a cap; the measurements behind it are in docs/SAFETY.md. With a
+//! pair-dependent margin the pair that decides the verdict is the one of least slack (closest
+//! approach minus 2 r_d minus its margin), not always the closest pair.
 //!
 //! This is independent of every planner, CAPT's bound included, so it catches any planner's
 //! unsafe plan. It says nothing about the paper's `step` reference, under which drones do not
@@ -27,7 +29,7 @@ use regroup_core::spatial::CellGrid;
 use regroup_core::Point;
 use regroup_core::geometry::closest_approach;
 
-/// The closest pair of a plan under synchronized straight-line motion.
+/// The pair of a plan with the least slack under synchronized straight-line motion.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WorstPair {
     /// The first drone (0-based), the smaller number.
@@ -38,29 +40,120 @@ pub struct WorstPair {
     pub distance: f64,
     /// When, as the fraction s in [0, 1] of the move.
     pub fraction: f64,
+    /// The flight margin this pair must keep beyond 2 r_d, metres ([`FlightMargin::of_pair`]).
+    pub margin: f64,
 }
 
-/// Metres kept beyond 2 r_d by every certified plan, for the separation the flown paths lose
-/// against the straight lines under the LQR-I and the synchronized reference (docs/SAFETY.md:
-/// chosen as three times the largest loss in 1,000 random trials, 0.082 m; over 100,000 trials
-/// the largest loss was 0.185 m and no certified plan came within 2 r_d in flight).
-pub const FLIGHT_MARGIN: f64 = 0.25;
+impl WorstPair {
+    /// How far the pair stays beyond its margin: `distance - margin` (metres); the certificate
+    /// compares it with 2 r_d.
+    pub fn clearance(&self) -> f64 {
+        self.distance - self.margin
+    }
+}
+
+/// The flight margin: metres a pair of a certified plan keeps beyond 2 r_d, for the separation
+/// the flown paths lose against the straight lines under the LQR-I and the synchronized
+/// reference. A pair's margin is `min(cap, base + per_speed x v)`, where v is the pair's relative
+/// peak reference speed, `peak_speed x |relative displacement| / longest move` (every drone on
+/// one minimum-jerk profile whose duration the longest move sets).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlightMargin {
+    /// The margin of a pair that moves in step (relative speed 0), metres.
+    pub base: f64,
+    /// Margin added per m/s of relative peak speed, metres per (m/s), i.e. seconds.
+    pub per_speed: f64,
+    /// The largest margin any pair is given, metres.
+    pub cap: f64,
+    /// The synchronized reference's peak speed the margin was measured at, m/s.
+    pub peak_speed: f64,
+}
+
+impl FlightMargin {
+    /// The same margin for every pair, metres.
+    pub const fn constant(margin: f64) -> Self {
+        FlightMargin {
+            base: margin,
+            per_speed: 0.0,
+            cap: margin,
+            peak_speed: 1.0,
+        }
+    }
+
+    /// The margin of a pair whose relative displacement `|(to_a - from_a) - (to_b - from_b)|` is
+    /// `relative` metres, when the longest move flown on the same profile is `longest` metres.
+    pub fn of_pair(&self, relative: f64, longest: f64) -> f64 {
+        let speed = if longest > 0.0 {
+            self.peak_speed * relative / longest
+        } else {
+            0.0
+        };
+        (self.base + self.per_speed * speed).min(self.cap)
+    }
+
+    /// The largest margin of any pair (relative displacements are at most twice the longest
+    /// move), metres.
+    pub fn largest(&self) -> f64 {
+        (self.base + self.per_speed * 2.0 * self.peak_speed).min(self.cap)
+    }
+}
+
+impl std::fmt::Display for FlightMargin {
+    /// "0.02 m + 0.3 m per m/s of the pair's relative peak speed (reference at 1 m/s), at most
+    /// 0.25 m", or "0.25 m" for a constant margin.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.per_speed == 0.0 || self.cap <= self.base {
+            write!(f, "{} m", self.base.min(self.cap))
+        } else {
+            write!(
+                f,
+                "{} m + {} m per m/s of the pair's relative peak speed (reference at {} m/s), at \
+                 most {} m",
+                self.base, self.per_speed, self.peak_speed, self.cap
+            )
+        }
+    }
+}
+
+/// The margin of every certified plan (docs/SAFETY.md): `min(0.25 m, 0.05 m + 0.3 s x v)`, v
+/// the pair's relative peak speed. The loss a pair suffers in flight, measured per pair over the
+/// first 1,000 random trials of the flight-margin study (`cargo run --release -p regroup-metrics
+/// --example margin_fit -- 1000`), grows with v to some 0.11 m at 0.7 m/s and no further beyond;
+/// this margin is at least twice the worst loss of every 0.1 m/s bin (taken at the bin's lower
+/// edge), at least 0.05 m (five times the worst below 0.1 m/s, and room for the 1 cm to which a
+/// staged flight's drones settle between stages), and never more than the constant 0.25 m with
+/// which 100,000 trials flew and no certified plan came within 2 r_d.
+pub const FLIGHT_MARGIN: FlightMargin = FlightMargin {
+    base: 0.05,
+    per_speed: 0.3,
+    cap: 0.25,
+    peak_speed: 1.0,
+};
 
 /// The verdict of [`certify`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SeparationCertificate {
     /// 2 r_d, metres: the separation every pair must exceed.
     pub required: f64,
-    /// Metres kept beyond `required` for the flown paths ([`FLIGHT_MARGIN`] for plans).
-    pub margin: f64,
-    /// The closest pair, `None` with fewer than two survivors.
+    /// The rule for the metres each pair keeps beyond `required` ([`FLIGHT_MARGIN`] for plans).
+    pub margin: FlightMargin,
+    /// The pair of least clearance, `None` with fewer than two survivors.
     pub worst: Option<WorstPair>,
-    /// Whether every pair stays more than `required + margin` apart throughout.
+    /// Whether every pair stays more than `required` + its margin apart throughout.
     pub certified: bool,
 }
 
+impl SeparationCertificate {
+    /// The margin of the worst pair (the base margin without one), metres: the plan is certified
+    /// when the worst pair's distance exceeds `required` plus this.
+    pub fn worst_margin(&self) -> f64 {
+        self.worst
+            .map_or(self.margin.base.min(self.margin.cap), |w| w.margin)
+    }
+}
+
 /// Certifies drones `drones[k]` moving from `from[k]` to `to[k]` (synchronized straight lines)
-/// against the separation `required` (2 r_d, metres) plus `margin` (metres).
+/// against the separation `required` (2 r_d, metres) plus each pair's `margin` (metres).
 ///
 /// # Panics
 /// If the three slices differ in length.
@@ -69,21 +162,28 @@ pub fn certify(
     from: &[Point],
     to: &[Point],
     required: f64,
-    margin: f64,
+    margin: FlightMargin,
 ) -> SeparationCertificate {
     assert!(drones.len() == from.len() && from.len() == to.len());
-    let threshold = required + margin;
-    let worst = closest_pair(drones, from, to, threshold.max(1e-9));
+    let worst = least_clearance(drones, from, to, required, &margin);
     SeparationCertificate {
         required,
         margin,
         worst,
-        certified: worst.is_none_or(|w| w.distance > threshold),
+        certified: worst.is_none_or(|w| w.distance > required + w.margin),
     }
 }
 
-/// The exact closest pair, searched within `radius` first and then within growing radii.
-fn closest_pair(drones: &[usize], from: &[Point], to: &[Point], radius: f64) -> Option<WorstPair> {
+/// The exact pair of least clearance, searched within `required` + the largest margin first and
+/// then within growing radii: a pair found within radius R with clearance c is the least when
+/// c <= R - largest margin, since every pair farther than R has clearance above that.
+fn least_clearance(
+    drones: &[usize],
+    from: &[Point],
+    to: &[Point],
+    required: f64,
+    margin: &FlightMargin,
+) -> Option<WorstPair> {
     let n = drones.len();
     if n < 2 {
         return None;
@@ -93,11 +193,12 @@ fn closest_pair(drones: &[usize], from: &[Point], to: &[Point], radius: f64) -> 
         .chain(to)
         .fold((from[0], from[0]), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
     let diameter = (hi - lo).norm();
-    let mut radius = radius;
+    let largest = margin.largest();
+    let mut radius = (required + largest).max(1e-9);
     loop {
-        let found = search(drones, from, to, radius);
+        let found = search(drones, from, to, radius, margin);
         if let Some(found) = found
-            && found.distance <= radius
+            && found.clearance() <= radius - largest
         {
             return Some(found);
         }
@@ -109,8 +210,8 @@ fn closest_pair(drones: &[usize], from: &[Point], to: &[Point], radius: f64) -> 
     }
 }
 
-/// The closest pair among those that may come within `radius` of each other (every such pair is
-/// examined; others may be too).
+/// The pair of least clearance among those that may come within `radius` of each other (every
+/// such pair is examined; others may be too).
 ///
 /// The move is cut into K slices of the common progress s, K = longest move / radius. In a slice
 /// drone k stays within L_k / 2K of where it is at the slice's middle, so two drones that come
@@ -118,7 +219,13 @@ fn closest_pair(drones: &[usize], from: &[Point], to: &[Point], radius: f64) -> 
 /// slice hashes the middles into a grid of cells `2 radius` wide and measures only neighbours.
 /// Short moves (a planner's) need one slice or a few; long criss-crossing moves need many, which
 /// keeps each slice's cells small instead of making every pair a candidate.
-fn search(drones: &[usize], from: &[Point], to: &[Point], radius: f64) -> Option<WorstPair> {
+fn search(
+    drones: &[usize],
+    from: &[Point],
+    to: &[Point],
+    radius: f64,
+    margin: &FlightMargin,
+) -> Option<WorstPair> {
     use rayon::prelude::*;
     let n = drones.len();
     let lengths: Vec<f64> = (0..n).map(|k| (to[k] - from[k]).norm()).collect();
@@ -129,17 +236,19 @@ fn search(drones: &[usize], from: &[Point], to: &[Point], radius: f64) -> Option
     let slack: Vec<f64> = lengths.iter().map(|l| l / (2.0 * slices as f64)).collect();
     let cell = 2.0 * radius + 2.0 * slack.iter().copied().fold(0.0, f64::max) - radius;
     let better = |a: &WorstPair, b: &WorstPair| {
-        (a.distance, a.first, a.second)
-            .partial_cmp(&(b.distance, b.first, b.second))
+        (a.clearance(), a.first, a.second)
+            .partial_cmp(&(b.clearance(), b.first, b.second))
             .is_some_and(|o| o.is_lt())
     };
     let measure = |a: usize, b: usize| {
         let approach = closest_approach(&from[a], &to[a], &from[b], &to[b]);
+        let relative = ((to[a] - from[a]) - (to[b] - from[b])).norm();
         WorstPair {
             first: drones[a].min(drones[b]),
             second: drones[a].max(drones[b]),
             distance: approach.distance,
             fraction: approach.fraction,
+            margin: margin.of_pair(relative, longest),
         }
     };
     // Many slices of few drones cost more than measuring every pair: a slice costs some 30
@@ -238,7 +347,7 @@ mod tests {
                 .collect();
             let drones: Vec<usize> = (0..n).map(|k| 3 * k + 1).collect();
             let required = rng.random_range(0.2..3.0);
-            let got = certify(&drones, &from, &to, required, 0.0);
+            let got = certify(&drones, &from, &to, required, FlightMargin::constant(0.0));
             let (distance, first, second) = brute_force(&drones, &from, &to).unwrap();
             let worst = got.worst.unwrap();
             assert!(
@@ -249,6 +358,112 @@ mod tests {
             assert_eq!((worst.first, worst.second), (first, second), "case {case}");
             assert_eq!(got.certified, distance > required, "case {case}");
         }
+    }
+
+    /// The least clearance (distance - the pair's margin) over every pair, by brute force.
+    fn brute_force_clearance(
+        drones: &[usize],
+        from: &[Point],
+        to: &[Point],
+        margin: &FlightMargin,
+    ) -> Option<(f64, usize, usize)> {
+        let longest = (0..from.len())
+            .map(|k| (to[k] - from[k]).norm())
+            .fold(0.0, f64::max);
+        let mut best: Option<(f64, usize, usize)> = None;
+        for a in 0..drones.len() {
+            for b in a + 1..drones.len() {
+                let d = closest_approach(&from[a], &to[a], &from[b], &to[b]).distance;
+                // The margin from its definition: min(cap, base + per_speed x relative peak speed).
+                let relative = ((to[a] - from[a]) - (to[b] - from[b])).norm();
+                let speed = margin.peak_speed * relative / longest.max(f64::MIN_POSITIVE);
+                let m = (margin.base + margin.per_speed * speed).min(margin.cap);
+                let key = (d - m, drones[a].min(drones[b]), drones[a].max(drones[b]));
+                if best.is_none_or(|w| key.partial_cmp(&w).is_some_and(|o| o.is_lt())) {
+                    best = Some(key);
+                }
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn the_speed_dependent_margin_finds_the_least_clearance_of_brute_force() {
+        // Margins that vary a lot between pairs (up to 2 m), so that the pair of least clearance
+        // is often not the closest pair.
+        let margin = FlightMargin {
+            base: 0.05,
+            per_speed: 1.0,
+            cap: 2.0,
+            peak_speed: 1.0,
+        };
+        let mut rng = rand::rngs::StdRng::seed_from_u64(13);
+        let mut not_closest = 0;
+        for case in 0..300 {
+            let n = rng.random_range(2..60);
+            let side = rng.random_range(5.0..40.0);
+            let reach = rng.random_range(0.5..20.0);
+            let planar = case % 2 == 0;
+            let point = |rng: &mut rand::rngs::StdRng, scale: f64| {
+                Point::new(
+                    rng.random_range(-scale..=scale),
+                    rng.random_range(-scale..=scale),
+                    if planar {
+                        0.0
+                    } else {
+                        rng.random_range(-scale..=scale)
+                    },
+                )
+            };
+            let from: Vec<Point> = (0..n)
+                .map(|_| point(&mut rng, side) + Point::new(side, side, 10.0))
+                .collect();
+            let to: Vec<Point> = from
+                .iter()
+                .map(|p| {
+                    if rng.random_range(0.0..1.0) < 0.3 {
+                        *p
+                    } else {
+                        p + point(&mut rng, reach)
+                    }
+                })
+                .collect();
+            let drones: Vec<usize> = (0..n).map(|k| 2 * k).collect();
+            let required = rng.random_range(0.2..2.0);
+            let got = certify(&drones, &from, &to, required, margin);
+            let (clearance, first, second) =
+                brute_force_clearance(&drones, &from, &to, &margin).unwrap();
+            let worst = got.worst.unwrap();
+            assert!(
+                (worst.clearance() - clearance).abs() <= 1e-12,
+                "case {case}: {} vs {clearance}",
+                worst.clearance()
+            );
+            assert_eq!((worst.first, worst.second), (first, second), "case {case}");
+            assert_eq!(got.certified, clearance > required, "case {case}");
+            let (closest, ..) = brute_force(&drones, &from, &to).unwrap();
+            if closest < worst.distance {
+                not_closest += 1;
+            }
+        }
+        assert!(
+            not_closest > 20,
+            "only {not_closest} cases had a worst pair other than the closest"
+        );
+    }
+
+    #[test]
+    fn pairs_moving_in_step_keep_the_base_margin_and_fast_ones_the_cap() {
+        let m = FLIGHT_MARGIN;
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-15;
+        assert!(close(m.of_pair(0.0, 10.0), 0.05));
+        assert!(close(m.of_pair(20.0, 10.0), 0.25));
+        // A drone moving 2 m of the longest 10 m past a hovering one: 0.2 m/s relative.
+        assert!(close(m.of_pair(2.0, 10.0), 0.05 + 0.3 * 0.2));
+        // Nobody moves: the base margin.
+        assert!(close(m.of_pair(0.0, 0.0), 0.05));
+        assert!(close(m.largest(), 0.25));
+        assert!(close(FlightMargin::constant(0.3).of_pair(7.0, 7.0), 0.3));
     }
 
     #[test]
@@ -294,9 +509,23 @@ mod tests {
                 slices * 30.0 < n as f64 / 2.0,
                 "case {case} would not take the grid"
             );
-            let got = certify(&drones, &from, &to, 1.0, 0.0).worst.unwrap();
+            let got = certify(&drones, &from, &to, 1.0, FlightMargin::constant(0.0))
+                .worst
+                .unwrap();
             let (distance, first, second) = brute_force(&drones, &from, &to).unwrap();
             assert!((got.distance - distance).abs() <= 1e-12, "case {case}");
+            assert_eq!((got.first, got.second), (first, second), "case {case}");
+            // And the pair of least clearance under a margin that varies between pairs.
+            let margin = FlightMargin {
+                base: 0.05,
+                per_speed: 0.8,
+                cap: 1.5,
+                peak_speed: 1.0,
+            };
+            let got = certify(&drones, &from, &to, 1.0, margin).worst.unwrap();
+            let (clearance, first, second) =
+                brute_force_clearance(&drones, &from, &to, &margin).unwrap();
+            assert!((got.clearance() - clearance).abs() <= 1e-12, "case {case}");
             assert_eq!((got.first, got.second), (first, second), "case {case}");
         }
     }
@@ -310,7 +539,7 @@ mod tests {
             Point::new(5.0, 0.6, 5.0),
         ];
         let to = [from[1], from[0], from[2]];
-        let got = certify(&[0, 1, 2], &from, &to, 1.0, 0.0);
+        let got = certify(&[0, 1, 2], &from, &to, 1.0, FlightMargin::constant(0.0));
         assert!(!got.certified);
         let worst = got.worst.unwrap();
         assert_eq!((worst.first, worst.second), (0, 1));
@@ -319,24 +548,24 @@ mod tests {
         // Parallel moves 2 m apart never come closer than 2 m.
         let from = [Point::new(0.0, 0.0, 5.0), Point::new(0.0, 2.0, 5.0)];
         let to = [Point::new(7.0, 0.0, 5.0), Point::new(7.0, 2.0, 5.0)];
-        let got = certify(&[0, 1], &from, &to, 1.0, 0.0);
+        let got = certify(&[0, 1], &from, &to, 1.0, FlightMargin::constant(0.0));
         assert!(got.certified);
         assert!((got.worst.unwrap().distance - 2.0).abs() < 1e-12);
         // ... but not with a margin of a metre.
-        assert!(!certify(&[0, 1], &from, &to, 1.0, 1.0).certified);
+        assert!(!certify(&[0, 1], &from, &to, 1.0, FlightMargin::constant(1.0)).certified);
     }
 
     #[test]
     fn one_drone_is_certified_with_no_pair() {
         let p = Point::new(1.0, 2.0, 3.0);
-        let got = certify(&[4], &[p], &[p], 1.0, 0.25);
+        let got = certify(&[4], &[p], &[p], 1.0, FlightMargin::constant(0.25));
         assert!(got.certified && got.worst.is_none());
     }
 
     #[test]
     fn far_apart_drones_are_found_by_growing_the_radius() {
         let from = [Point::new(0.0, 0.0, 0.0), Point::new(1000.0, 0.0, 0.0)];
-        let got = certify(&[0, 1], &from, &from, 1.0, 0.25);
+        let got = certify(&[0, 1], &from, &from, 1.0, FlightMargin::constant(0.25));
         assert!(got.certified);
         assert!((got.worst.unwrap().distance - 1000.0).abs() < 1e-9);
     }

@@ -160,18 +160,38 @@ pub struct SeparationJson {
     certified: bool,
     /// 2 r_d, m.
     required: f64,
-    /// The flight margin kept beyond 2 r_d, m.
+    /// The worst pair's flight margin kept beyond 2 r_d, m (the plan is certified when its
+    /// distance exceeds `required + margin`).
     margin: f64,
-    /// The closest pair under synchronized straight moves; `null` for a single survivor.
+    /// How each pair's margin follows its relative speed.
+    margin_rule: MarginRuleJson,
+    /// The pair of least clearance (distance minus its margin) under synchronized straight
+    /// moves; `null` for a single survivor.
     worst: Option<WorstPairJson>,
 }
 
-/// The closest pair of a separation check, drones 1-based.
+/// A pair's flight margin, `min(cap, base + per_speed * relative peak speed)`, the relative
+/// peak speed being `peak_speed * relative displacement / longest move`.
+#[derive(Serialize)]
+pub struct MarginRuleJson {
+    /// m.
+    base: f64,
+    /// m per m/s.
+    per_speed: f64,
+    /// m.
+    cap: f64,
+    /// m/s.
+    peak_speed: f64,
+}
+
+/// The worst pair of a separation check, drones 1-based.
 #[derive(Serialize)]
 pub struct WorstPairJson {
     drones: [usize; 2],
     distance: f64,
     fraction: f64,
+    /// This pair's flight margin, m.
+    margin: f64,
 }
 
 impl SeparationJson {
@@ -181,11 +201,18 @@ impl SeparationJson {
         SeparationJson {
             certified: c.certified,
             required: c.required,
-            margin: c.margin,
+            margin: c.worst_margin(),
+            margin_rule: MarginRuleJson {
+                base: c.margin.base,
+                per_speed: c.margin.per_speed,
+                cap: c.margin.cap,
+                peak_speed: c.margin.peak_speed,
+            },
             worst: c.worst.map(|w| WorstPairJson {
                 drones: [number(w.first), number(w.second)],
                 distance: w.distance,
                 fraction: w.fraction,
+                margin: w.margin,
             }),
         }
     }

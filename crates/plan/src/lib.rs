@@ -50,7 +50,7 @@ pub mod tps;
 use regroup_core::Scenario;
 
 pub use capt::{Capt, CaptCertificate};
-pub use certify::{FLIGHT_MARGIN, SeparationCertificate, WorstPair, certify};
+pub use certify::{FLIGHT_MARGIN, FlightMargin, SeparationCertificate, WorstPair, certify};
 pub use chain::{ChainSearch, Objective};
 pub use error::PlanError;
 pub use min_max::MinMax;

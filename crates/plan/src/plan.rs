@@ -6,7 +6,7 @@ use regroup_core::{Point, number};
 
 use crate::PlannerKind;
 use crate::capt::CaptCertificate;
-use crate::certify::{FLIGHT_MARGIN, SeparationCertificate, certify};
+use crate::certify::{FLIGHT_MARGIN, FlightMargin, SeparationCertificate, certify};
 use crate::problem::{FillPolicy, Problem};
 
 /// One survivor's target.
@@ -141,6 +141,33 @@ impl Plan {
             Diagnostics::Search { explored_nodes } => Some(explored_nodes),
             _ => None,
         }
+    }
+
+    /// The closest pair of the plan's straight synchronized moves (one move, whatever the
+    /// staging), without any margin: its least planned separation. The certificate's
+    /// [`SeparationCertificate::worst`] is the pair of least clearance under the flight margin,
+    /// which need not be this one. `scenario` is the one the plan was made for.
+    pub fn closest_pair(&self, scenario: &regroup_core::Scenario) -> Option<crate::WorstPair> {
+        self.certify_with(scenario, FlightMargin::constant(0.0))
+            .worst
+    }
+
+    /// The separation certificate of the plan's straight synchronized moves (one move, whatever
+    /// the staging) under another flight margin, e.g. to compare margins.
+    pub fn certify_with(
+        &self,
+        scenario: &regroup_core::Scenario,
+        margin: FlightMargin,
+    ) -> SeparationCertificate {
+        let drones: Vec<usize> = self.assignment.iter().map(|t| t.drone).collect();
+        let from: Vec<regroup_core::Point> =
+            drones.iter().map(|&d| scenario.positions()[d]).collect();
+        let to: Vec<regroup_core::Point> = self
+            .assignment
+            .iter()
+            .map(|t| scenario.formation().slots()[t.slot])
+            .collect();
+        certify(&drones, &from, &to, self.separation.required, margin)
     }
 
     /// The slot drone `drone` (0-based) is assigned, if it is a survivor.

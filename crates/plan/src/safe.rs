@@ -70,7 +70,8 @@ pub struct SafePlan {
 }
 
 /// The vertical distance between altitude layers, and from the highest start or slot to the
-/// first, metres: twice the separation a certified plan keeps (2 r_d + the flight margin), so
+/// first, metres: twice the separation a certified plan keeps (2 r_d + the largest flight
+/// margin), so
 /// that drones of neighbouring layers crossing over each other clear it with as much again to
 /// spare. 2.5 m at r_d = 0.5 m.
 pub fn layer_spacing(required: f64, margin: f64) -> f64 {
@@ -115,10 +116,10 @@ pub fn make_safe(scenario: &Scenario, fill: FillPolicy, plan: Plan) -> Result<Sa
     }
     let why = if plan.valid() {
         format!(
-            "{} (2 r_d = {} m, plus the flight margin {} m)",
+            "{} (2 r_d = {} m, plus their flight margin {:.3} m)",
             describe_worst(&plan.separation),
             plan.separation.required,
-            plan.separation.margin
+            plan.separation.worst_margin()
         )
     } else {
         plan.problems.join("; ")
@@ -252,10 +253,9 @@ pub fn stage(scenario: &Scenario, base: &Plan, kind: StagingKind) -> Result<Plan
     };
     let required = base.separation.required;
     let margin = base.separation.margin;
-    let threshold = required + margin;
     let (stages, delays, lifts, spacing) = match kind {
         StagingKind::Delays => {
-            let waves = stages::delay(&moves, threshold)?;
+            let waves = stages::delay(&moves, required, &margin)?;
             let delays = drones
                 .iter()
                 .zip(&waves)
@@ -265,8 +265,8 @@ pub fn stage(scenario: &Scenario, base: &Plan, kind: StagingKind) -> Result<Plan
             (stages::wave_stages(&moves, &waves), delays, Vec::new(), 0.0)
         }
         StagingKind::Layers => {
-            let spacing = layer_spacing(required, margin);
-            let layers = stages::lift(&moves, threshold)?;
+            let spacing = layer_spacing(required, margin.largest());
+            let layers = stages::lift(&moves, required, &margin)?;
             let (stages, lifts) = stages::layer_stages(&moves, &layers, spacing);
             (stages, Vec::new(), lifts, spacing)
         }
@@ -342,21 +342,21 @@ mod tests {
 
     #[test]
     fn refuses_when_no_certified_plan_is_found() {
-        // Slots 1.2 m apart with r_d = 0.5: CAPT's Delta / sqrt 2 = 0.85 m < 1 m, and the
-        // survivors must cross the row.
+        // Slots 1.04 m apart with r_d = 0.5: CAPT's Delta / sqrt 2 = 0.74 m < 1 m, the survivors
+        // must cross the row, and neighbouring slots are closer than 2 r_d + the least margin.
         let mut spec = regroup_core::ScenarioSpec::from_slots(
             vec![
                 vec![0.0, 0.0],
-                vec![1.2, 0.0],
-                vec![2.4, 0.0],
-                vec![1.2, 1.2],
+                vec![1.04, 0.0],
+                vec![2.08, 0.0],
+                vec![1.04, 1.04],
             ],
             vec![1],
             Some(vec![
                 vec![0.0, 0.0],
-                vec![1.2, 0.0],
-                vec![2.4, 0.0],
-                vec![1.2, 1.2],
+                vec![1.04, 0.0],
+                vec![2.08, 0.0],
+                vec![1.04, 1.04],
             ]),
         );
         spec.safety.drone_radius = 0.5;
@@ -370,7 +370,7 @@ mod tests {
             panic!("premise: this capt plan should not be certified");
         }
         // Asked for capt: no "either" (issue 14); each repair's reason, proven impossible (two
-        // slots are within 2 r_d + margin of each other, so no staging can help).
+        // slots are within 2 r_d + the least margin of each other, so no staging can help).
         let err = make_safe(&scenario, FillPolicy::First, capt).unwrap_err();
         assert!(matches!(err, PlanError::NotCertified { .. }), "{err}");
         let text = err.to_string();

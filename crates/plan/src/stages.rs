@@ -29,7 +29,7 @@ fn flat(p: &Point) -> Point {
     Point::new(p.x, p.y, 0.0)
 }
 
-use crate::certify::{SeparationCertificate, certify};
+use crate::certify::{FlightMargin, SeparationCertificate, certify};
 
 /// One survivor's leg in one stage: a straight move on the stage's synchronized profile, or a
 /// hover (`from == to`).
@@ -132,11 +132,12 @@ impl Staging {
 pub const MIN_JERK_PEAK_RATE: f64 = 1.875;
 
 /// The separation certificate of `stages` (each one leg per survivor): the worst of the stages'
-/// certificates, and the stage it is in.
+/// certificates (least clearance), and the stage it is in. Each stage is its own synchronized
+/// move, so a pair's margin there follows its relative speed in that stage.
 pub fn certify_stages(
     stages: &[Vec<StageLeg>],
     required: f64,
-    margin: f64,
+    margin: FlightMargin,
 ) -> (SeparationCertificate, Option<usize>) {
     let mut worst: Option<(SeparationCertificate, usize)> = None;
     let mut certified = true;
@@ -148,7 +149,7 @@ pub fn certify_stages(
         certified &= c.certified;
         let closer = match (&worst, c.worst) {
             (None, _) => true,
-            (Some((w, _)), Some(p)) => w.worst.is_none_or(|q| p.distance < q.distance),
+            (Some((w, _)), Some(p)) => w.worst.is_none_or(|q| p.clearance() < q.clearance()),
             (Some(_), None) => false,
         };
         if closer {
@@ -226,14 +227,24 @@ struct Orders {
     b_first: bool,
 }
 
-fn orders(moves: &Moves<'_>, a: usize, b: usize, threshold: f64) -> Orders {
+/// The orders of `a` and `b` that keep them more than `required` plus their flight margin apart.
+/// A pair's margin depends on the longest move of the wave it is measured in, unknown until the
+/// waves are chosen; the wave's longest move is at least the pair's own, so each rule uses the
+/// margin at that length, an upper bound ([`FlightMargin::of_pair`] falls with the longest move).
+fn orders(moves: &Moves<'_>, a: usize, b: usize, required: f64, margin: &FlightMargin) -> Orders {
     let (a0, a1, b0, b1) = (&moves.from[a], &moves.to[a], &moves.from[b], &moves.to[b]);
+    let (da, db) = (a1 - a0, b1 - b0);
+    let (la, lb) = (da.norm(), db.norm());
+    let together = required + margin.of_pair((da - db).norm(), la.max(lb));
+    // One moves while the other hovers: their relative move is the mover's own.
+    let a_moving = required + margin.of_pair(la, la);
+    let b_moving = required + margin.of_pair(lb, lb);
     Orders {
-        same: closest_approach(a0, a1, b0, b1).distance > threshold,
-        a_first: point_segment_distance(b0, a0, a1) > threshold
-            && point_segment_distance(a1, b0, b1) > threshold,
-        b_first: point_segment_distance(a0, b0, b1) > threshold
-            && point_segment_distance(b1, a0, a1) > threshold,
+        same: closest_approach(a0, a1, b0, b1).distance > together,
+        a_first: point_segment_distance(b0, a0, a1) > a_moving
+            && point_segment_distance(a1, b0, b1) > b_moving,
+        b_first: point_segment_distance(a0, b0, b1) > b_moving
+            && point_segment_distance(b1, a0, a1) > a_moving,
     }
 }
 
@@ -252,8 +263,10 @@ pub struct NoRepair {
 const EXHAUSTIVE_ORDERS: usize = 10;
 
 /// The plan's straight moves flown in the fewest waves (then with the fewest drones delayed,
-/// then the least total delay) such that every pair keeps more than `threshold` metres apart,
-/// or why not.
+/// then the least total delay) such that every pair keeps more than `required` (2 r_d) plus its
+/// flight margin apart, or why not. The margins are bounded above as [`orders`] says, so a wave
+/// plan found is checked again by the exact certificate, and "none exists" is proven for those
+/// bounds (exactly, for a constant margin).
 ///
 /// Exact for each group of drones linked by conflicts with at most 10 pairs whose order is free
 /// (either order works but not the same wave): every order is tried, each giving the least
@@ -261,11 +274,15 @@ const EXHAUSTIVE_ORDERS: usize = 10;
 /// safe), "wave a <= wave b" (same wave or a first) and "wave a != wave b". Larger groups try
 /// three rules (the longer move first, the shorter first, the lower drone first) and keep the
 /// best. Proven impossible when some pair is unsafe in every order (a drone's move passes
-/// within the threshold of a hovering drone, or of another's start and slot both), or when
+/// within the separation of a hovering drone, or of another's start and slot both), or when
 /// every order of a group ends in a cycle.
 ///
 /// Returns each row's wave (0 for the first).
-pub fn delay(moves: &Moves<'_>, threshold: f64) -> Result<Vec<usize>, NoRepair> {
+pub fn delay(
+    moves: &Moves<'_>,
+    required: f64,
+    margin: &FlightMargin,
+) -> Result<Vec<usize>, NoRepair> {
     let n = moves.drones.len();
     // Edges u -> v with weight c: wave v >= wave u + c. `choices`: pairs needing a != b.
     let mut fixed: Vec<(usize, usize, usize)> = Vec::new();
@@ -278,15 +295,15 @@ pub fn delay(moves: &Moves<'_>, threshold: f64) -> Result<Vec<usize>, NoRepair> 
         }
         k
     }
-    for (a, b) in candidate_pairs(moves, threshold) {
-        let o = orders(moves, a, b, threshold);
+    for (a, b) in candidate_pairs(moves, required + margin.largest()) {
+        let o = orders(moves, a, b, required, margin);
         match (o.same, o.a_first, o.b_first) {
             (true, true, true) => continue,
             (false, false, false) => {
                 return Err(NoRepair {
                     reason: format!(
-                        "drones {} and {} come within {threshold} m in every order of their \
-                         moves",
+                        "drones {} and {} come within 2 r_d ({required} m) plus their flight \
+                         margin in every order of their moves",
                         moves.drones[a] + 1,
                         moves.drones[b] + 1
                     ),
@@ -472,7 +489,9 @@ pub fn wave_stages(moves: &Moves<'_>, waves: &[usize]) -> Vec<Vec<StageLeg>> {
 
 /// Which rows to lift to which layer (0: stays at its own altitude), so that the pairs left at
 /// their own altitude, and the drones of each layer flying horizontally, keep more than
-/// `threshold` apart; or why not.
+/// `required` (2 r_d) plus the largest flight margin apart (a pair's margin depends on the
+/// stage it is measured in; the layered plan is checked again by the exact certificate); or
+/// why not.
 ///
 /// Greedy, not proven fewest: drones whose move passes within the threshold of a hovering drone
 /// must be lifted; then, while two drones left in the plane conflict, the one in the most such
@@ -480,9 +499,14 @@ pub fn wave_stages(moves: &Moves<'_>, waves: &[usize]) -> Vec<Vec<StageLeg>> {
 /// formations) is lifted too, to a higher layer. The lifted drones are coloured into layers,
 /// lower drones of a column first and otherwise most conflicts first, each taking the lowest
 /// layer above those below it where it conflicts with no drone already there.
-/// Proven impossible only when two hovering drones, or two starts or two slots, are themselves
-/// within the threshold.
-pub fn lift(moves: &Moves<'_>, threshold: f64) -> Result<Vec<usize>, NoRepair> {
+/// Proven impossible only when two starts or two slots are themselves within `required` plus
+/// the base margin (no pair's margin is less).
+pub fn lift(
+    moves: &Moves<'_>,
+    required: f64,
+    margin: &FlightMargin,
+) -> Result<Vec<usize>, NoRepair> {
+    let threshold = required + margin.largest();
     let n = moves.drones.len();
     let moving: Vec<bool> = (0..n).map(|k| moves.from[k] != moves.to[k]).collect();
     let mut plane_conflicts: Vec<Vec<usize>> = vec![Vec::new(); n];
@@ -491,14 +515,15 @@ pub fn lift(moves: &Moves<'_>, threshold: f64) -> Result<Vec<usize>, NoRepair> {
     let pairs = candidate_pairs(moves, threshold);
     for &(a, b) in &pairs {
         let (a0, a1, b0, b1) = (&moves.from[a], &moves.to[a], &moves.from[b], &moves.to[b]);
-        if (a0 - b0).norm() <= threshold || (a1 - b1).norm() <= threshold {
+        let ends = (a0 - b0).norm().min((a1 - b1).norm());
+        if ends <= threshold {
             return Err(NoRepair {
                 reason: format!(
                     "drones {} and {} start or end within {threshold} m of each other",
                     moves.drones[a] + 1,
                     moves.drones[b] + 1
                 ),
-                proven: true,
+                proven: ends <= required + margin.base.min(margin.cap),
             });
         }
         if closest_approach(a0, a1, b0, b1).distance <= threshold {
@@ -670,7 +695,7 @@ mod tests {
             let mut waves = vec![0usize; n];
             loop {
                 let stages = wave_stages(moves, &waves);
-                let (c, _) = certify_stages(&stages, threshold, 0.0);
+                let (c, _) = certify_stages(&stages, threshold, FlightMargin::constant(0.0));
                 if c.certified && waves.iter().copied().max().unwrap_or(0) + 1 == count {
                     let score = (
                         count,
@@ -738,11 +763,13 @@ mod tests {
             };
             let threshold = 1.0;
             let truth = brute_force_waves(&moves, threshold);
-            match delay(&moves, threshold) {
+            match delay(&moves, threshold, &FlightMargin::constant(0.0)) {
                 Ok(waves) => {
                     let stages = wave_stages(&moves, &waves);
                     assert!(
-                        certify_stages(&stages, threshold, 0.0).0.certified,
+                        certify_stages(&stages, threshold, FlightMargin::constant(0.0))
+                            .0
+                            .certified,
                         "case {case}"
                     );
                     let got = (
@@ -778,7 +805,13 @@ mod tests {
             from: &from,
             to: &to,
         };
-        assert_eq!(delay(&moves, 1.25).unwrap().iter().sum::<usize>(), 1);
+        assert_eq!(
+            delay(&moves, 1.0, &FlightMargin::constant(0.25))
+                .unwrap()
+                .iter()
+                .sum::<usize>(),
+            1
+        );
         // A head-on swap cannot be delayed (each waits on the other's slot)...
         let to = [from[1], from[0]];
         let swap = Moves {
@@ -786,18 +819,18 @@ mod tests {
             from: &from,
             to: &to,
         };
-        let err = delay(&swap, 1.25).unwrap_err();
+        let err = delay(&swap, 1.0, &FlightMargin::constant(0.25)).unwrap_err();
         assert!(
             err.proven && err.reason.contains("every order"),
             "{}",
             err.reason
         );
         // ... but lifted: one drone climbs 2.5 m above the other and crosses.
-        let layers = lift(&swap, 1.25).unwrap();
+        let layers = lift(&swap, 1.0, &FlightMargin::constant(0.25)).unwrap();
         assert_eq!(layers.iter().filter(|&&l| l > 0).count(), 1);
         let (stages, lifts) = layer_stages(&swap, &layers, 2.5);
         assert!((lifts[0].altitude - 12.5).abs() < 1e-12);
-        let (c, _) = certify_stages(&stages, 1.0, 0.25);
+        let (c, _) = certify_stages(&stages, 1.0, FlightMargin::constant(0.25));
         assert!(c.certified);
         assert!((c.worst.unwrap().distance - 2.5).abs() < 1e-12);
     }

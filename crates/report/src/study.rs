@@ -109,9 +109,10 @@ pub struct MethodStudy {
     /// Smallest D_C if flown as synchronized straight lines, m.
     pub planned_min_separation: Option<f64>,
     /// Whether the plan passes regroup's separation check (synchronized straight lines, every
-    /// pair more than 2 r_d + the flight margin apart).
+    /// pair more than 2 r_d + its flight margin apart).
     pub certified: bool,
-    /// The check's closest pair, 1-based.
+    /// The closest pair under synchronized straight lines, 1-based (the check's decisive pair, of
+    /// least clearance under the flight margin, can be another).
     pub certificate_pair: Option<[usize; 2]>,
     /// When the closest pair is closest, as the fraction of the move in [0, 1].
     pub certificate_fraction: Option<f64>,
@@ -290,12 +291,11 @@ fn tps_verdict(scenario: &Scenario, lambda: f64) -> Result<Option<String>, PlanE
     if !plan.valid() {
         return Ok(Some(plan.problems.join("; ")));
     }
-    // The plan's own separation check has the closest pair under synchronized straight moves;
-    // Table 7 asks for 2 r_d, without the flight margin.
+    // The closest pair under synchronized straight moves: Table 7 asks for 2 r_d, without the
+    // flight margin (the certificate's worst pair is the one of least clearance under it).
     let required = scenario.min_separation();
     Ok(plan
-        .separation
-        .worst
+        .closest_pair(scenario)
         .filter(|w| w.distance <= required)
         .map(|w| {
             format!(
@@ -374,6 +374,7 @@ struct PaperCase<'a> {
 
 fn method_study(
     kind: PlannerKind,
+    scenario: &Scenario,
     plan: &Plan,
     trace: &Trace,
     metrics: &Metrics,
@@ -405,6 +406,7 @@ fn method_study(
             }
         })
         .collect();
+    let closest = plan.closest_pair(scenario);
     MethodStudy {
         planner: plan.planner,
         from_paper: kind.is_from_paper(),
@@ -420,13 +422,10 @@ fn method_study(
         distance_flown: metrics.distance_flown,
         min_separation: metrics.min_separation.map(|p| p.distance),
         min_separation_pair: metrics.min_separation.map(|p| [number(p.p), number(p.q)]),
-        planned_min_separation: plan.separation.worst.map(|w| w.distance),
+        planned_min_separation: closest.map(|w| w.distance),
         certified: plan.separation.certified,
-        certificate_pair: plan
-            .separation
-            .worst
-            .map(|w| [number(w.first), number(w.second)]),
-        certificate_fraction: plan.separation.worst.map(|w| w.fraction),
+        certificate_pair: closest.map(|w| [number(w.first), number(w.second)]),
+        certificate_fraction: closest.map(|w| w.fraction),
         kinetic_energy: metrics.kinetic_energy,
         energy: metrics.energy,
         settle_time_s: metrics.settle_time_s,
@@ -489,7 +488,7 @@ fn measure(
         (trace, metrics)
     };
     Ok((
-        method_study(kind, &plan, &trace, &metrics, paper_case),
+        method_study(kind, scenario, &plan, &trace, &metrics, paper_case),
         metrics,
     ))
 }

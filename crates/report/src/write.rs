@@ -428,7 +428,7 @@ pub fn write_report(study: &Study, dt_ms: f64, out: &Path) -> Result<Summary, Re
         stiff_figure => stiff.as_ref().map(|s| s.0.clone()),
         stiff_caption => stiff.as_ref().map(|s| s.1.clone()),
         dt_ms => dt_ms,
-        flight_margin => regroup_plan::FLIGHT_MARGIN,
+        flight_margin => regroup_plan::FLIGHT_MARGIN.to_string(),
         planner_names => study
             .cases
             .first()
@@ -619,7 +619,7 @@ pub fn write_scenario_report(
         study => v(study),
         rows => v(&rows),
         figure => figure,
-        flight_margin => regroup_plan::FLIGHT_MARGIN,
+        flight_margin => regroup_plan::FLIGHT_MARGIN.to_string(),
     })?;
     std::fs::write(dir.join("index.html"), html).map_err(io_error(dir))?;
     into_place(staging, &parent, out)

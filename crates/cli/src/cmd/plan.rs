@@ -315,8 +315,8 @@ fn to_text(plan: &Plan, scenario: &str, seconds: f64) -> String {
         });
     }
     out.push_str(&format!(
-        "separation check      {}: {} (needs > 2 r_d + flight margin = {} + {} m; synchronized \
-         straight moves{})\n",
+        "separation check      {}: {} (needs > 2 r_d + their flight margin = {} + {:.3} m; \
+         synchronized straight moves{})\n",
         if plan.separation.certified {
             "certified"
         } else {
@@ -324,7 +324,7 @@ fn to_text(plan: &Plan, scenario: &str, seconds: f64) -> String {
         },
         regroup_plan::safe::describe_plan_worst(plan),
         plan.separation.required,
-        plan.separation.margin,
+        plan.separation.worst_margin(),
         if plan.staging.is_some() {
             " in every stage"
         } else {
