@@ -37,7 +37,8 @@ fn a_report_for_any_scenario_matches_the_plans_and_renders() {
         let planner = row[0];
         let json = regroup(&["plan", path, "--planner", planner, "--json"]);
         let plan: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
-        let d_t: f64 = row[3].parse().unwrap();
+        // planner, valid, certified, repair (empty without --safe), D_T, ...
+        let d_t: f64 = row[4].parse().unwrap();
         assert!(
             (d_t - plan["total_distance"].as_f64().unwrap()).abs() < 1e-9,
             "{planner}: report {d_t}, plan {}",
@@ -102,4 +103,89 @@ fn paper_points_a_scenario_of_ones_own_to_report() {
     let out = regroup(&["paper", "--cases", path.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains("regroup report"), "{}", stderr(&out));
+}
+
+#[test]
+fn report_safe_repairs_each_plan_flies_the_stages_and_says_which_or_refuses() {
+    // The ring of SAFETY.md: every planner's single move brings drones 1 and 4 within 0.93 m;
+    // `plan --safe` delays one of them, and so must the report, per planner.
+    let ring = "[formation]\nslots = [[0.92, 0], [0, 0.92], [-0.92, 0], [0, -0.92]]\n\
+        [failure]\nfailed = [2, 3]\npositions = [[0.92, 0], [0, 0.92], [-0.92, 0], [0, -0.95]]\n\
+        [safety]\ndrone_radius = 0.5\n";
+    let (dir, path) = write_scenario("ring.toml", ring);
+    let path = path.to_str().unwrap();
+    let out = dir.path().join("report");
+    let run = regroup(&[
+        "report",
+        path,
+        "--planners",
+        "capt,min-total",
+        "--safe",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(results["safe"], true);
+    assert_eq!(results["reference"], "synchronized");
+    for (m, planner) in results["methods"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(["capt", "min-total"])
+    {
+        // The row keeps the planner asked for; the repair says what was flown instead.
+        assert_eq!(m["planner"], planner);
+        let repair = m["repair"].as_str().unwrap();
+        let safe = regroup(&["plan", path, "--planner", planner, "--safe", "--json"]);
+        let plan: serde_json::Value = serde_json::from_slice(&safe.stdout).unwrap();
+        assert_eq!(plan["repair"]["kind"], "delays");
+        assert!(repair.starts_with("delays: "), "{repair}");
+        assert!(
+            repair.contains(plan["repair"]["description"].as_str().unwrap()),
+            "{repair}"
+        );
+        assert!(stderr(&run).contains(&format!("--safe ({planner}): delays")));
+        // Flown stage by stage, the two keep more than 2 r_d apart.
+        assert!(m["min_separation"].as_f64().unwrap() > 1.0, "{m}");
+        assert!(m["certified"].as_bool().unwrap());
+    }
+    let page = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(page.contains("--safe repair"));
+
+    // The step reference cannot be certified: a usage error, nothing written.
+    let step = dir.path().join("step");
+    let run = regroup(&[
+        "report",
+        path,
+        "--safe",
+        "--reference",
+        "step",
+        "--out",
+        step.to_str().unwrap(),
+    ]);
+    assert_eq!(run.status.code(), Some(2), "{}", stderr(&run));
+    assert!(!step.exists());
+
+    // Slots 1.04 m apart at r_d = 0.5 m: no repair can be certified, the report still shows the
+    // plan flown, marked refused, and exits 3.
+    let tight = "[formation]\nslots = [[0, 0], [1.04, 0], [2.08, 0], [1.04, 1.04]]\n\
+        [failure]\nfailed = [1]\n[safety]\ndrone_radius = 0.5\n";
+    let (dir, path) = write_scenario("tight.toml", tight);
+    let out = dir.path().join("report");
+    let run = regroup(&[
+        "report",
+        path.to_str().unwrap(),
+        "--planners",
+        "capt",
+        "--safe",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(run.status.code(), Some(3), "{}", stderr(&run));
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    let repair = results["methods"][0]["repair"].as_str().unwrap();
+    assert!(repair.starts_with("refused: no certified plan"), "{repair}");
 }

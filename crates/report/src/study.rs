@@ -92,6 +92,10 @@ pub struct MethodStudy {
     pub from_paper: bool,
     /// Whether the plan passed the validity check.
     pub valid: bool,
+    /// With `--safe`: what was changed to get a certified plan (the repair's kind and
+    /// description, or why none exists, the planner's own plan being flown then); `None`
+    /// without `--safe` or when the plan was certified as it was.
+    pub repair: Option<String>,
     /// (drone, slot), 1-based, every survivor.
     pub assignment: Vec<[usize; 2]>,
     /// D_T, m.
@@ -376,6 +380,7 @@ fn method_study(
     kind: PlannerKind,
     scenario: &Scenario,
     plan: &Plan,
+    repair: Option<String>,
     trace: &Trace,
     metrics: &Metrics,
     paper_case: Option<&PaperCase<'_>>,
@@ -408,9 +413,10 @@ fn method_study(
         .collect();
     let closest = plan.closest_pair(scenario);
     MethodStudy {
-        planner: plan.planner,
+        planner: kind,
         from_paper: kind.is_from_paper(),
         valid: plan.valid(),
+        repair,
         assignment: plan
             .assignment
             .iter()
@@ -457,15 +463,37 @@ fn measure(
     kind: PlannerKind,
     sim: &regroup_sim::SimParams,
     pairs_within: Option<f64>,
+    safe: bool,
     paper_case: Option<&PaperCase<'_>>,
 ) -> Result<(MethodStudy, Metrics), StudyError> {
+    let plan_error = |source| StudyError::Plan {
+        case: name.to_owned(),
+        source,
+    };
     let plan = kind
         .with_defaults()
         .plan(scenario, FillPolicy::First)
-        .map_err(|source| StudyError::Plan {
-            case: name.to_owned(),
-            source,
-        })?;
+        .map_err(plan_error)?;
+    // `--safe` as `regroup plan --safe` does it; when no certified plan exists the planner's
+    // own plan is flown, marked as refused, so that the comparison still shows it.
+    let (plan, repair) = if safe && scenario.events().is_empty() {
+        match regroup_plan::safe::make_safe(scenario, FillPolicy::First, plan.clone()) {
+            Ok(safe) => {
+                let repair = safe.kind.map(|k| {
+                    format!(
+                        "{}: {}",
+                        k.name(),
+                        safe.change.as_deref().unwrap_or_default()
+                    )
+                });
+                (safe.plan, repair)
+            }
+            Err(e @ PlanError::NotCertified { .. }) => (plan, Some(format!("refused: {e}"))),
+            Err(e) => return Err(plan_error(e)),
+        }
+    } else {
+        (plan, None)
+    };
     let flight_error = |source| StudyError::Simulation {
         case: name.to_owned(),
         planner: kind,
@@ -479,7 +507,10 @@ fn measure(
         // Failures during the flight: the mission layer replans after each.
         let controller = regroup_sim::Controller::design(&sim.quad, &sim.weights)
             .map_err(|e| flight_error(regroup_sim::SimError::from(e).into()))?;
-        let supervisor = regroup_mission::Supervisor::new(kind.with_defaults(), sim.reference);
+        let supervisor = regroup_mission::Supervisor {
+            safe,
+            ..regroup_mission::Supervisor::new(kind.with_defaults(), sim.reference)
+        };
         let mut world = regroup_mission::SimWorld::new(scenario, sim, &controller);
         let log = supervisor.run(scenario, &mut world).map_err(flight_error)?;
         let trace = world.finish().map_err(flight_error)?;
@@ -488,7 +519,7 @@ fn measure(
         (trace, metrics)
     };
     Ok((
-        method_study(kind, scenario, &plan, &trace, &metrics, paper_case),
+        method_study(kind, scenario, &plan, repair, &trace, &metrics, paper_case),
         metrics,
     ))
 }
@@ -510,6 +541,8 @@ pub struct ScenarioStudy {
     pub min_separation_required: f64,
     /// The reference the flights used (`step` or `synchronized`).
     pub reference: &'static str,
+    /// Whether each plan was made safe (`--safe`).
+    pub safe: bool,
     /// Failures during the flight: when, s, and which drones (1-based).
     pub events: Vec<(f64, Vec<usize>)>,
     /// D_C is listed for the pairs that came within this many metres (`None`: every pair).
@@ -521,13 +554,15 @@ pub struct ScenarioStudy {
     pub scenario: Scenario,
 }
 
-/// Plans `scenario` with each of `planners`, flies each plan with `sim` and measures it
+/// Plans `scenario` with each of `planners` (made safe as `regroup plan --safe` does when `safe`;
+/// `sim` must then use the synchronized reference), flies each plan with `sim` and measures it
 /// (planners in parallel; the result does not depend on the thread count). `on_progress` is
 /// called with each planner's name when it is done.
 pub fn scenario_study(
     scenario: &Scenario,
     planners: &[PlannerKind],
     sim: &regroup_sim::SimParams,
+    safe: bool,
     command: String,
     on_progress: &(dyn Fn(&str) + Sync),
 ) -> Result<ScenarioStudy, StudyError> {
@@ -538,7 +573,7 @@ pub fn scenario_study(
     let methods = planners
         .par_iter()
         .map(|&kind| {
-            let measured = measure(scenario, name, kind, sim, pairs_within, None);
+            let measured = measure(scenario, name, kind, sim, pairs_within, safe, None);
             on_progress(kind.name());
             measured.map(|(m, _)| m)
         })
@@ -551,6 +586,7 @@ pub fn scenario_study(
         failed: scenario.failed().iter().map(|&d| number(d)).collect(),
         min_separation_required: scenario.min_separation(),
         reference: sim.reference.name(),
+        safe,
         events: scenario
             .events()
             .iter()
@@ -590,6 +626,7 @@ fn case_study(
             *kind,
             &options.sim,
             None,
+            false,
             Some(&paper_case),
         )?;
         methods.push(method);

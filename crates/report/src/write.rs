@@ -487,6 +487,8 @@ fn staging_for(out: &Path) -> Result<(tempfile::TempDir, PathBuf), ReportError> 
 struct PlanRow {
     planner: &'static str,
     valid: bool,
+    /// `--safe`'s repair, "" when none.
+    repair: String,
     certified: bool,
     total_distance: String,
     max_distance: String,
@@ -548,6 +550,7 @@ pub fn write_scenario_report(
         let row = PlanRow {
             planner: m.planner.name(),
             valid: m.valid,
+            repair: m.repair.clone().unwrap_or_default(),
             certified: m.certified,
             total_distance: number(m.total_distance, &what("D_T"))?,
             max_distance: number(m.max_distance, &what("D_M"))?,
@@ -564,6 +567,7 @@ pub fn write_scenario_report(
             row.planner.to_owned(),
             row.valid.to_string(),
             row.certified.to_string(),
+            row.repair.clone(),
             row.total_distance.clone(),
             row.max_distance.clone(),
             row.sum_squared_distance.clone(),
@@ -590,6 +594,7 @@ pub fn write_scenario_report(
             "planner",
             "valid",
             "certified",
+            "repair",
             "total_distance_m",
             "max_distance_m",
             "sum_squared_distance_m2",

@@ -28,9 +28,10 @@ pub struct Args {
     /// The report's folder [default: regroup-report-NAME, NAME the scenario's].
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
-    /// How the references move: `step` (the paper's) or `synchronized`.
-    #[arg(long, value_enum, default_value = "step")]
-    reference: Reference,
+    /// How the references move: `step` (the paper's) or `synchronized` [default: step;
+    /// synchronized with --safe, whose check is for synchronized moves].
+    #[arg(long, value_enum)]
+    reference: Option<Reference>,
     /// Peak reference speed of the longest move with `--reference synchronized`, m/s.
     #[arg(
         long,
@@ -39,6 +40,12 @@ pub struct Args {
         allow_hyphen_values = true
     )]
     max_speed: f64,
+    /// Make each planner's plan safe before flying it, as `regroup plan --safe` does: keep it if
+    /// certified, else capt's plan, start delays or altitude layers (flown stage by stage); the
+    /// report says which. Where no certified plan exists the planner's own plan is flown and
+    /// marked refused, and the exit code is 3.
+    #[arg(long)]
+    safe: bool,
 }
 
 /// Runs `regroup report`.
@@ -85,9 +92,17 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         ))
     });
     check_report_folder(&out)?;
-    let reference = match args.reference {
-        Reference::Step => ReferenceKind::Step,
-        Reference::Synchronized => ReferenceKind::Synchronized {
+    let reference = match (args.reference, args.safe) {
+        (Some(Reference::Step), true) => {
+            return Err(UsageError(
+                "--safe certifies synchronized straight-line moves; it cannot be combined with \
+                 --reference step, under which drones do not move in step"
+                    .into(),
+            )
+            .into());
+        }
+        (Some(Reference::Step), false) | (None, false) => ReferenceKind::Step,
+        (Some(Reference::Synchronized), _) | (None, true) => ReferenceKind::Synchronized {
             max_speed: args.max_speed,
         },
     };
@@ -107,8 +122,14 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         planners.len()
     ));
     bar.enable_steady_tick(std::time::Duration::from_millis(200));
-    let study =
-        regroup_report::study::scenario_study(&scenario, &planners, &sim, command, &|_| bar.inc(1));
+    let study = regroup_report::study::scenario_study(
+        &scenario,
+        &planners,
+        &sim,
+        args.safe,
+        command,
+        &|_| bar.inc(1),
+    );
     bar.finish_and_clear();
     let study = study?;
     regroup_report::write::write_scenario_report(&study, &out)?;
@@ -140,9 +161,21 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             );
         }
     }
+    // What --safe changed is always printed (as `plan --safe` does), refusals too.
+    let mut refused = false;
+    for m in &study.methods {
+        if let Some(repair) = &m.repair {
+            refused |= repair.starts_with("refused");
+            eprintln!("regroup: --safe ({}): {repair}", m.planner.name());
+        }
+    }
     crate::note!(
         "regroup: wrote {}/index.html (and results.json, plans.csv, pairs.csv, figures, players)",
         out.display()
     );
-    Ok(ExitCode::SUCCESS)
+    Ok(if refused {
+        ExitCode::from(3)
+    } else {
+        ExitCode::SUCCESS
+    })
 }
