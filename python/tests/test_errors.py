@@ -101,9 +101,10 @@ def test_safe_without_certified_plan_raises_or_repairs():
     p = regroup.plan(regroup.Scenario.builtin("paper-s3-c2"), planner="tps", lambda_=1000.0,
                      safe=True)
     assert p.valid and p.certified and p.planner == "capt" and "tps plan" in p.repair
-    # slots 1.1 m apart with r_d 0.5: no plan passes the 2 r_d + 0.25 m certificate
-    tight = regroup.Scenario([[0, 0], [1.1, 0], [2.2, 0]], failed=[0],
-                             positions=[[0, 0], [2.2, 0], [1.1, 0]])
+    # slots 1.04 m apart with r_d 0.5: closer than 2 r_d + the least flight margin (0.05 m),
+    # so no plan, staged or not, passes the certificate
+    tight = regroup.Scenario([[0, 0], [1.04, 0], [2.08, 0]], failed=[0],
+                             positions=[[0, 0], [2.08, 0], [1.04, 0]])
     assert not regroup.plan(tight).certified
     with pytest.raises(ValueError):
         regroup.plan(tight, safe=True)

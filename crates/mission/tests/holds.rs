@@ -11,10 +11,11 @@ fn scenario(toml: &str) -> Scenario {
     Scenario::from_spec(spec, "test", "test").unwrap()
 }
 
-/// Survivors 1.1 m apart: legal (more than 2 r_d = 1 m), but closer than the certificate's
-/// 2 r_d + 0.25 m, so no plan of theirs can be certified: moving or not, the pair starts too close.
+/// Survivors 1.04 m apart: legal (more than 2 r_d = 1 m), but closer than the certificate's
+/// 2 r_d + the least flight margin (0.05 m, for drones moving in step), so no plan of theirs can
+/// be certified: moving or not, the pair starts too close.
 const TOO_CLOSE: &str = "[formation]\nslots = [[0, 0], [4, 0], [8, 0]]\n\
-    [failure]\nfailed = [3]\npositions = [[4, 0], [5.1, 0], [8, 0]]\n";
+    [failure]\nfailed = [3]\npositions = [[4, 0], [5.04, 0], [8, 0]]\n";
 
 fn params() -> SimParams {
     SimParams {

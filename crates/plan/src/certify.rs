@@ -99,7 +99,7 @@ impl FlightMargin {
 }
 
 impl std::fmt::Display for FlightMargin {
-    /// "0.02 m + 0.3 m per m/s of the pair's relative peak speed (reference at 1 m/s), at most
+    /// "0.05 m + 0.3 m per m/s of the pair's relative peak speed (reference at 1 m/s), at most
     /// 0.25 m", or "0.25 m" for a constant margin.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         if self.per_speed == 0.0 || self.cap <= self.base {
@@ -120,7 +120,7 @@ impl std::fmt::Display for FlightMargin {
 /// first 1,000 random trials of the flight-margin study (`cargo run --release -p regroup-metrics
 /// --example margin_fit -- 1000`), grows with v to some 0.11 m at 0.7 m/s and no further beyond;
 /// this margin is at least twice the worst loss of every 0.1 m/s bin (taken at the bin's lower
-/// edge), at least 0.05 m (five times the worst below 0.1 m/s, and room for the 1 cm to which a
+/// edge), at least 0.05 m (seven times the worst below 0.1 m/s, and room for the 1 cm to which a
 /// staged flight's drones settle between stages), and never more than the constant 0.25 m with
 /// which 100,000 trials flew and no certified plan came within 2 r_d.
 pub const FLIGHT_MARGIN: FlightMargin = FlightMargin {
@@ -170,7 +170,7 @@ pub fn certify(
         required,
         margin,
         worst,
-        certified: worst.is_none_or(|w| w.distance > required + w.margin),
+        certified: worst.is_none_or(|w| w.clearance() > required),
     }
 }
 

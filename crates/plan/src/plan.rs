@@ -143,13 +143,20 @@ impl Plan {
         }
     }
 
-    /// The closest pair of the plan's straight synchronized moves (one move, whatever the
-    /// staging), without any margin: its least planned separation. The certificate's
+    /// The closest pair of the plan as it is flown (synchronized straight moves, stage by stage
+    /// for a staged plan), without any margin: its least planned separation. The certificate's
     /// [`SeparationCertificate::worst`] is the pair of least clearance under the flight margin,
     /// which need not be this one. `scenario` is the one the plan was made for.
     pub fn closest_pair(&self, scenario: &regroup_core::Scenario) -> Option<crate::WorstPair> {
-        self.certify_with(scenario, FlightMargin::constant(0.0))
-            .worst
+        let none = FlightMargin::constant(0.0);
+        match &self.staging {
+            Some(staging) => {
+                crate::stages::certify_stages(&staging.stages, self.separation.required, none)
+                    .0
+                    .worst
+            }
+            None => self.certify_with(scenario, none).worst,
+        }
     }
 
     /// The separation certificate of the plan's straight synchronized moves (one move, whatever

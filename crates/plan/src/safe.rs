@@ -78,7 +78,8 @@ pub fn layer_spacing(required: f64, margin: f64) -> f64 {
     2.0 * (required + margin)
 }
 
-/// "drones 3 and 5 come within 0.8 m" for a certificate's closest pair.
+/// "drones 3 and 5 come within 0.8 m" for a certificate's worst pair (of least clearance: its
+/// distance minus its flight margin).
 pub fn describe_worst(certificate: &SeparationCertificate) -> String {
     match certificate.worst {
         Some(w) => format!(
@@ -133,8 +134,10 @@ pub fn make_safe(scenario: &Scenario, fill: FillPolicy, plan: Plan) -> Result<Sa
             return Ok(SafePlan {
                 change: Some(format!(
                     "the {asked} plan is not certified: {why}; replaced by the capt plan, which \
-                     is certified for synchronized straight moves (closest pair: {})",
-                    describe_worst(&capt.separation)
+                     is certified for synchronized straight moves (tightest pair: {}, margin \
+                     {:.3} m)",
+                    describe_worst(&capt.separation),
+                    capt.separation.worst_margin()
                 )),
                 plan: capt,
                 kind: Some(RepairKind::Capt),
@@ -187,10 +190,11 @@ pub fn make_safe(scenario: &Scenario, fill: FillPolicy, plan: Plan) -> Result<Sa
                     }
                     change += &format!(
                         "; repaired with {} on the {} plan: {what}, certified in every stage \
-                         (closest pair: {})",
+                         (tightest pair: {}, margin {:.3} m)",
                         kind.name(),
                         base.planner.name(),
-                        describe_plan_worst(&staged)
+                        describe_plan_worst(&staged),
+                        staged.separation.worst_margin()
                     );
                     return Ok(SafePlan {
                         kind: RepairKind::of(&staged, Some("")),
@@ -255,7 +259,15 @@ pub fn stage(scenario: &Scenario, base: &Plan, kind: StagingKind) -> Result<Plan
     let margin = base.separation.margin;
     let (stages, delays, lifts, spacing) = match kind {
         StagingKind::Delays => {
-            let waves = stages::delay(&moves, required, &margin)?;
+            // Safe bounds first; where they find none but do not prove it, the optimistic
+            // bounds' waves, which the exact certificate below may still accept.
+            let waves = match stages::delay(&moves, required, &margin, false) {
+                Err(e) if !e.proven => {
+                    stages::delay(&moves, required, &margin, true)
+                        .map_err(|o| if o.proven { o } else { e })?
+                }
+                found => found?,
+            };
             let delays = drones
                 .iter()
                 .zip(&waves)
@@ -430,5 +442,43 @@ mod tests {
             "{change}"
         );
         assert!(change.contains("1 of 2 drones sent through 1 altitude layer 2.5 m apart"));
+    }
+
+    #[test]
+    fn delays_are_found_where_the_safe_bounds_of_the_margins_see_none() {
+        // The ring that needs one drone delayed, beside a drone creeping 1 m past a hovering one
+        // and a drone flying 10 m. Bounding the creeping pair's margin by its own move (0.25 m)
+        // makes it unsafe in every order; in the one wave it shares with the 10 m move its
+        // margin is 0.08 m and it passes: the optimistic bounds' waves are certified exactly.
+        let mut spec = regroup_core::ScenarioSpec::from_slots(
+            vec![
+                vec![0.92, 0.0],
+                vec![0.0, 0.92],
+                vec![31.0, 0.0],
+                vec![30.5, 1.1],
+                vec![60.0, 0.0],
+                vec![-0.92, 0.0],
+                vec![0.0, -0.92],
+            ],
+            vec![2, 3],
+            Some(vec![
+                vec![0.92, 0.0],
+                vec![0.0, 0.92],
+                vec![-0.92, 0.0],
+                vec![0.0, -0.95],
+                vec![30.0, 0.0],
+                vec![30.5, 1.1],
+                vec![50.0, 0.0],
+            ]),
+        );
+        spec.safety.drone_radius = 0.5;
+        let scenario = Scenario::from_spec(spec, "test", "ring-plus").unwrap();
+        let capt = Capt.plan(&scenario, FillPolicy::First).unwrap();
+        assert!(!capt.separation.certified);
+        let safe = make_safe(&scenario, FillPolicy::First, capt).unwrap();
+        assert_eq!(safe.kind, Some(RepairKind::Delays));
+        assert!(safe.plan.separation.certified);
+        let staging = safe.plan.staging.as_ref().unwrap();
+        assert_eq!(staging.stages.len(), 2);
     }
 }

@@ -89,7 +89,8 @@ pub struct Staging {
     /// Layers: the vertical distance between layers, and from the highest start or slot to the
     /// first layer, metres (0 for delays).
     pub layer_spacing: f64,
-    /// The stage of the plan's closest pair (0-based), `None` with fewer than two survivors.
+    /// The stage of the plan's worst pair (of least clearance; 0-based), `None` with fewer than
+    /// two survivors.
     pub worst_stage: Option<usize>,
 }
 
@@ -227,18 +228,28 @@ struct Orders {
     b_first: bool,
 }
 
-/// The orders of `a` and `b` that keep them more than `required` plus their flight margin apart.
-/// A pair's margin depends on the longest move of the wave it is measured in, unknown until the
-/// waves are chosen; the wave's longest move is at least the pair's own, so each rule uses the
-/// margin at that length, an upper bound ([`FlightMargin::of_pair`] falls with the longest move).
-fn orders(moves: &Moves<'_>, a: usize, b: usize, required: f64, margin: &FlightMargin) -> Orders {
+/// The orders of `a` and `b` that keep them more than `required` plus their flight margin apart,
+/// with each margin at the pair's own longest move as the stage's longest (`stage_longest`
+/// `None`) or at `stage_longest`. A pair's margin depends on the longest move of the wave it is
+/// measured in, unknown until the waves are chosen; that move is at least the pair's own and at
+/// most the longest of all, so the first gives upper bounds of the margins (the orders found
+/// safe are safe: [`FlightMargin::of_pair`] falls as the longest move grows) and the second,
+/// with the longest of all moves, lower bounds (the orders found unsafe are unsafe).
+fn orders(
+    moves: &Moves<'_>,
+    a: usize,
+    b: usize,
+    required: f64,
+    margin: &FlightMargin,
+    stage_longest: Option<f64>,
+) -> Orders {
     let (a0, a1, b0, b1) = (&moves.from[a], &moves.to[a], &moves.from[b], &moves.to[b]);
     let (da, db) = (a1 - a0, b1 - b0);
     let (la, lb) = (da.norm(), db.norm());
-    let together = required + margin.of_pair((da - db).norm(), la.max(lb));
+    let together = required + margin.of_pair((da - db).norm(), stage_longest.unwrap_or(la.max(lb)));
     // One moves while the other hovers: their relative move is the mover's own.
-    let a_moving = required + margin.of_pair(la, la);
-    let b_moving = required + margin.of_pair(lb, lb);
+    let a_moving = required + margin.of_pair(la, stage_longest.unwrap_or(la));
+    let b_moving = required + margin.of_pair(lb, stage_longest.unwrap_or(lb));
     Orders {
         same: closest_approach(a0, a1, b0, b1).distance > together,
         a_first: point_segment_distance(b0, a0, a1) > a_moving
@@ -264,9 +275,11 @@ const EXHAUSTIVE_ORDERS: usize = 10;
 
 /// The plan's straight moves flown in the fewest waves (then with the fewest drones delayed,
 /// then the least total delay) such that every pair keeps more than `required` (2 r_d) plus its
-/// flight margin apart, or why not. The margins are bounded above as [`orders`] says, so a wave
-/// plan found is checked again by the exact certificate, and "none exists" is proven for those
-/// bounds (exactly, for a constant margin).
+/// flight margin apart, or why not. A pair's margin is known only once the waves are (the
+/// wave's longest move sets it), so the rules bound it ([`orders`]): from above unless
+/// `optimistic` (then the waves found keep every pair apart), from below when `optimistic` (then
+/// the waves found must be checked by the exact certificate, and may fail it). Either way
+/// "none exists" ([`NoRepair::proven`]) is claimed only where the lower bounds prove it.
 ///
 /// Exact for each group of drones linked by conflicts with at most 10 pairs whose order is free
 /// (either order works but not the same wave): every order is tried, each giving the least
@@ -282,6 +295,7 @@ pub fn delay(
     moves: &Moves<'_>,
     required: f64,
     margin: &FlightMargin,
+    optimistic: bool,
 ) -> Result<Vec<usize>, NoRepair> {
     let n = moves.drones.len();
     // Edges u -> v with weight c: wave v >= wave u + c. `choices`: pairs needing a != b.
@@ -295,19 +309,40 @@ pub fn delay(
         }
         k
     }
+    let longest = (0..n)
+        .map(|k| (moves.to[k] - moves.from[k]).norm())
+        .fold(0.0, f64::max);
+    // Rows in a pair whose orders differ between the margins' upper and lower bounds: a group
+    // holding one proves nothing by running out of orders.
+    let mut loose = vec![false; n];
     for (a, b) in candidate_pairs(moves, required + margin.largest()) {
-        let o = orders(moves, a, b, required, margin);
+        let lower = orders(moves, a, b, required, margin, Some(longest));
+        let o = if optimistic {
+            lower
+        } else {
+            orders(moves, a, b, required, margin, None)
+        };
+        if lower != o {
+            loose[a] = true;
+            loose[b] = true;
+        }
         match (o.same, o.a_first, o.b_first) {
             (true, true, true) => continue,
             (false, false, false) => {
+                let proven = lower == o;
                 return Err(NoRepair {
                     reason: format!(
-                        "drones {} and {} come within 2 r_d ({required} m) plus their flight \
+                        "drones {} and {} come within 2 r_d ({required} m) plus {} flight \
                          margin in every order of their moves",
                         moves.drones[a] + 1,
-                        moves.drones[b] + 1
+                        moves.drones[b] + 1,
+                        if proven {
+                            "the least"
+                        } else {
+                            "a bound of their"
+                        }
                     ),
-                    proven: true,
+                    proven,
                 });
             }
             (true, true, false) => fixed.push((a, b, 0)),
@@ -395,6 +430,7 @@ pub fn delay(
                 list.push(format!("and {} more", members.len() - 10));
             }
             let exhaustive = free.len() <= EXHAUSTIVE_ORDERS;
+            let exact = members.iter().all(|&k| !loose[k]);
             return Err(NoRepair {
                 reason: format!(
                     "{} keeps drones {} apart",
@@ -405,7 +441,7 @@ pub fn delay(
                     },
                     list.join(", ")
                 ),
-                proven: exhaustive,
+                proven: exhaustive && exact,
             });
         }
         options.push((members, found));
@@ -763,7 +799,7 @@ mod tests {
             };
             let threshold = 1.0;
             let truth = brute_force_waves(&moves, threshold);
-            match delay(&moves, threshold, &FlightMargin::constant(0.0)) {
+            match delay(&moves, threshold, &FlightMargin::constant(0.0), false) {
                 Ok(waves) => {
                     let stages = wave_stages(&moves, &waves);
                     assert!(
@@ -806,7 +842,7 @@ mod tests {
             to: &to,
         };
         assert_eq!(
-            delay(&moves, 1.0, &FlightMargin::constant(0.25))
+            delay(&moves, 1.0, &FlightMargin::constant(0.25), false)
                 .unwrap()
                 .iter()
                 .sum::<usize>(),
@@ -819,7 +855,7 @@ mod tests {
             from: &from,
             to: &to,
         };
-        let err = delay(&swap, 1.0, &FlightMargin::constant(0.25)).unwrap_err();
+        let err = delay(&swap, 1.0, &FlightMargin::constant(0.25), false).unwrap_err();
         assert!(
             err.proven && err.reason.contains("every order"),
             "{}",

@@ -104,6 +104,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         ))
         .into());
     }
+    super::plan::warn_if_margin_unmeasured(args.max_speed);
     let listen = args
         .connect
         .iter()

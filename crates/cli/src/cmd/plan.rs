@@ -60,7 +60,8 @@ pub struct PlannerArgs {
     #[arg(long, value_name = "NODES", allow_hyphen_values = true)]
     pub budget: Option<u64>,
     /// Never return a plan that fails the separation check (synchronized straight moves, every
-    /// pair more than 2 r_d + 0.25 m apart; docs/SAFETY.md): replace it by the capt plan when
+    /// pair more than 2 r_d + its flight margin apart, 0.05-0.25 m by the pair's relative speed;
+    /// docs/SAFETY.md): replace it by the capt plan when
     /// that passes, else repair it with start delays (moves flown in waves) or altitude layers
     /// (climb, cross, descend), else stop with exit code 3. What was changed is printed on
     /// stderr.
@@ -188,7 +189,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             &PlanJson::new(&plan, scenario.name(), seconds).repaired(&plan, change.as_deref()),
         )?;
     } else {
-        print_text(&to_text(&plan, scenario.name(), seconds))?;
+        print_text(&to_text(&plan, &scenario, seconds))?;
     }
     warn_if_invalid(&plan);
     Ok(if plan.valid() {
@@ -197,6 +198,19 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         // Printed in full, so the user sees what is wrong, but not a plan to use.
         ExitCode::from(crate::EXIT_UNACCEPTABLE)
     })
+}
+
+/// Warns when a certified flight runs at another peak speed than the one the flight margin was
+/// measured at (its relative speeds are those of the 1 m/s reference: docs/SAFETY.md).
+pub fn warn_if_margin_unmeasured(max_speed: f64) {
+    let measured = regroup_plan::FLIGHT_MARGIN.peak_speed;
+    if (max_speed - measured).abs() > 1e-9 {
+        eprintln!(
+            "regroup: warning: the certificate's flight margin was measured at a {measured} m/s \
+             peak speed; at --max-speed {max_speed} it is not validated (docs/SAFETY.md: re-run \
+             the margin_fit and flight_margin studies at that speed)"
+        );
+    }
 }
 
 /// Tells the user, before a long wait, that the paper's planners do not scale: TPS anneals a
@@ -247,14 +261,15 @@ pub fn warn_if_invalid(plan: &Plan) {
     }
 }
 
-fn to_text(plan: &Plan, scenario: &str, seconds: f64) -> String {
+fn to_text(plan: &Plan, scenario: &regroup_core::Scenario, seconds: f64) -> String {
     let parameters: Vec<String> = plan
         .parameters
         .iter()
         .map(|(k, v)| format!("{k} = {v}"))
         .collect();
     let mut out = format!(
-        "{scenario}: planner {}{} , fill {}\n\n",
+        "{}: planner {}{} , fill {}\n\n",
+        scenario.name(),
         plan.planner,
         if parameters.is_empty() {
             String::new()
@@ -331,6 +346,20 @@ fn to_text(plan: &Plan, scenario: &str, seconds: f64) -> String {
             ""
         }
     ));
+    // The decisive pair is the one of least clearance; say which pair is closest when that is
+    // another (its margin is smaller).
+    if let (Some(closest), Some(worst)) = (plan.closest_pair(scenario), plan.separation.worst)
+        && (closest.first, closest.second) != (worst.first, worst.second)
+        && closest.distance < worst.distance
+    {
+        out.push_str(&format!(
+            "closest pair          drones {} and {}, {:.4} m (a smaller margin: slower relative to \
+             each other)\n",
+            number(closest.first),
+            number(closest.second),
+            closest.distance
+        ));
+    }
     if let Some(n) = plan.explored_nodes() {
         out.push_str(&format!("search nodes          {n}\n"));
     }

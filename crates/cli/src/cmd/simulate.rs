@@ -158,9 +158,14 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                 .into());
             }
             (Reference::Step, None) => ReferenceKind::Step,
-            (Reference::Synchronized, speed) => ReferenceKind::Synchronized {
-                max_speed: speed.unwrap_or(1.0),
-            },
+            (Reference::Synchronized, speed) => {
+                if args.planner.safe {
+                    super::plan::warn_if_margin_unmeasured(speed.unwrap_or(1.0));
+                }
+                ReferenceKind::Synchronized {
+                    max_speed: speed.unwrap_or(1.0),
+                }
+            }
         },
         dt: args.dt,
         sample_rate_hz: args.sample_rate,
