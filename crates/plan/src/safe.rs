@@ -262,10 +262,8 @@ pub fn stage(scenario: &Scenario, base: &Plan, kind: StagingKind) -> Result<Plan
             // Safe bounds first; where they find none but do not prove it, the optimistic
             // bounds' waves, which the exact certificate below may still accept.
             let waves = match stages::delay(&moves, required, &margin, false) {
-                Err(e) if !e.proven => {
-                    stages::delay(&moves, required, &margin, true)
-                        .map_err(|o| if o.proven { o } else { e })?
-                }
+                Err(e) if !e.proven => stages::delay(&moves, required, &margin, true)
+                    .map_err(|o| if o.proven { o } else { e })?,
                 found => found?,
             };
             let delays = drones

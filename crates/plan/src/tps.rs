@@ -1,25 +1,39 @@
 //! TPS: the paper's thin-plate-spline reconfiguration (Section IV.A, Eq. 1).
 //!
 //! Point-set registration of the survivors' positions (the model, v_i) onto the target slots
-//! (the scene, x_j) in the robust-point-matching style of the paper's references 23-25
-//! (Chui and Rangarajan, "A new point matching algorithm for non-rigid registration", CVIU 89,
-//! 2003, TPS-RPM): deterministic annealing alternates
+//! (the scene, x_j) by the robust point matching of the paper's references 23-25 (Chui and
+//! Rangarajan, "A new point matching algorithm for non-rigid registration", CVIU 89, 2003,
+//! TPS-RPM), read as their published demonstration code (`cMIX.m`) runs it: deterministic
+//! annealing alternates
 //!
-//! 1. a soft correspondence `m_ij ~ exp(-|x_j - f(v_i)|^2 / (2T))`, normalised by Sinkhorn
-//!    iterations (in the log domain, so that small temperatures cannot underflow to 0/0) until
-//!    rows and columns sum to one, and
-//! 2. a thin-plate-spline fit of f to the virtual correspondences `y_i = sum_j m_ij x_j`,
-//!    minimising Eq. 1, `sum_i |y_i - f(v_i)|^2 + lambda_T * bending energy`,
+//! 1. a soft correspondence `m_ij = exp(-|x_j - f(v_i)|^2 / T)` with an outlier row and column
+//!    of constant weight `0.1 / n` (n survivors), normalised by rows then by columns (outliers
+//!    included) for at most 10 sweeps, stopping early once the rows' and columns' sums are
+//!    within 0.05 of one in mean square (in the log domain, so that small temperatures cannot
+//!    underflow to 0/0), and
+//! 2. a thin-plate-spline fit of f to the virtual correspondences
+//!    `y_i = sum_j m_ij x_j / sum_j m_ij`, minimising Eq. 1,
+//!    `sum_i |y_i - f(v_i)|^2 + lambda * bending energy`,
 //!
-//! while the temperature T falls geometrically from a local start (each drone weighs only the
-//! slots near it) to where the correspondence is all but hard. lambda is the paper's, fixed
-//! through the annealing (TPS-RPM anneals its own regulariser; the paper's Eq. 1 has one lambda,
+//! five times per temperature, while T falls by 0.93 per step from 5 m^2 until it is below a
+//! hundredth of that. lambda is the paper's, fixed through the annealing (Eq. 1 has one lambda,
 //! default 0, at which the spline interpolates the correspondences).
 //!
-//! Each drone's slot is then read off the result: the slot nearest its warped position f(v_i).
-//! The result is **not** forced into a permutation: with a large lambda the spline is too stiff
-//! to reach every slot and several drones can map to one, which the shared check reports as an
-//! invalid plan (the paper's Fig. 9 and Table 7).
+//! Each drone's slot is then read off the result: the slot nearest its warped position f(v_i)
+//! (ties to the lower slot number). The result is **not** forced into a permutation: with a
+//! large lambda the spline is too stiff to reach every slot and several drones can map to one,
+//! which the shared check reports as an invalid plan (the paper's Fig. 9 and Table 7).
+//!
+//! This reading reproduces the paper's TPS assignment in all twelve of its cases (recovered from
+//! Table 6's D_T and Tables 3-5's pair distances; each is one of the assignments of least sum of
+//! squared distances, and which of the tied ones the paper took is what the annealing decides:
+//! `crates/report/tests/paper.rs`). What carries it: the outlier weight (without it swarm 4
+//! case 2 takes another of its five tied optima), the start temperature (4-6 m^2 all give the
+//! twelve; 3 m^2 collapses swarm 2 case 2, 7 m^2 changes swarm 4 case 2), and no random
+//! perturbation of m (the demonstration adds 1e-3 / n noise, which makes the choice among tied
+//! optima random). The temperature is in absolute m^2, as in the demonstration, where the data
+//! are at the scale of the paper's 2 m lattice: formations at a very different scale may want
+//! another [`Tps::initial_temperature`].
 //!
 //! Planar problems (all starts and targets at one altitude, as in the paper) use the 2D kernel
 //! `U(r) = r^2 log r`; others the 3D kernel `U(r) = -r`. The spline system is singular for too
@@ -44,15 +58,15 @@ pub struct Tps {
     pub annealing_rate: f64,
     /// Correspondence/fit alternations per temperature. Default 5.
     pub inner_iterations: usize,
-    /// Sinkhorn normalisation sweeps per correspondence. Default 60.
+    /// Most row/column normalisation sweeps per correspondence. Default 10.
     pub sinkhorn_iterations: usize,
-    /// The starting temperature, as a multiple of the larger of (a) the largest squared distance
-    /// from a survivor to its nearest target slot and (b) the smallest slot spacing squared.
-    /// Default 0.25. Starting local matters: from a global start (every correspondence equally
-    /// likely) the lambda = 0 spline follows the virtual correspondences to the centroid and
-    /// drones collapse onto one another. 0.25 gives a valid plan on all twelve paper cases and
-    /// the paper's TPS D_T on nine of them; 0.35 and above leave swarm 3 case 1 invalid.
-    pub initial_temperature_scale: f64,
+    /// The starting temperature T, m^2. Default 5.
+    pub initial_temperature: f64,
+    /// The annealing stops once T is below `initial_temperature / final_temperature_factor`.
+    /// Default 100.
+    pub final_temperature_factor: f64,
+    /// The weight of the outlier row and column, times the number of survivors. Default 0.1.
+    pub outlier_weight: f64,
 }
 
 impl Default for Tps {
@@ -61,8 +75,10 @@ impl Default for Tps {
             lambda: 0.0,
             annealing_rate: 0.93,
             inner_iterations: 5,
-            sinkhorn_iterations: 60,
-            initial_temperature_scale: 0.25,
+            sinkhorn_iterations: 10,
+            initial_temperature: 5.0,
+            final_temperature_factor: 100.0,
+            outlier_weight: 0.1,
         }
     }
 }
@@ -162,45 +178,62 @@ impl Spline {
     }
 }
 
-/// Doubly stochastic soft correspondence between `warped` (rows) and `scene` (columns) at
-/// temperature `t`, by Sinkhorn's alternating normalisation in the log domain.
+/// The log of `sum_k exp(values_k)`, stable for any magnitudes.
+fn log_sum_exp(values: impl Iterator<Item = f64> + Clone) -> f64 {
+    let peak = values.clone().fold(f64::NEG_INFINITY, f64::max);
+    if peak == f64::NEG_INFINITY {
+        return peak;
+    }
+    peak + values.map(|v| (v - peak).exp()).sum::<f64>().ln()
+}
+
+/// The soft correspondence between `warped` (rows) and `scene` (columns) at temperature `t`, with
+/// an outlier column and row of weight `outlier` each: the log of `m_ij = exp(-d_ij^2 / t)`,
+/// normalised by rows (outlier column included) then by columns (outlier row included), for at
+/// most `sweeps` sweeps, stopping once the sums before a sweep were within 0.05 of one in mean
+/// square (cMIX.m's `cMIX_normalize_m`). Returns the log weights of the real entries.
 fn soft_correspondence(
     warped: &[Vec<f64>],
     scene: &[Vec<f64>],
     t: f64,
     sweeps: usize,
+    outlier: f64,
 ) -> DMatrix<f64> {
     let (n, k) = (warped.len(), scene.len());
-    let mut log_m = DMatrix::from_fn(n, k, |i, j| {
-        -squared_distance(&warped[i], &scene[j]) / (2.0 * t)
-    });
-    let log_sum_exp = |values: &mut dyn Iterator<Item = f64>| {
-        let values: Vec<f64> = values.collect();
-        let peak = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        peak + values.iter().map(|v| (v - peak).exp()).sum::<f64>().ln()
-    };
-    for _ in 0..sweeps {
+    let mut log_m = DMatrix::from_fn(n, k, |i, j| -squared_distance(&warped[i], &scene[j]) / t);
+    let mut log_row_outlier = vec![outlier.ln(); n];
+    let mut log_column_outlier = vec![outlier.ln(); k];
+    for _ in 0..sweeps.max(1) {
+        let mut error = 0.0;
         for i in 0..n {
-            let norm = log_sum_exp(&mut (0..k).map(|j| log_m[(i, j)]));
+            let norm = log_sum_exp(
+                (0..k)
+                    .map(|j| log_m[(i, j)])
+                    .chain(std::iter::once(log_row_outlier[i])),
+            );
+            error += (norm.exp() - 1.0).powi(2);
             for j in 0..k {
                 log_m[(i, j)] -= norm;
             }
+            log_row_outlier[i] -= norm;
         }
         for j in 0..k {
-            let norm = log_sum_exp(&mut (0..n).map(|i| log_m[(i, j)]));
+            let norm = log_sum_exp(
+                (0..n)
+                    .map(|i| log_m[(i, j)])
+                    .chain(std::iter::once(log_column_outlier[j])),
+            );
+            error += (norm.exp() - 1.0).powi(2);
             for i in 0..n {
                 log_m[(i, j)] -= norm;
             }
+            log_column_outlier[j] -= norm;
+        }
+        if error / ((n + k) as f64) < 0.05 * 0.05 {
+            break;
         }
     }
-    // End on rows, so each drone's weights sum to one.
-    for i in 0..n {
-        let norm = log_sum_exp(&mut (0..k).map(|j| log_m[(i, j)]));
-        for j in 0..k {
-            log_m[(i, j)] -= norm;
-        }
-    }
-    log_m.map(f64::exp)
+    log_m
 }
 
 impl Planner for Tps {
@@ -233,6 +266,31 @@ impl Planner for Tps {
                 ),
             ));
         }
+        let positive = |value: f64| value.is_finite() && value > 0.0;
+        if !positive(self.initial_temperature) {
+            return Err(invalid(
+                "initial_temperature",
+                format!(
+                    "must be a positive number of m^2, not {}",
+                    self.initial_temperature
+                ),
+            ));
+        }
+        if !(self.final_temperature_factor.is_finite() && self.final_temperature_factor > 1.0) {
+            return Err(invalid(
+                "final_temperature_factor",
+                format!(
+                    "must be a number above 1, not {}",
+                    self.final_temperature_factor
+                ),
+            ));
+        }
+        if !positive(self.outlier_weight) {
+            return Err(invalid(
+                "outlier_weight",
+                format!("must be a positive number, not {}", self.outlier_weight),
+            ));
+        }
         let numerical = |reason: &str| PlanError::Numerical {
             planner: "tps",
             reason: reason.to_owned(),
@@ -249,37 +307,40 @@ impl Planner for Tps {
         let model: Vec<Vec<f64>> = problem.starts.iter().map(coordinates).collect();
         let scene: Vec<Vec<f64>> = problem.targets.iter().map(coordinates).collect();
 
-        // Temperatures: from a local start (see `initial_temperature_scale`) down to where
-        // neighbouring slots are e^-20 apart in weight.
-        let spacing = regroup_core::geometry::min_pair_distance(&problem.targets)
-            .unwrap_or(1.0)
-            .max(1e-6);
-        let farthest_nearest = model
-            .iter()
-            .map(|v| {
-                scene
-                    .iter()
-                    .map(|x| squared_distance(v, x))
-                    .fold(f64::INFINITY, f64::min)
-            })
-            .fold(0.0, f64::max);
-        let t_final = spacing * spacing / 40.0;
-        let mut t =
-            (self.initial_temperature_scale * farthest_nearest.max(spacing * spacing)).max(t_final);
+        let mut t = self.initial_temperature;
+        let t_final = self.initial_temperature / self.final_temperature_factor;
+        let outlier = self.outlier_weight / model.len() as f64;
 
         let mut warped = model.clone();
-        let virtual_goals = |m: &DMatrix<f64>| -> Vec<Vec<f64>> {
+        // Virtual correspondences: each row's weighted mean of the slots (its outlier weight
+        // left out), from log weights shifted by the row's largest so that none underflows.
+        let virtual_goals = |log_m: &DMatrix<f64>| -> Vec<Vec<f64>> {
             (0..model.len())
                 .map(|i| {
+                    let peak = (0..scene.len())
+                        .map(|j| log_m[(i, j)])
+                        .fold(f64::NEG_INFINITY, f64::max);
+                    let weights: Vec<f64> = (0..scene.len())
+                        .map(|j| (log_m[(i, j)] - peak).exp())
+                        .collect();
+                    let total: f64 = weights.iter().sum();
                     (0..dims)
-                        .map(|d| (0..scene.len()).map(|j| m[(i, j)] * scene[j][d]).sum())
+                        .map(|d| {
+                            weights
+                                .iter()
+                                .zip(&scene)
+                                .map(|(w, x)| w * x[d])
+                                .sum::<f64>()
+                                / total
+                        })
                         .collect()
                 })
                 .collect()
         };
         // One alternation: correspondence at temperature t, then the spline fit to it.
         let alternate = |warped: &[Vec<f64>], t: f64| -> Result<Vec<Vec<f64>>, PlanError> {
-            let correspondence = soft_correspondence(warped, &scene, t, self.sinkhorn_iterations);
+            let correspondence =
+                soft_correspondence(warped, &scene, t, self.sinkhorn_iterations, outlier);
             let goals = virtual_goals(&correspondence);
             let spline = fit(&model, &goals, self.lambda, dims)
                 .ok_or_else(|| numerical("the spline system could not be solved"))?;
@@ -288,17 +349,17 @@ impl Planner for Tps {
                 .map(|v| spline.apply(&model, v, dims))
                 .collect())
         };
+        // As cMIX.m: the alternations at each temperature, then the temperature falls, until it
+        // is below the final one.
         loop {
             for _ in 0..self.inner_iterations.max(1) {
                 warped = alternate(&warped, t)?;
             }
-            if t <= t_final {
+            t *= self.annealing_rate;
+            if t < t_final {
                 break;
             }
-            t = (t * self.annealing_rate).max(t_final);
         }
-        // One more alternation at the final temperature.
-        warped = alternate(&warped, t_final)?;
         if warped.iter().flatten().any(|x| !x.is_finite()) {
             return Err(numerical("the warped positions are not finite"));
         }

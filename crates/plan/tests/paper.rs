@@ -39,6 +39,44 @@ fn doa_and_toa_reproduce_all_24_distances_of_table_6() {
 }
 
 #[test]
+fn tps_reproduces_all_12_distances_of_table_6_with_assignments_of_least_sum_of_squares() {
+    // The paper's TPS assignments (recovered from Table 6's D_T and Tables 3-5's pair distances)
+    // are each of least sum of squared distances, chosen among ties; the annealing must pick
+    // the paper's one: its D_T is Table 6's, and its sum of squares capt's exact optimum.
+    let mut checked = 0;
+    for row in table6() {
+        if row["method"] != "TPS" {
+            continue;
+        }
+        let name = format!("paper-s{}-c{}", row["swarm"], row["case"]);
+        let scenario = regroup_core::load(&name).unwrap();
+        let plan = PlannerKind::Tps
+            .with_defaults()
+            .plan(&scenario, FillPolicy::First)
+            .unwrap();
+        assert!(plan.valid(), "{name}: {:?}", plan.problems);
+        let published = row["D_T_m"].as_f64().unwrap();
+        assert!(
+            (plan.total_distance - published).abs() < 0.5e-4,
+            "{name} TPS: D_T {:.4} vs the paper's {published:.4}",
+            plan.total_distance
+        );
+        let capt = PlannerKind::Capt
+            .with_defaults()
+            .plan(&scenario, FillPolicy::First)
+            .unwrap();
+        assert!(
+            (plan.sum_squared_distance - capt.sum_squared_distance).abs() < 1e-9,
+            "{name}: TPS sum of squares {} vs the least {}",
+            plan.sum_squared_distance,
+            capt.sum_squared_distance
+        );
+        checked += 1;
+    }
+    assert_eq!(checked, 12);
+}
+
+#[test]
 fn tps_at_lambda_zero_is_valid_on_all_twelve_cases() {
     for scenario in regroup_core::builtins().unwrap() {
         let plan = PlannerKind::Tps

@@ -68,6 +68,12 @@ pub struct Summary {
     pub kinetic_energy: ErrorStats,
     /// E against Table 6, all three methods except the calibration entry (predictions).
     pub energy: ErrorStats,
+    /// KE against Table 6, the TPS rows alone.
+    pub tps_kinetic_energy: ErrorStats,
+    /// E against Table 6, the TPS rows alone.
+    pub tps_energy: ErrorStats,
+    /// D_C entries of Tables 3-5 for TPS, and how many of them are within 0.05 m.
+    pub tps_d_c: (usize, usize),
     /// E of the calibration entry (swarm 1 case 1, DOA), relative error.
     pub energy_calibration_error: Option<f64>,
     /// D_C entries of Tables 3-5 compared.
@@ -100,6 +106,7 @@ pub fn summarise(study: &Study) -> Summary {
     let mut e = Vec::new();
     let mut calibration = None;
     let mut d_c = (0, 0, 0);
+    let (mut tps_ke, mut tps_e, mut tps_d_c) = (Vec::new(), Vec::new(), (0, 0));
     for (case, m) in paper_methods(study) {
         let Some(paper) = m.paper else { continue };
         let exact = (m.total_distance - paper.total_distance).abs() < D_T_TOLERANCE;
@@ -111,6 +118,11 @@ pub fn summarise(study: &Study) -> Summary {
         counter.1 += 1;
         counter.0 += usize::from(exact);
         let label = format!("{case} {}", m.planner);
+        let is_tps = m.planner == PlannerKind::Tps;
+        if is_tps {
+            tps_ke.push((label.clone(), m.kinetic_energy, paper.kinetic_energy));
+            tps_e.push((label.clone(), m.energy, paper.energy));
+        }
         ke.push((label.clone(), m.kinetic_energy, paper.kinetic_energy));
         if case == "paper-s1-c1" && m.planner == PlannerKind::Doa {
             calibration = Some((m.energy / paper.energy - 1.0).abs());
@@ -123,6 +135,10 @@ pub fn summarise(study: &Study) -> Summary {
                 let error = (pair.ours - p).abs();
                 d_c.1 += usize::from(error <= 0.05);
                 d_c.2 += usize::from(error <= 0.15);
+                if is_tps {
+                    tps_d_c.0 += 1;
+                    tps_d_c.1 += usize::from(error <= 0.05);
+                }
             }
         }
     }
@@ -133,6 +149,9 @@ pub fn summarise(study: &Study) -> Summary {
         d_t_tps_total: tps.1,
         kinetic_energy: error_stats(&ke),
         energy: error_stats(&e),
+        tps_kinetic_energy: error_stats(&tps_ke),
+        tps_energy: error_stats(&tps_e),
+        tps_d_c,
         energy_calibration_error: calibration,
         d_c_total: d_c.0,
         d_c_within_0_05: d_c.1,
@@ -254,7 +273,7 @@ fn line_of_sight(study: &Study) -> Option<FindingData> {
     )
 }
 
-/// The cases where our TPS plan's D_T differs from Table 6's.
+/// How TPS is read, and the cases where our TPS plan's D_T differs from Table 6's.
 fn tps_differs(study: &Study) -> Option<FindingData> {
     let cases: Vec<minijinja::Value> = study
         .cases
@@ -271,9 +290,6 @@ fn tps_differs(study: &Study) -> Option<FindingData> {
             })
         })
         .collect();
-    if cases.is_empty() {
-        return None;
-    }
     finding("tps_differs", minijinja::context! { cases })
 }
 

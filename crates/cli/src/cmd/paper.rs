@@ -90,8 +90,9 @@ pub fn run_paper(args: &Args) -> anyhow::Result<ExitCode> {
     }
     eprintln!(
         "D_T: {}/{} DOA/TOA values of Table 6 reproduced exactly, TPS {}/{}; KE median error {:.2} %, \
-         E median error {:.2} % ({} predictions); D_C {}/{} within 0.05 m, {}/{} within 0.15 m; \
-         Table 7: a finite TPS lambda limit in {} of {} cases (the paper: all).",
+         E median error {:.2} % ({} predictions; TPS alone: KE {:.2} %, E {:.2} %); D_C {}/{} within \
+         0.05 m (TPS {}/{}), {}/{} within 0.15 m; Table 7: a finite TPS lambda limit in {} of {} \
+         cases (the paper: all).",
         summary.d_t_searches_reproduced,
         summary.d_t_searches_total,
         summary.d_t_tps_reproduced,
@@ -99,8 +100,12 @@ pub fn run_paper(args: &Args) -> anyhow::Result<ExitCode> {
         100.0 * summary.kinetic_energy.median_relative_error,
         100.0 * summary.energy.median_relative_error,
         summary.energy.count,
+        100.0 * summary.tps_kinetic_energy.median_relative_error,
+        100.0 * summary.tps_energy.median_relative_error,
         summary.d_c_within_0_05,
         summary.d_c_total,
+        summary.tps_d_c.1,
+        summary.tps_d_c.0,
         summary.d_c_within_0_15,
         summary.d_c_total,
         summary.lambda_found,
