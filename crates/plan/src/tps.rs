@@ -15,8 +15,12 @@
 //!    `y_i = sum_j m_ij x_j / sum_j m_ij`, minimising Eq. 1,
 //!    `sum_i |y_i - f(v_i)|^2 + lambda * bending energy`,
 //!
-//! five times per temperature, while T falls by 0.93 per step from 5 m^2 until it is below a
-//! hundredth of that. lambda is the paper's, fixed through the annealing (Eq. 1 has one lambda,
+//! five times per temperature, while T falls by 0.93 per step from its start until it is below a
+//! hundredth of that. The demonstration starts from an absolute T; regroup scales it with the
+//! problem: `0.075 d_free^2`, d_free the largest distance from a survivor to the nearest target
+//! slot that no survivor occupies (the farthest any drone must look for a hole), so that
+//! formations of any scale start alike (the absolute 5 m^2 of the demonstration also gives the
+//! paper's twelve, but collapses many generated formations: 29 of 84 valid against 60). lambda is the paper's, fixed through the annealing (Eq. 1 has one lambda,
 //! default 0, at which the spline interpolates the correspondences).
 //!
 //! Each drone's slot is then read off the result: the slot nearest its warped position f(v_i)
@@ -29,11 +33,12 @@
 //! squared distances, and which of the tied ones the paper took is what the annealing decides:
 //! `crates/report/tests/paper.rs`). What carries it: the outlier weight (without it swarm 4
 //! case 2 takes another of its five tied optima), the start temperature (4-6 m^2 all give the
-//! twelve; 3 m^2 collapses swarm 2 case 2, 7 m^2 changes swarm 4 case 2), and no random
-//! perturbation of m (the demonstration adds 1e-3 / n noise, which makes the choice among tied
-//! optima random). The temperature is in absolute m^2, as in the demonstration, where the data
-//! are at the scale of the paper's 2 m lattice: formations at a very different scale may want
-//! another [`Tps::initial_temperature`].
+//! twelve, and so does any scale of d_free^2 in 0.05-0.10; 3 m^2 collapses swarm 2 case 2,
+//! 7 m^2 changes swarm 4 case 2), and no random perturbation of m (the demonstration adds
+//! 1e-3 / n noise, which makes the choice among tied optima random). With that start TPS gives
+//! valid plans on small grids and rings at any spacing; on fill-first grids of 100 and more it
+//! often maps two drones to one slot (the paper's TPS is "sometimes unpredictable"; the
+//! normalisation's early stop, averaged over all rows and columns, lets a few slots take two).
 //!
 //! Planar problems (all starts and targets at one altitude, as in the paper) use the 2D kernel
 //! `U(r) = r^2 log r`; others the 3D kernel `U(r) = -r`. The spline system is singular for too
@@ -60,9 +65,12 @@ pub struct Tps {
     pub inner_iterations: usize,
     /// Most row/column normalisation sweeps per correspondence. Default 10.
     pub sinkhorn_iterations: usize,
-    /// The starting temperature T, m^2. Default 5.
-    pub initial_temperature: f64,
-    /// The annealing stops once T is below `initial_temperature / final_temperature_factor`.
+    /// The starting temperature T as a multiple of d_free^2, m^2 (d_free: the largest distance
+    /// from a survivor to the nearest target slot no survivor occupies; when every target slot is
+    /// occupied, d_free^2 is taken as (s / 4 m)^2 x 5 m^2 / 0.075, s the median distance from a
+    /// target slot to its nearest neighbour). Default 0.075.
+    pub initial_temperature_scale: f64,
+    /// The annealing stops once T is below its start / `final_temperature_factor`.
     /// Default 100.
     pub final_temperature_factor: f64,
     /// The weight of the outlier row and column, times the number of survivors. Default 0.1.
@@ -76,7 +84,7 @@ impl Default for Tps {
             annealing_rate: 0.93,
             inner_iterations: 5,
             sinkhorn_iterations: 10,
-            initial_temperature: 5.0,
+            initial_temperature_scale: 0.075,
             final_temperature_factor: 100.0,
             outlier_weight: 0.1,
         }
@@ -236,6 +244,42 @@ fn soft_correspondence(
     log_m
 }
 
+/// d_free^2 for the starting temperature: the largest squared distance from a survivor to the
+/// nearest target slot no survivor occupies; when every one is occupied, (the median distance
+/// from a target slot to its nearest neighbour / 4 m)^2 x 5 m^2 / 0.075 (so that a 4 m lattice
+/// starts at 5 m^2, as the demonstration does).
+fn start_scale_squared(model: &[Vec<f64>], scene: &[Vec<f64>]) -> f64 {
+    let occupied = |x: &Vec<f64>| model.iter().any(|v| squared_distance(v, x) <= 1e-12);
+    let free: Vec<&Vec<f64>> = scene.iter().filter(|x| !occupied(x)).collect();
+    if !free.is_empty() {
+        return model
+            .iter()
+            .map(|v| {
+                free.iter()
+                    .map(|x| squared_distance(v, x))
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .fold(0.0, f64::max);
+    }
+    let mut nearest: Vec<f64> = scene
+        .iter()
+        .enumerate()
+        .map(|(i, x)| {
+            scene
+                .iter()
+                .enumerate()
+                .filter(|&(j, _)| j != i)
+                .map(|(_, y)| squared_distance(x, y))
+                .fold(f64::INFINITY, f64::min)
+                .sqrt()
+        })
+        .filter(|d| d.is_finite())
+        .collect();
+    nearest.sort_by(f64::total_cmp);
+    let median = nearest.get(nearest.len() / 2).copied().unwrap_or(1.0);
+    (median / 4.0).powi(2) * 5.0 / 0.075
+}
+
 impl Planner for Tps {
     fn kind(&self) -> crate::PlannerKind {
         crate::PlannerKind::Tps
@@ -267,12 +311,12 @@ impl Planner for Tps {
             ));
         }
         let positive = |value: f64| value.is_finite() && value > 0.0;
-        if !positive(self.initial_temperature) {
+        if !positive(self.initial_temperature_scale) {
             return Err(invalid(
-                "initial_temperature",
+                "initial_temperature_scale",
                 format!(
                     "must be a positive number of m^2, not {}",
-                    self.initial_temperature
+                    self.initial_temperature_scale
                 ),
             ));
         }
@@ -307,8 +351,14 @@ impl Planner for Tps {
         let model: Vec<Vec<f64>> = problem.starts.iter().map(coordinates).collect();
         let scene: Vec<Vec<f64>> = problem.targets.iter().map(coordinates).collect();
 
-        let mut t = self.initial_temperature;
-        let t_final = self.initial_temperature / self.final_temperature_factor;
+        let t_start = self.initial_temperature_scale * start_scale_squared(&model, &scene);
+        if !positive(t_start) {
+            return Err(numerical(
+                "the starting temperature is not a positive number",
+            ));
+        }
+        let mut t = t_start;
+        let t_final = t_start / self.final_temperature_factor;
         let outlier = self.outlier_weight / model.len() as f64;
 
         let mut warped = model.clone();
