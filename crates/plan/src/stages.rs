@@ -276,7 +276,7 @@ const EXHAUSTIVE_ORDERS: usize = 10;
 /// The plan's straight moves flown in the fewest waves (then with the fewest drones delayed,
 /// then the least total delay) such that every pair keeps more than `required` (2 r_d) plus its
 /// flight margin apart, or why not. A pair's margin is known only once the waves are (the
-/// wave's longest move sets it), so the rules bound it ([`orders`]): from above unless
+/// wave's longest move sets it), so the rules bound it (see `orders`): from above unless
 /// `optimistic` (then the waves found keep every pair apart), from below when `optimistic` (then
 /// the waves found must be checked by the exact certificate, and may fail it). Either way
 /// "none exists" ([`NoRepair::proven`]) is claimed only where the lower bounds prove it.
