@@ -18,7 +18,8 @@
 //! five times per temperature, while T falls by 0.93 per step from its start until it is below a
 //! hundredth of that. The demonstration starts from an absolute T; regroup scales it with the
 //! problem: `0.075 d_free^2`, d_free the largest distance from a survivor to the nearest target
-//! slot that no survivor occupies (the farthest any drone must look for a hole), so that
+//! slot that no survivor occupies (the farthest any drone must look for a hole; at least the
+//! lattice's own scale, 5 m^2 x (s / 4 m)^2 for slots a median s apart), so that
 //! formations of any scale start alike (the absolute 5 m^2 of the demonstration also gives the
 //! paper's twelve, but collapses many generated formations: 29 of 84 valid against 60). lambda is the paper's, fixed through the annealing (Eq. 1 has one lambda,
 //! default 0, at which the spline interpolates the correspondences).
@@ -67,8 +68,9 @@ pub struct Tps {
     pub sinkhorn_iterations: usize,
     /// The starting temperature T as a multiple of d_free^2, m^2 (d_free: the largest distance
     /// from a survivor to the nearest target slot no survivor occupies; when every target slot is
-    /// occupied, d_free^2 is taken as (s / 4 m)^2 x 5 m^2 / 0.075, s the median distance from a
-    /// target slot to its nearest neighbour). Default 0.075.
+    /// occupied, or when that is smaller, d_free^2 is taken as (s / 4 m)^2 x 5 m^2 / 0.075, s the
+    /// median distance from a target slot to its nearest neighbour: a replan in mid-flight has
+    /// drones a little off every slot). Default 0.075.
     pub initial_temperature_scale: f64,
     /// The annealing stops once T is below its start / `final_temperature_factor`.
     /// Default 100.
@@ -251,7 +253,11 @@ fn soft_correspondence(
 fn start_scale_squared(model: &[Vec<f64>], scene: &[Vec<f64>]) -> f64 {
     let occupied = |x: &Vec<f64>| model.iter().any(|v| squared_distance(v, x) <= 1e-12);
     let free: Vec<&Vec<f64>> = scene.iter().filter(|x| !occupied(x)).collect();
+    let lattice = lattice_scale_squared(scene);
     if !free.is_empty() {
+        // Never more local than the lattice's own scale: drones displaced a little from their
+        // slots (a replan in mid-flight) are near every slot, and a d_free of centimetres would
+        // start the annealing all but hard.
         return model
             .iter()
             .map(|v| {
@@ -259,8 +265,15 @@ fn start_scale_squared(model: &[Vec<f64>], scene: &[Vec<f64>]) -> f64 {
                     .map(|x| squared_distance(v, x))
                     .fold(f64::INFINITY, f64::min)
             })
-            .fold(0.0, f64::max);
+            .fold(0.0, f64::max)
+            .max(lattice);
     }
+    lattice
+}
+
+/// (s / 4 m)^2 x 5 m^2 / 0.075, s the median distance from a target slot to its nearest
+/// neighbour: a 4 m lattice starts at the demonstration's 5 m^2.
+fn lattice_scale_squared(scene: &[Vec<f64>]) -> f64 {
     let mut nearest: Vec<f64> = scene
         .iter()
         .enumerate()
