@@ -1036,7 +1036,13 @@ fn generate_can_fail_one_cluster() {
 /// Issue 15: `bench --layout` times formations whose survivors must close ranks.
 #[test]
 fn bench_times_the_closing_ranks_layouts() {
-    for (layout, name) in [("fill-first", "fill-first-500"), ("cluster", "cluster-500")] {
+    for (layout, name, survivors) in [
+        ("fill-first", "fill-first-500", 450),
+        ("cluster", "cluster-500", 450),
+        ("fill-first-30", "fill-first-30-500", 350),
+        ("sphere", "sphere-500", 450),
+        ("ring", "ring-500", 450),
+    ] {
         let output = regroup(&[
             "bench",
             "--layout",
@@ -1052,8 +1058,8 @@ fn bench_times_the_closing_ranks_layouts() {
         assert!(output.status.success(), "{}", stderr(&output));
         let rows: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
         assert_eq!(rows[0]["scenario"], name);
-        // 10 % of 500 failed: 450 survivors fill slots 1..450.
-        assert_eq!(rows[0]["n"], 450);
+        // 10 % (30 %) of 500 failed: 450 (350) survivors fill slots 1..450 (1..350).
+        assert_eq!(rows[0]["n"], survivors);
     }
     let both = regroup(&["bench", "--layout", "cluster", "--scenario", "paper-s1-c1"]);
     assert_eq!(both.status.code(), Some(2));

@@ -230,9 +230,26 @@ fn search(
     let n = drones.len();
     let lengths: Vec<f64> = (0..n).map(|k| (to[k] - from[k]).norm()).collect();
     let longest = lengths.iter().copied().fold(0.0, f64::max);
+    // Drones that keep their slot are where they are in every slice: when they are most of the
+    // swarm (after failures most survivors stay put, under min-total all of them on their slots)
+    // they are hashed once, and only the moving ones per slice.
+    let (moving, hovering): (Vec<usize>, Vec<usize>) =
+        if 2 * lengths.iter().filter(|&&l| l == 0.0).count() >= n {
+            (0..n).partition(|&k| lengths[k] > 0.0)
+        } else {
+            ((0..n).collect(), Vec::new())
+        };
+    // A slice no shorter than the moving drones' typical spacing: shorter ones only look up more
+    // cells that hold nobody (a few thousand long moves across a kilometre-wide formation are
+    // tens of metres apart, and slicing them to `radius` cost 1,000 grids of mostly empty cells).
+    let spacing = typical_spacing(
+        moving.iter().flat_map(|&k| [from[k], to[k]]),
+        moving.len(),
+        radius,
+    );
     // Capped so that absurd inputs cannot ask for billions of slices; past the cap the slices
     // are wider and the cells hold more drones, which costs time, never correctness.
-    let slices = ((longest / radius).ceil() as usize).clamp(1, 100_000);
+    let slices = ((longest / radius.max(spacing)).ceil() as usize).clamp(1, 100_000);
     let slack: Vec<f64> = lengths.iter().map(|l| l / (2.0 * slices as f64)).collect();
     let cell = 2.0 * radius + 2.0 * slack.iter().copied().fold(0.0, f64::max) - radius;
     let better = |a: &WorstPair, b: &WorstPair| {
@@ -263,29 +280,85 @@ fn search(
             })
             .reduce_with(|x, y| if better(&y, &x) { y } else { x });
     }
-    (0..slices)
+    let hover_points: Vec<Point> = hovering.iter().map(|&k| from[k]).collect();
+    // Wide enough that one cell's neighbours hold every hovering drone within `radius` of
+    // another, and within `radius + slack` of a moving drone's middle.
+    let hover_cell = radius + slack.iter().copied().fold(0.0, f64::max);
+    let hover_grid = CellGrid::new(&hover_points, hover_cell);
+    let keep_better = |best: &mut Option<WorstPair>, candidate: WorstPair| {
+        if best.is_none_or(|w| better(&candidate, &w)) {
+            *best = Some(candidate);
+        }
+    };
+    let among_hovering = (0..hovering.len())
+        .into_par_iter()
+        .filter_map(|j| {
+            let mut best: Option<WorstPair> = None;
+            hover_grid.for_each_earlier_neighbour(j, |i| {
+                if (hover_points[i] - hover_points[j]).norm() <= radius {
+                    keep_better(&mut best, measure(hovering[i], hovering[j]));
+                }
+            });
+            best
+        })
+        .reduce_with(|a, b| if better(&b, &a) { b } else { a });
+    let in_slices = (0..slices)
         .into_par_iter()
         .filter_map(|slice| {
             let s = (slice as f64 + 0.5) / slices as f64;
-            let middles: Vec<Point> = (0..n).map(|k| from[k] + (to[k] - from[k]) * s).collect();
+            let middles: Vec<Point> = moving
+                .iter()
+                .map(|&k| from[k] + (to[k] - from[k]) * s)
+                .collect();
             let grid = CellGrid::new(&middles, cell);
             let mut best: Option<WorstPair> = None;
-            for b in 0..n {
-                grid.for_each_earlier_neighbour(b, |a| {
+            for (j, &b) in moving.iter().enumerate() {
+                grid.for_each_earlier_neighbour(j, |i| {
+                    let a = moving[i];
                     let reach = radius + slack[a] + slack[b];
-                    if (middles[a] - middles[b]).norm() > reach {
-                        return;
+                    if (middles[i] - middles[j]).norm() <= reach {
+                        keep_better(&mut best, measure(a, b));
                     }
-                    let candidate = measure(a, b);
-                    if best.is_none_or(|w| better(&candidate, &w)) {
-                        best = Some(candidate);
+                });
+                let reach = radius + slack[b];
+                hover_grid.for_each_near(&middles[j], reach, |i| {
+                    if (hover_points[i] - middles[j]).norm() <= reach {
+                        keep_better(&mut best, measure(hovering[i], b));
                     }
                 });
             }
             best
         })
-        // Ties go to the lowest pair of drone numbers, whatever the order slices finish in.
-        .reduce_with(|a, b| if better(&b, &a) { b } else { a })
+        .reduce_with(|a, b| if better(&b, &a) { b } else { a });
+    // Ties go to the lowest pair of drone numbers, whatever the order slices finish in.
+    [among_hovering, in_slices]
+        .into_iter()
+        .flatten()
+        .reduce(|a, b| if better(&b, &a) { b } else { a })
+}
+
+/// The typical distance between `count` points spread over the bounding box of `points` (its
+/// volume, area or length per point, over the axes it spans more than `resolution` along),
+/// metres; 0 for fewer than two points.
+fn typical_spacing(points: impl Iterator<Item = Point>, count: usize, resolution: f64) -> f64 {
+    let Some((lo, hi)) = points.fold(None, |bounds: Option<(Point, Point)>, p| {
+        Some(bounds.map_or((p, p), |(lo, hi)| (lo.inf(&p), hi.sup(&p))))
+    }) else {
+        return 0.0;
+    };
+    if count < 2 {
+        return 0.0;
+    }
+    let extent = hi - lo;
+    let spans: Vec<f64> = [extent.x, extent.y, extent.z]
+        .into_iter()
+        .filter(|&e| e > resolution)
+        .collect();
+    if spans.is_empty() {
+        return 0.0;
+    }
+    let size: f64 = spans.iter().product();
+    (size / count as f64).powf(1.0 / spans.len() as f64)
 }
 
 #[cfg(test)]
@@ -330,8 +403,10 @@ mod tests {
             let to: Vec<Point> = from
                 .iter()
                 .map(|p| {
-                    if rng.random_range(0.0..1.0) < 0.3 {
-                        *p // hovering
+                    // Some cases mostly hover, so that the hovering drones are hashed apart.
+                    let hovering = if case % 3 == 0 { 0.8 } else { 0.3 };
+                    if rng.random_range(0.0..1.0) < hovering {
+                        *p
                     } else {
                         p + Point::new(
                             rng.random_range(-reach..=reach),
@@ -470,12 +545,19 @@ mod tests {
     fn the_sliced_grid_equals_brute_force_on_large_swarms() {
         // Enough drones, and moves long enough for several slices, that `search` takes the
         // sliced grid rather than measuring every pair.
+        // Cases 6 to 9 are min-total's plans after failures: most drones hover on their slots
+        // (hashed once, apart from the moving ones) and the rest move far.
         let mut rng = rand::rngs::StdRng::seed_from_u64(12);
-        for case in 0..6 {
+        for case in 0..10 {
             let n = 1500;
             let side = [60.0, 200.0, 400.0][case % 3];
-            let reach = [3.0, 12.0][case % 2];
-            let planar = case < 3;
+            let hovering = case >= 6;
+            let reach = if hovering {
+                60.0
+            } else {
+                [3.0, 12.0][case % 2]
+            };
+            let planar = case < 3 || case == 6 || case == 7;
             let from: Vec<Point> = (0..n)
                 .map(|_| {
                     Point::new(
@@ -491,7 +573,11 @@ mod tests {
                 .collect();
             let to: Vec<Point> = from
                 .iter()
-                .map(|p| {
+                .enumerate()
+                .map(|(k, p)| {
+                    if hovering && k % 10 != 0 {
+                        return *p;
+                    }
                     p + Point::new(
                         rng.random_range(-reach..=reach),
                         rng.random_range(-reach..=reach),
@@ -504,7 +590,13 @@ mod tests {
                 })
                 .collect();
             let drones: Vec<usize> = (0..n).collect();
-            let slices = (reach * 1.5 / 1.0_f64).ceil();
+            // The slices `search` takes at its first radius (at most 2 r_d + 1.5 m of margin).
+            let moving: Vec<Point> = (0..n)
+                .filter(|&k| from[k] != to[k])
+                .flat_map(|k| [from[k], to[k]])
+                .collect();
+            let spacing = typical_spacing(moving.iter().copied(), moving.len() / 2, 1.0);
+            let slices = (reach * 1.75 / spacing.max(1.0)).ceil();
             assert!(
                 slices * 30.0 < n as f64 / 2.0,
                 "case {case} would not take the grid"

@@ -286,15 +286,36 @@ fn solve_nearest_from(
                 }
             }
         }
-        let warm = greedy_tight_matching(&adjacency, v.to_vec(), columns);
-        (adjacency, Some(warm))
+        // The auction needs a complete matching to exist on the graph (else it bids until its
+        // budget is spent), and so does the solve: Hopcroft-Karp says first.
+        let greedy = greedy_tight_matching(&adjacency, v.to_vec(), columns);
+        let (matched, _) = crate::matching::maximum_matching_from(
+            rows,
+            columns,
+            |r| adjacency[r].iter().map(|e| e.0),
+            Some(&greedy.0),
+        );
+        let warm = (matched == rows).then(|| {
+            let reduced = augmenting_row_reduction(&adjacency, greedy, columns);
+            auction_start(&adjacency, reduced, columns)
+        });
+        (adjacency, warm)
     };
     let (mut adjacency, mut warm) = (nearest(k), None);
     let mut rounds = 0;
+    // Rounds since the graph was last built from coarse prices.
+    let mut rounds_since_start = 0;
     let mut capped_rows = 0;
     loop {
         rounds += 1;
-        let Some((column_of, u, v)) = solve_graph(rows, columns, &adjacency, warm.take()) else {
+        // A coarse start whose graph holds no complete matching comes without a warm start.
+        let solved = if coarse_prices.is_some() && rounds_since_start == 0 && warm.is_none() {
+            None
+        } else {
+            solve_graph(rows, columns, &adjacency, warm.take())
+        };
+        rounds_since_start += 1;
+        let Some((column_of, u, v)) = solved else {
             // Only before the first certificate (see below). The k nearest hold no complete
             // matching: the survivors must close ranks over distances (see `coarse_start`), and
             // more nearest ones would only grow the graph. So, once, the coarse start; then
@@ -305,6 +326,7 @@ fn solve_nearest_from(
                 coarse_prices = coarse_start(starts, targets, &cost_of, tolerance, multiscale_from);
                 if let Some(v) = &coarse_prices {
                     (adjacency, warm) = priced_start(priced, v);
+                    rounds_since_start = 0;
                     continue;
                 }
             }
@@ -313,6 +335,7 @@ fn solve_nearest_from(
             {
                 priced = (2 * priced).min(columns);
                 (adjacency, warm) = priced_start(priced, v);
+                rounds_since_start = 0;
                 continue;
             }
             if k == columns {
@@ -517,6 +540,254 @@ fn greedy_tight_matching(adjacency: &[Vec<(usize, f64)>], v: Vec<f64>, columns: 
     }
     (column_of, u, v)
 }
+
+/// Jonker and Volgenant's augmenting row reduction on a sparse graph, from a matching whose
+/// pairs are tight: each free row takes the column of its least reduced cost `cost - v`, and
+/// lowers that column's price by the gap to its second least, so that the pair is tight and no
+/// other pair of the row has a negative reduced cost; a row it displaces is served next when the
+/// price fell (as in an auction with no increment), or later when it did not (a tie). Prices
+/// only fall, so every matched pair stays tight and every other reduced cost non-negative: the
+/// invariants [`solve_graph`] and [`auction_start`] resume from. From the coarse start's prices
+/// it matches two thirds of the rows the greedy start leaves (36,000 of 54,000 on the fill-first
+/// grid of 100,000), each far more cheaply than an augmenting path. Exactness does not depend
+/// on it.
+fn augmenting_row_reduction(adjacency: &[Vec<(usize, f64)>], warm: Warm, columns: usize) -> Warm {
+    let (mut column_of, _, mut v) = warm;
+    let rows = adjacency.len();
+    let mut row_of = vec![NONE; columns];
+    for (r, &c) in column_of.iter().enumerate() {
+        if c != NONE {
+            row_of[c] = r;
+        }
+    }
+    let mut free: Vec<usize> = (0..rows).filter(|&r| column_of[r] == NONE).collect();
+    let mut budget = ROW_REDUCTION_MOVES_PER_ROW * rows;
+    for _pass in 0..2 {
+        let mut left = Vec::new();
+        let mut k = 0;
+        while k < free.len() {
+            let row = free[k];
+            k += 1;
+            if budget == 0 {
+                left.push(row);
+                continue;
+            }
+            budget -= 1;
+            // The least and second least reduced costs, ties to the lower column.
+            let mut first: Option<(f64, usize)> = None;
+            let mut second: Option<(f64, usize)> = None;
+            for &(c, cost) in &adjacency[row] {
+                let entry = (cost - v[c], c);
+                let less = |a: (f64, usize), b: Option<(f64, usize)>| {
+                    b.is_none_or(|b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).is_lt())
+                };
+                if less(entry, first) {
+                    second = first;
+                    first = Some(entry);
+                } else if less(entry, second) {
+                    second = Some(entry);
+                }
+            }
+            let Some((least, mut column)) = first else {
+                left.push(row);
+                continue;
+            };
+            let next = second.map_or(f64::INFINITY, |s| s.0);
+            let lowered = least < next && next.is_finite();
+            if lowered {
+                v[column] -= next - least;
+            } else if row_of[column] != NONE {
+                match second {
+                    // A tie: the other column of the same reduced cost, free or not.
+                    Some((_, other)) if next.is_finite() => column = other,
+                    _ => {
+                        left.push(row);
+                        continue;
+                    }
+                }
+            }
+            let displaced = row_of[column];
+            row_of[column] = row;
+            column_of[row] = column;
+            if displaced != NONE {
+                column_of[displaced] = NONE;
+                if lowered {
+                    k -= 1;
+                    free[k] = displaced;
+                } else {
+                    left.push(displaced);
+                }
+            }
+        }
+        free = left;
+        if free.is_empty() || budget == 0 {
+            break;
+        }
+    }
+    // Matched rows priced tight; free rows at their least reduced cost (lowered further, if
+    // rounding asks, by `solve_graph`).
+    let u = (0..rows)
+        .map(|r| match column_of[r] {
+            NONE => adjacency[r]
+                .iter()
+                .map(|&(c, cost)| cost - v[c])
+                .fold(f64::INFINITY, f64::min),
+            c => {
+                let cost = adjacency[r]
+                    .iter()
+                    .find(|e| e.0 == c)
+                    .map_or(f64::INFINITY, |e| e.1);
+                cost - v[c]
+            }
+        })
+        .collect();
+    (column_of, u, v)
+}
+
+/// The coarse start's matching, by an auction on the candidate graph from the coarse prices and
+/// a matching of tight pairs (the greedy start after the augmenting row reduction, whose pairs
+/// are kept in the first phase): Bertsekas' forward auction with epsilon scaling, Gauss-Seidel (one free row bids at a time,
+/// in row order, so the result does not depend on threads). A free row takes the column of its
+/// least reduced cost `cost - v` and lowers that column's price by the gap to its second least
+/// plus epsilon, displacing the column's row, which bids in turn; each phase ends when every row
+/// is matched, and the next, with epsilon a quarter as large, frees only the rows no longer
+/// within epsilon of their best.
+///
+/// Why: where the survivors close ranks over long chains (a ring, a sphere, a failed region) the
+/// coarse prices are far from the fine ones along the whole chain, and each augmenting path
+/// from them runs along it: on the fill-first ring of 30,000 the paths from the row reduction's
+/// matching scanned 27,000 pairs per row (19 s); the auction's price changes move along the
+/// chain in cheap local steps instead (1.5 s, and the paths left are short).
+///
+/// An auction's matching is only within `rows x epsilon` of optimal, so it is not what is
+/// returned: only pairs exactly at their row's least reduced cost are kept (complementary
+/// slackness, what [`solve_graph`] needs), the rest are offered to the augmenting row
+/// reduction ([`augmenting_row_reduction`]) and then augmented exactly. Bids are bounded
+/// ([`AUCTION_BIDS_PER_ROW`]): a graph with no complete matching would bid for ever.
+fn auction_start(adjacency: &[Vec<(usize, f64)>], warm: Warm, columns: usize) -> Warm {
+    let (mut column_of, _, mut v) = warm;
+    let rows = adjacency.len();
+    let mut row_of = vec![NONE; columns];
+    for (r, &c) in column_of.iter().enumerate() {
+        if c != NONE {
+            row_of[c] = r;
+        }
+    }
+    // The scale of the costs: the mean of each row's least cost.
+    let scale = adjacency
+        .iter()
+        .map(|row| row.iter().map(|e| e.1).fold(f64::INFINITY, f64::min))
+        .filter(|c| c.is_finite())
+        .sum::<f64>()
+        / rows.max(1) as f64;
+    let mut epsilon = AUCTION_FIRST_EPSILON * scale.max(f64::MIN_POSITIVE);
+    let last = AUCTION_LAST_EPSILON * scale.max(f64::MIN_POSITIVE);
+    let mut budget = AUCTION_BIDS_PER_ROW * rows;
+    loop {
+        // Rows whose pair is within epsilon of their best keep it (epsilon-complementary
+        // slackness holds for them at the new epsilon); the others bid again.
+        let mut free: Vec<usize> = Vec::new();
+        for r in (0..rows).rev() {
+            let c = column_of[r];
+            if c == NONE {
+                free.push(r);
+                continue;
+            }
+            let mut own = f64::INFINITY;
+            let mut best = f64::INFINITY;
+            for &(k, cost) in &adjacency[r] {
+                let w = cost - v[k];
+                best = best.min(w);
+                if k == c {
+                    own = w;
+                }
+            }
+            if own > best + epsilon {
+                column_of[r] = NONE;
+                row_of[c] = NONE;
+                free.push(r);
+            }
+        }
+        while let Some(row) = free.pop() {
+            if budget == 0 {
+                break;
+            }
+            budget -= 1;
+            let (mut first, mut second) = ((f64::INFINITY, NONE), f64::INFINITY);
+            for &(c, cost) in &adjacency[row] {
+                let w = cost - v[c];
+                if w.total_cmp(&first.0).then(c.cmp(&first.1)).is_lt() {
+                    second = first.0;
+                    first = (w, c);
+                } else if w < second {
+                    second = w;
+                }
+            }
+            let (least, column) = first;
+            if column == NONE {
+                continue;
+            }
+            let gap = if second.is_finite() {
+                second - least
+            } else {
+                0.0
+            };
+            v[column] -= gap + epsilon;
+            let displaced = std::mem::replace(&mut row_of[column], row);
+            column_of[row] = column;
+            if displaced != NONE {
+                column_of[displaced] = NONE;
+                free.push(displaced);
+            }
+        }
+        if budget == 0 || epsilon <= last {
+            break;
+        }
+        epsilon = (epsilon * AUCTION_EPSILON_FACTOR).max(last);
+    }
+    // Only pairs at their row's least reduced cost are kept (complementary slackness, exactly);
+    // the rest are freed, offered to the augmenting row reduction, and then augmented.
+    for r in 0..rows {
+        let c = column_of[r];
+        if c == NONE {
+            continue;
+        }
+        let mut own = f64::INFINITY;
+        let mut best = f64::INFINITY;
+        for &(k, cost) in &adjacency[r] {
+            let w = cost - v[k];
+            best = best.min(w);
+            if k == c {
+                own = w;
+            }
+        }
+        if own > best {
+            column_of[r] = NONE;
+            row_of[c] = NONE;
+        }
+    }
+    augmenting_row_reduction(adjacency, (column_of, Vec::new(), v), columns)
+}
+
+/// [`auction_start`]'s first epsilon, as a fraction of the mean least cost of the rows
+/// (tuned on the clustered grid of 100,000: 0.01 spends 14 million bids in its first phase,
+/// 0.1 2.4 million and 1 no fewer in all).
+const AUCTION_FIRST_EPSILON: f64 = 0.1;
+
+/// [`auction_start`]'s last epsilon, the same way: the augmenting paths left from there are
+/// short (1e-6 took 2-3 s longer on the fill-first grid of 100,000 for capt and min-max; 1e-3
+/// about as long as 1e-4).
+const AUCTION_LAST_EPSILON: f64 = 1e-4;
+
+/// What [`auction_start`] multiplies epsilon by from one phase to the next.
+const AUCTION_EPSILON_FACTOR: f64 = 0.25;
+
+/// [`auction_start`]'s budget: bids per row, over all its phases.
+const AUCTION_BIDS_PER_ROW: usize = 1_000;
+
+/// The budget of [`augmenting_row_reduction`]: column moves per row of the problem (an auction
+/// with no increment can trade columns back and forth for long on near-ties).
+const ROW_REDUCTION_MOVES_PER_ROW: usize = 16;
 
 /// Most pairs one certificate round adds to a row's candidates (the most violated ones).
 const ADDED_PER_ROW: usize = 8;
@@ -840,6 +1111,97 @@ mod tests {
                 used.dedup();
                 assert_eq!(used.len(), n, "a permutation");
             }
+        }
+    }
+
+    /// The auction's start keeps only exact complementary slackness: on its graph every matched
+    /// pair is tight and no reduced cost is negative (what `solve_graph` resumes from), it
+    /// matches most rows of a ring whose survivors close ranks (the long chain it is for), and the
+    /// solve from it gives the dense optimum.
+    #[test]
+    fn the_auction_start_keeps_the_invariants_and_the_optimum() {
+        use regroup_core::generate::{GenerateOptions, Shape, generate_scenario};
+        let scenario = generate_scenario(&GenerateOptions {
+            shape: Shape::Ring,
+            drones: 600,
+            spacing: 4.0,
+            fail_fraction: 0.1,
+            seed: 8,
+        })
+        .unwrap();
+        let problem = crate::Problem::new(&scenario, crate::FillPolicy::First);
+        let (starts, targets) = (&problem.starts, &problem.targets);
+        let n = starts.len();
+        let cost_of = |d: f64| d * d;
+        let v = coarse_start(starts, targets, &cost_of, 1e-9, 100).expect("coarse prices");
+        let adjacency = priced_candidates(starts, targets, &v, 12, &cost_of);
+        let (column_of, u, v) = auction_start(&adjacency, (vec![NONE; n], Vec::new(), v), n);
+        let mut matched = 0;
+        for (r, row) in adjacency.iter().enumerate() {
+            for &(c, cost) in row {
+                let reduced = cost - u[r] - v[c];
+                assert!(
+                    reduced >= -1e-9 * cost.max(1.0),
+                    "row {r}, column {c}: {reduced}"
+                );
+                if column_of[r] == c {
+                    assert!(reduced.abs() <= 1e-9 * cost.max(1.0));
+                }
+            }
+            matched += usize::from(column_of[r] != NONE);
+        }
+        assert!(2 * matched > n, "{matched} of {n} matched");
+        let solved = solve_graph(n, n, &adjacency, Some((column_of, u, v))).expect("a matching");
+        let graph_total: f64 = solved
+            .0
+            .iter()
+            .enumerate()
+            .map(|(r, &c)| cost_of((targets[c] - starts[r]).norm()))
+            .sum();
+        let dense =
+            crate::lsap::solve(n, n, |r, c| cost_of((targets[c] - starts[r]).norm())).unwrap();
+        let sparse = solve_nearest_from(starts, targets, cost_of, 1, 1e-9, 100).unwrap();
+        assert!(sparse.coarse_start);
+        assert!((sparse.total - dense.total).abs() <= 1e-9 * dense.total);
+        // The graph's own optimum is no better than the whole problem's.
+        assert!(graph_total >= dense.total - 1e-9 * dense.total);
+    }
+
+    /// The coarse start (auction included) gives the same plan on one thread and on two.
+    #[test]
+    fn the_coarse_start_does_not_depend_on_threads() {
+        use regroup_core::generate::{GenerateOptions, Shape, generate_scenario};
+        for shape in [Shape::Ring, Shape::Sphere, Shape::Grid] {
+            let scenario = generate_scenario(&GenerateOptions {
+                shape,
+                drones: 900,
+                spacing: 4.0,
+                fail_fraction: 0.1,
+                seed: 4,
+            })
+            .unwrap();
+            let problem = crate::Problem::new(&scenario, crate::FillPolicy::First);
+            let run = |threads: usize| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap()
+                    .install(|| {
+                        solve_nearest_from(
+                            &problem.starts,
+                            &problem.targets,
+                            |d| d * d,
+                            1,
+                            1e-9,
+                            100,
+                        )
+                        .unwrap()
+                    })
+            };
+            let (one, two) = (run(1), run(2));
+            assert!(one.coarse_start);
+            assert_eq!(one.column_of, two.column_of, "{shape:?}");
+            assert_eq!(one.row_price, two.row_price, "{shape:?}");
         }
     }
 

@@ -24,24 +24,39 @@ pub enum Layout {
     Random,
     /// A grid 4 m apart with 10 % failed anywhere; the survivors fill slots 1..N.
     FillFirst,
+    /// The same grid with 30 % failed anywhere.
+    #[value(name = "fill-first-30")]
+    FillFirst30,
     /// The same grid with the 10 % failed in one region.
     Cluster,
+    /// A sphere whose closest slots are 4 m apart, 10 % failed, fill-first (3D).
+    Sphere,
+    /// A ring whose neighbouring slots are 4 m apart, 10 % failed, fill-first: the survivors
+    /// shift round it in one long chain.
+    Ring,
 }
 
 /// A fill-first instance of `n` slots (see [`Layout`]).
-fn closing_ranks(n: usize, seed: u64, clustered: bool) -> anyhow::Result<Scenario> {
+fn closing_ranks(n: usize, seed: u64, layout: Layout) -> anyhow::Result<Scenario> {
     use regroup_core::generate::{GenerateOptions, Shape, cluster_failures, generate};
+    let (shape, fail_fraction, name) = match layout {
+        Layout::Random | Layout::FillFirst => (Shape::Grid, 0.1, "fill-first"),
+        Layout::FillFirst30 => (Shape::Grid, 0.3, "fill-first-30"),
+        Layout::Cluster => (Shape::Grid, 0.1, "cluster"),
+        Layout::Sphere => (Shape::Sphere, 0.1, "sphere"),
+        Layout::Ring => (Shape::Ring, 0.1, "ring"),
+    };
     let mut spec = generate(&GenerateOptions {
-        shape: Shape::Grid,
+        shape,
         drones: n,
         spacing: 4.0,
-        fail_fraction: 0.1,
+        fail_fraction,
         seed,
     })?;
-    if clustered {
+    if layout == Layout::Cluster {
         cluster_failures(&mut spec, seed);
     }
-    let name = format!("{}-{n}", if clustered { "cluster" } else { "fill-first" });
+    let name = format!("{name}-{n}");
     spec.name = Some(name.clone());
     Ok(Scenario::from_spec(spec, "bench", &name)?)
 }
@@ -59,9 +74,10 @@ pub struct Args {
         allow_hyphen_values = true
     )]
     n: Vec<usize>,
-    /// The generated instances: `random` (drones to slots at random points), `fill-first` (a
-    /// grid 4 m apart with 10 % failed anywhere, the survivors filling slots 1..N) or `cluster`
-    /// (the same with the 10 % in one region).
+    /// The generated instances: `random` (drones to slots at random points), or a formation of
+    /// n slots whose survivors fill slots 1..N after failures: `fill-first` (a grid 4 m apart
+    /// with 10 % failed anywhere), `fill-first-30` (30 % failed), `cluster` (the 10 % in one
+    /// region), `sphere` or `ring` (closest slots 4 m apart, 10 % failed).
     #[arg(long, value_enum, default_value = "random")]
     layout: Layout,
     /// Time these scenarios (files or built-in names, comma-separated) instead of generated
@@ -113,8 +129,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             .iter()
             .map(|&n| match args.layout {
                 Layout::Random => Ok(random_pairing(n, args.seed)?),
-                Layout::FillFirst => closing_ranks(n, args.seed, false),
-                Layout::Cluster => closing_ranks(n, args.seed, true),
+                layout => closing_ranks(n, args.seed, layout),
             })
             .collect::<anyhow::Result<_>>()?
     } else {
