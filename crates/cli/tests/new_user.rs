@@ -611,3 +611,28 @@ mod second_look {
         }
     }
 }
+
+/// `--safe` certifies synchronized moves, so `simulate`, `view` and `report` each refuse it with
+/// `--reference step` in the same words, exit 2, and write nothing.
+#[test]
+fn safe_with_the_step_reference_is_refused_alike_everywhere() {
+    let dir = tempfile::tempdir().unwrap();
+    let page = dir.path().join("flight.html");
+    let folder = dir.path().join("report");
+    for command in [
+        vec!["simulate", "paper-s1-c1"],
+        vec!["view", "paper-s1-c1", "-o", page.to_str().unwrap()],
+        vec!["report", "paper-s1-c1", "--out", folder.to_str().unwrap()],
+    ] {
+        let mut args = command.clone();
+        args.extend(["--safe", "--reference", "step"]);
+        let output = regroup(&args);
+        assert_eq!(output.status.code(), Some(2), "{command:?}");
+        assert!(
+            stderr(&output).contains("cannot be combined with --reference step"),
+            "{command:?}: {}",
+            stderr(&output)
+        );
+    }
+    assert!(!page.exists() && !folder.exists());
+}

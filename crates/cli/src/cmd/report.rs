@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use regroup_plan::PlannerKind;
-use regroup_sim::{ReferenceKind, SimParams};
+use regroup_sim::SimParams;
 
 use super::bench::parse_planner;
 use super::paper::check_report_folder;
@@ -92,20 +92,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         ))
     });
     check_report_folder(&out)?;
-    let reference = match (args.reference, args.safe) {
-        (Some(Reference::Step), true) => {
-            return Err(UsageError(
-                "--safe certifies synchronized straight-line moves; it cannot be combined with \
-                 --reference step, under which drones do not move in step"
-                    .into(),
-            )
-            .into());
-        }
-        (Some(Reference::Step), false) | (None, false) => ReferenceKind::Step,
-        (Some(Reference::Synchronized), _) | (None, true) => ReferenceKind::Synchronized {
-            max_speed: args.max_speed,
-        },
-    };
+    let reference = Reference::chosen(args.reference, args.safe)?.kind(args.max_speed);
     let sim = SimParams {
         reference,
         ..SimParams::default()

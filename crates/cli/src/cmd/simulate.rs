@@ -26,6 +26,32 @@ pub enum Reference {
     Synchronized,
 }
 
+impl Reference {
+    /// The reference a run flies: `--reference` if given, else synchronized under `--safe` and
+    /// the paper's step otherwise. `--safe` with `--reference step` is refused: the separation
+    /// certificate is for synchronized moves (`simulate`, `view` and `report` alike).
+    pub fn chosen(reference: Option<Reference>, safe: bool) -> Result<Reference, UsageError> {
+        match (reference, safe) {
+            (Some(Reference::Step), true) => Err(UsageError(
+                "--safe certifies synchronized straight-line moves; it cannot be combined with \
+                 --reference step, under which drones do not move in step"
+                    .into(),
+            )),
+            (Some(r), _) => Ok(r),
+            (None, true) => Ok(Reference::Synchronized),
+            (None, false) => Ok(Reference::Step),
+        }
+    }
+
+    /// The simulator's reference, synchronized ones at peak speed `max_speed` (m/s).
+    pub fn kind(self, max_speed: f64) -> ReferenceKind {
+        match self {
+            Reference::Step => ReferenceKind::Step,
+            Reference::Synchronized => ReferenceKind::Synchronized { max_speed },
+        }
+    }
+}
+
 /// Arguments of `regroup simulate`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -124,19 +150,7 @@ struct ReplanJson<'a> {
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let scenario = regroup_core::load(&args.scenario)?;
     let planner = choose(&args.planner)?;
-    let reference = match (args.reference, args.planner.safe) {
-        (Some(Reference::Step), true) => {
-            return Err(UsageError(
-                "--safe certifies synchronized straight-line moves; it cannot be combined with \
-                 --reference step, under which drones do not move in step"
-                    .into(),
-            )
-            .into());
-        }
-        (Some(r), _) => r,
-        (None, true) => Reference::Synchronized,
-        (None, false) => Reference::Step,
-    };
+    let reference = Reference::chosen(args.reference, args.planner.safe)?;
     let trace_to_stdout = args
         .trace
         .as_ref()

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use regroup_core::Point;
 use regroup_mission::SimWorld;
 use regroup_report::player::{FlightFrames, PlayerOptions, player_html};
-use regroup_sim::{ReferenceKind, SimParams};
+use regroup_sim::SimParams;
 
 use super::plan::{PlannerArgs, choose, note_if_slow, supervisor};
 use super::simulate::Reference;
@@ -104,20 +104,7 @@ fn fly(
     scenario: &regroup_core::Scenario,
 ) -> anyhow::Result<(FlightFrames, Option<regroup_metrics::PairDistance>)> {
     let planner = choose(&args.planner)?;
-    let reference = match (args.reference, args.planner.safe) {
-        (Some(Reference::Step), true) => {
-            return Err(UsageError(
-                "--safe certifies synchronized straight-line moves; it cannot be combined with \
-                 --reference step"
-                    .into(),
-            )
-            .into());
-        }
-        (Some(Reference::Step), false) | (None, false) => ReferenceKind::Step,
-        (Some(Reference::Synchronized), _) | (None, true) => ReferenceKind::Synchronized {
-            max_speed: args.max_speed,
-        },
-    };
+    let reference = Reference::chosen(args.reference, args.planner.safe)?.kind(args.max_speed);
     // The page keeps `--frame-rate` frames per second, so the flight need record no more
     // samples than about that (a 10,000-drone flight at 100 Hz would hold gigabytes): a whole
     // number of RK4 steps per sample, the rate just above `--frame-rate`.
