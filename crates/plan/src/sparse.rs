@@ -411,8 +411,12 @@ fn solve_nearest_from(
     }
 }
 
-/// Square problems with at least this many rows start from a coarser problem's prices.
-pub const MULTISCALE_FROM_ROWS: usize = 2_000;
+/// Square problems with at least this many rows start from a coarser problem's prices (when
+/// their nearest candidates hold no complete matching), as small as the sparse solver goes
+/// ([`SPARSE_FROM_ROWS`]): with 2,000 the fill-first ring and clustered grid of 2,000 slots took
+/// 1.4 s and 2.0 s for capt (doubling the nearest candidates instead), with 400 0.11 s and 0.29 s;
+/// grids and spheres the same within the spread.
+pub const MULTISCALE_FROM_ROWS: usize = 400;
 
 /// One in this many rows and columns makes the coarser problem.
 const COARSENING: usize = 4;
