@@ -96,12 +96,7 @@ pub(crate) fn solve_graph(
     let (mut column_of, mut u, v) =
         warm.unwrap_or_else(|| (vec![NONE; rows], vec![0.0; rows], vec![0.0; columns]));
     let mut v = v;
-    let mut row_of = vec![NONE; columns];
-    for (r, &c) in column_of.iter().enumerate() {
-        if c != NONE {
-            row_of[c] = r;
-        }
-    }
+    let mut row_of = rows_of(&column_of, columns);
     for r in 0..rows {
         let lowest = adjacency[r]
             .iter()
@@ -558,12 +553,7 @@ fn greedy_tight_matching(adjacency: &[Vec<(usize, f64)>], v: Vec<f64>, columns: 
 fn augmenting_row_reduction(adjacency: &[Vec<(usize, f64)>], warm: Warm, columns: usize) -> Warm {
     let (mut column_of, _, mut v) = warm;
     let rows = adjacency.len();
-    let mut row_of = vec![NONE; columns];
-    for (r, &c) in column_of.iter().enumerate() {
-        if c != NONE {
-            row_of[c] = r;
-        }
-    }
+    let mut row_of = rows_of(&column_of, columns);
     let mut free: Vec<usize> = (0..rows).filter(|&r| column_of[r] == NONE).collect();
     let mut budget = ROW_REDUCTION_MOVES_PER_ROW * rows;
     for _pass in 0..2 {
@@ -650,8 +640,8 @@ fn augmenting_row_reduction(adjacency: &[Vec<(usize, f64)>], warm: Warm, columns
 
 /// The coarse start's matching, by an auction on the candidate graph from the coarse prices and
 /// a matching of tight pairs (the greedy start after the augmenting row reduction, whose pairs
-/// are kept in the first phase): Bertsekas' forward auction with epsilon scaling, Gauss-Seidel (one free row bids at a time,
-/// in row order, so the result does not depend on threads). A free row takes the column of its
+/// are kept in the first phase): Bertsekas' forward auction with epsilon scaling, Gauss-Seidel
+/// (one free row bids at a time, in row order, so the result does not depend on threads). A free row takes the column of its
 /// least reduced cost `cost - v` and lowers that column's price by the gap to its second least
 /// plus epsilon, displacing the column's row, which bids in turn; each phase ends when every row
 /// is matched, and the next, with epsilon a quarter as large, frees only the rows no longer
@@ -671,12 +661,7 @@ fn augmenting_row_reduction(adjacency: &[Vec<(usize, f64)>], warm: Warm, columns
 fn auction_start(adjacency: &[Vec<(usize, f64)>], warm: Warm, columns: usize) -> Warm {
     let (mut column_of, _, mut v) = warm;
     let rows = adjacency.len();
-    let mut row_of = vec![NONE; columns];
-    for (r, &c) in column_of.iter().enumerate() {
-        if c != NONE {
-            row_of[c] = r;
-        }
-    }
+    let mut row_of = rows_of(&column_of, columns);
     // The scale of the costs: the mean of each row's least cost.
     let scale = adjacency
         .iter()
@@ -697,16 +682,8 @@ fn auction_start(adjacency: &[Vec<(usize, f64)>], warm: Warm, columns: usize) ->
                 free.push(r);
                 continue;
             }
-            let mut own = f64::INFINITY;
-            let mut best = f64::INFINITY;
-            for &(k, cost) in &adjacency[r] {
-                let w = cost - v[k];
-                best = best.min(w);
-                if k == c {
-                    own = w;
-                }
-            }
-            if own > best + epsilon {
+            let (own, least) = own_and_least(&adjacency[r], c, &v);
+            if own > least + epsilon {
                 column_of[r] = NONE;
                 row_of[c] = NONE;
                 free.push(r);
@@ -756,21 +733,38 @@ fn auction_start(adjacency: &[Vec<(usize, f64)>], warm: Warm, columns: usize) ->
         if c == NONE {
             continue;
         }
-        let mut own = f64::INFINITY;
-        let mut best = f64::INFINITY;
-        for &(k, cost) in &adjacency[r] {
-            let w = cost - v[k];
-            best = best.min(w);
-            if k == c {
-                own = w;
-            }
-        }
-        if own > best {
+        let (own, least) = own_and_least(&adjacency[r], c, &v);
+        if own > least {
             column_of[r] = NONE;
             row_of[c] = NONE;
         }
     }
     augmenting_row_reduction(adjacency, (column_of, Vec::new(), v), columns)
+}
+
+/// `row_of[column]` for the matching `column_of[row]` (`NONE` where free).
+fn rows_of(column_of: &[usize], columns: usize) -> Vec<usize> {
+    let mut row_of = vec![NONE; columns];
+    for (r, &c) in column_of.iter().enumerate() {
+        if c != NONE {
+            row_of[c] = r;
+        }
+    }
+    row_of
+}
+
+/// The reduced cost `cost - v` of a row's pair with `column`, and the least of the row's.
+fn own_and_least(row: &[(usize, f64)], column: usize, v: &[f64]) -> (f64, f64) {
+    let mut own = f64::INFINITY;
+    let mut least = f64::INFINITY;
+    for &(k, cost) in row {
+        let reduced = cost - v[k];
+        least = least.min(reduced);
+        if k == column {
+            own = reduced;
+        }
+    }
+    (own, least)
 }
 
 /// [`auction_start`]'s first epsilon, as a fraction of the mean least cost of the rows
