@@ -283,15 +283,15 @@ fn solve_nearest_from(
         }
         // The auction needs a complete matching to exist on the graph (else it bids until its
         // budget is spent), and so does the solve: Hopcroft-Karp says first.
-        let greedy = greedy_tight_matching(&adjacency, v.to_vec(), columns);
+        let greedy = greedy_tight_matching(&adjacency, v, columns);
         let (matched, _) = crate::matching::maximum_matching_from(
             rows,
             columns,
             |r| adjacency[r].iter().map(|e| e.0),
-            Some(&greedy.0),
+            Some(&greedy),
         );
         let warm = (matched == rows).then(|| {
-            let reduced = augmenting_row_reduction(&adjacency, greedy, columns);
+            let reduced = augmenting_row_reduction(&adjacency, greedy, v.to_vec(), columns);
             auction_start(&adjacency, reduced, columns)
         });
         (adjacency, warm)
@@ -511,17 +511,14 @@ fn priced_candidates(
         .collect()
 }
 
-/// A start for [`solve_graph`] from column prices `v`: each row's price is its least reduced
-/// cost over its candidates, and, row by row, a row takes the column of that least cost when
-/// it is still free. Every pair so matched is tight (reduced cost 0), as the solver requires.
-/// With prices near the final ones most rows are matched here, and only the rest need an
-/// augmenting path (the first phase of Jonker and Volgenant's method, on a sparse graph).
-fn greedy_tight_matching(adjacency: &[Vec<(usize, f64)>], v: Vec<f64>, columns: usize) -> Warm {
+/// A matching of tight pairs under column prices `v`: row by row, a row takes the column of its
+/// least reduced cost `cost - v` (ties to the lowest column) when it is still free. With prices
+/// near the final ones most rows are matched here (the first phase of Jonker and Volgenant's
+/// method, on a sparse graph); the row reduction and the auction take it from there.
+fn greedy_tight_matching(adjacency: &[Vec<(usize, f64)>], v: &[f64], columns: usize) -> Vec<usize> {
     let mut column_of = vec![NONE; adjacency.len()];
     let mut taken = vec![false; columns];
-    let mut u = vec![f64::INFINITY; adjacency.len()];
     for (r, row) in adjacency.iter().enumerate() {
-        // The least reduced cost, ties to the lowest column, computed as `solve_graph` does.
         let mut best: Option<(f64, usize)> = None;
         for &(c, cost) in row {
             let reduced = cost - v[c];
@@ -529,15 +526,14 @@ fn greedy_tight_matching(adjacency: &[Vec<(usize, f64)>], v: Vec<f64>, columns: 
                 best = Some((reduced, c));
             }
         }
-        if let Some((price, c)) = best {
-            u[r] = price;
-            if !taken[c] {
-                taken[c] = true;
-                column_of[r] = c;
-            }
+        if let Some((_, c)) = best
+            && !taken[c]
+        {
+            taken[c] = true;
+            column_of[r] = c;
         }
     }
-    (column_of, u, v)
+    column_of
 }
 
 /// Jonker and Volgenant's augmenting row reduction on a sparse graph, from a matching whose
@@ -550,8 +546,12 @@ fn greedy_tight_matching(adjacency: &[Vec<(usize, f64)>], v: Vec<f64>, columns: 
 /// it matches two thirds of the rows the greedy start leaves (36,000 of 54,000 on the fill-first
 /// grid of 100,000), each far more cheaply than an augmenting path. Exactness does not depend
 /// on it.
-fn augmenting_row_reduction(adjacency: &[Vec<(usize, f64)>], warm: Warm, columns: usize) -> Warm {
-    let (mut column_of, _, mut v) = warm;
+fn augmenting_row_reduction(
+    adjacency: &[Vec<(usize, f64)>],
+    mut column_of: Vec<usize>,
+    mut v: Vec<f64>,
+    columns: usize,
+) -> Warm {
     let rows = adjacency.len();
     let mut row_of = rows_of(&column_of, columns);
     let mut free: Vec<usize> = (0..rows).filter(|&r| column_of[r] == NONE).collect();
@@ -739,7 +739,7 @@ fn auction_start(adjacency: &[Vec<(usize, f64)>], warm: Warm, columns: usize) ->
             row_of[c] = NONE;
         }
     }
-    augmenting_row_reduction(adjacency, (column_of, Vec::new(), v), columns)
+    augmenting_row_reduction(adjacency, column_of, v, columns)
 }
 
 /// `row_of[column]` for the matching `column_of[row]` (`NONE` where free).
