@@ -184,6 +184,64 @@ impl PriceTree {
     }
 }
 
+impl PriceTree {
+    /// The column of least `cost_of(|column - from|) - price(column)` and that value (ties to
+    /// the lowest column): [`PriceTree::lowest`] with a count of one, by depth-first branch and
+    /// bound with the nearer child first and a stack on the stack instead of two heaps. The
+    /// sparse solver asks this of every column (the coarse start's c-transform) and of every
+    /// staying survivor (min-total's extended prices), 10^5 times per plan.
+    pub(crate) fn least(&self, from: Point, cost_of: &impl Fn(f64) -> f64) -> Option<(usize, f64)> {
+        if self.nodes.is_empty() {
+            return None;
+        }
+        let p = [from.x, from.y, from.z];
+        let bound = |i: usize| cost_of(self.box_distance(i, &p)) - self.max_price[i];
+        // Depth-first with two pushes per level: never more than twice the depth (a balanced
+        // tree of 2^64 leaves is 64 deep).
+        let mut stack = [(0.0_f64, 0_usize); 130];
+        let mut depth = 1;
+        stack[0] = (bound(0), 0);
+        let mut best: Option<(f64, usize)> = None;
+        // Whether `(value, column)` comes before the best so far (values by `total_cmp`).
+        let better = |best: Option<(f64, usize)>, value: f64, column: usize| {
+            best.is_none_or(|(b, bc)| value.total_cmp(&b).then(column.cmp(&bc)).is_lt())
+        };
+        while depth > 0 {
+            depth -= 1;
+            let (b, i) = stack[depth];
+            // Strictly above: a node whose bound ties the best may hold a tie of lower column.
+            if best.is_some_and(|(w, _)| b.total_cmp(&w).is_gt()) {
+                continue;
+            }
+            match self.nodes[i].children {
+                Some((l, r)) => {
+                    let (bl, br) = (bound(l), bound(r));
+                    // The nearer child goes on top, to be opened first.
+                    let (first, second) = if br.total_cmp(&bl).is_lt() {
+                        ((br, r), (bl, l))
+                    } else {
+                        ((bl, l), (br, r))
+                    };
+                    stack[depth] = second;
+                    stack[depth + 1] = first;
+                    depth += 2;
+                }
+                None => {
+                    for t in self.nodes[i].start..self.nodes[i].end {
+                        let q = self.points[t];
+                        let d = Point::new(q[0] - p[0], q[1] - p[1], q[2] - p[2]).norm();
+                        let value = cost_of(d) - self.prices[t];
+                        if better(best, value, self.order[t]) {
+                            best = Some((value, self.order[t]));
+                        }
+                    }
+                }
+            }
+        }
+        best.map(|(value, column)| (column, value))
+    }
+}
+
 /// An `f64` ordered by `total_cmp`, for the heaps of [`PriceTree::lowest`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Key(f64);
@@ -291,6 +349,19 @@ mod tests {
         assert!(some > 0 && some < all / 4, "{some} of {all}");
     }
 
+    /// By brute force: the least reduced cost and its column (ties to the lowest column).
+    fn all_least(
+        columns: &[Point],
+        prices: &[f64],
+        p: Point,
+        cost_of: &impl Fn(f64) -> f64,
+    ) -> (usize, f64) {
+        (0..columns.len())
+            .map(|c| (c, cost_of((columns[c] - p).norm()) - prices[c]))
+            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
+            .expect("columns")
+    }
+
     /// Against brute force: the `count` least reduced costs, in order.
     #[test]
     fn lowest_are_the_least_reduced_costs() {
@@ -301,6 +372,10 @@ mod tests {
             for (r, &p) in rows.iter().enumerate() {
                 let count = 1 + r % 17;
                 let got = tree.lowest(p, count, &cost_of);
+                assert_eq!(
+                    tree.least(p, &cost_of),
+                    Some(all_least(&columns, &prices, p, &cost_of))
+                );
                 let mut all: Vec<(usize, f64)> = (0..columns.len())
                     .map(|c| (c, cost_of((columns[c] - p).norm()) - prices[c]))
                     .collect();
@@ -310,6 +385,31 @@ mod tests {
             }
         }
         assert!(tree.lowest(rows[0], 0, &|d| d).is_empty());
+        assert!(PriceTree::new(&[]).least(rows[0], &|d| d).is_none());
         assert_eq!(tree.lowest(rows[0], 5000, &|d| d).len(), columns.len());
+    }
+
+    /// Ties: on a unit grid with equal prices a point at a cell's centre is equally far from
+    /// four columns (and a point on the grid from one); both searches take the lowest column.
+    #[test]
+    fn least_takes_the_lowest_column_of_a_tie() {
+        let columns: Vec<Point> = (0..400)
+            .map(|c| Point::new((c % 20) as f64, (c / 20) as f64, 0.0))
+            .collect();
+        let prices = vec![-3.0; columns.len()];
+        let mut tree = PriceTree::new(&columns);
+        tree.set_prices(&prices);
+        for (x, y) in [
+            (4.5, 7.5),
+            (0.5, 0.5),
+            (19.0, 3.0),
+            (10.5, 19.5),
+            (-2.0, 30.0),
+        ] {
+            let p = Point::new(x, y, 0.0);
+            let expected = all_least(&columns, &prices, p, &|d| d);
+            assert_eq!(tree.least(p, &|d| d), Some(expected));
+            assert_eq!(tree.lowest(p, 1, &|d| d), vec![expected]);
+        }
     }
 }

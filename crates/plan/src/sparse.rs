@@ -269,11 +269,18 @@ fn solve_nearest_from(
     let mut coarse_prices: Option<Vec<f64>> = None;
     let mut coarse_tried = false;
     let mut priced = PRICED_CANDIDATES;
+    // Each row's least columns under the coarse prices: more than `priced` once the first count
+    // fell short (see `PRICED_LOOKAHEAD`), none once a graph holds a complete matching.
+    let mut lists = PricedLists::default();
     // The candidates from the coarse prices (see `priced_candidates`), with the k nearest as
     // well, so that the graph is a superset of the plain start's; and the greedy start on it.
     let first_k = k;
-    let priced_start = |priced: usize, v: &[f64]| {
-        let mut adjacency = priced_candidates(starts, targets, v, priced, &cost_of);
+    let priced_start = |priced: usize, lists: &mut PricedLists, v: &[f64]| {
+        if priced > lists.stride {
+            let count = (PRICED_LOOKAHEAD * lists.stride).clamp(priced, columns);
+            *lists = priced_lists(starts, targets, v, count, &cost_of);
+        }
+        let mut adjacency = priced_candidates(starts, targets, lists, priced, first_k, &cost_of);
         for (row, near) in adjacency.iter_mut().zip(nearest(first_k)) {
             for (c, cost) in near {
                 if !row.iter().any(|e| e.0 == c) {
@@ -290,6 +297,10 @@ fn solve_nearest_from(
             |r| adjacency[r].iter().map(|e| e.0),
             Some(&greedy),
         );
+        if matched == rows {
+            // No other count will be asked for: the memory goes back before the auction.
+            *lists = PricedLists::default();
+        }
         let warm = (matched == rows).then(|| {
             let reduced = augmenting_row_reduction(&adjacency, greedy, v.to_vec(), columns);
             auction_start(&adjacency, reduced, columns)
@@ -320,7 +331,7 @@ fn solve_nearest_from(
                 coarse_tried = true;
                 coarse_prices = coarse_start(starts, targets, &cost_of, tolerance, multiscale_from);
                 if let Some(v) = &coarse_prices {
-                    (adjacency, warm) = priced_start(priced, v);
+                    (adjacency, warm) = priced_start(priced, &mut lists, v);
                     rounds_since_start = 0;
                     continue;
                 }
@@ -329,7 +340,9 @@ fn solve_nearest_from(
                 && priced < columns
             {
                 priced = (2 * priced).min(columns);
-                (adjacency, warm) = priced_start(priced, v);
+                // The graph that fell short goes first (the new one is built anew).
+                drop(std::mem::take(&mut adjacency));
+                (adjacency, warm) = priced_start(priced, &mut lists, v);
                 rounds_since_start = 0;
                 continue;
             }
@@ -422,6 +435,15 @@ const COARSENING: usize = 4;
 /// take 8.6 s, 32 9.2 s. At 24 the first certificate round finds almost no pair missing.
 const PRICED_CANDIDATES: usize = 24;
 
+/// When [`PRICED_CANDIDATES`] hold no complete matching, the lists are searched for this many
+/// times as many columns at once, and the doubled counts taken as their prefixes: the same
+/// graphs as searching each count anew, for the price of the largest search. On min-total's
+/// reduced fill-first problem at 100,000 slots (9,000 rows) the counts 24, 48, 96 and 192 were
+/// searched and matched in turn (0.64 + 0.66 + 0.84 + 1.00 s); now 24, then 192 (1.0 s). Where
+/// 48 would have done (capt on the sphere of 100,000) the larger search costs 2.1 s instead of
+/// about 1.2 s, and 69 MB while it lasts.
+const PRICED_LOOKAHEAD: usize = 8;
+
 /// The start of a large square problem from a coarser one: the problem on one in
 /// [`COARSENING`] rows and columns (by index, so a stratified sample of a formation numbered
 /// row by row, and a random one otherwise), solved the same way (so recursively coarser again),
@@ -478,33 +500,76 @@ fn coarse_start(
         .par_iter()
         .map(|t| {
             coarse_rows
-                .lowest(*t, 1, &cost_of)
-                .first()
-                .map_or(0.0, |&(_, price)| price)
+                .least(*t, &cost_of)
+                .map_or(0.0, |(_, price)| price)
         })
         .collect();
     Some(v)
 }
 
-/// Each row's `count` columns of least reduced cost `cost - v` over all columns (the price
-/// tree's best-first search), by ascending column.
-fn priced_candidates(
+/// Each row's columns of least reduced cost under some prices, least first: the rows' lists of
+/// one length, end to end (4 bytes a column: at 100,000 rows and 24 columns, 9.6 MB).
+#[derive(Debug, Default)]
+struct PricedLists {
+    /// Columns per row.
+    stride: usize,
+    columns: Vec<u32>,
+}
+
+impl PricedLists {
+    fn row(&self, r: usize) -> &[u32] {
+        &self.columns[r * self.stride..(r + 1) * self.stride]
+    }
+}
+
+/// Each row's `count` columns (at most all) of least reduced cost `cost - v` over all columns
+/// (the price tree's best-first search), least first (ties by column), so that the first `m` of
+/// a row are its `m` least ([`priced_candidates`] takes such a prefix).
+fn priced_lists(
     starts: &[Point],
     targets: &[Point],
     v: &[f64],
     count: usize,
     cost_of: &(impl Fn(f64) -> f64 + Sync),
-) -> Vec<Vec<(usize, f64)>> {
+) -> PricedLists {
+    assert!(u32::try_from(targets.len()).is_ok(), "columns beyond u32");
+    let stride = count.min(targets.len()).max(1);
     let mut prices = PriceTree::new(targets);
     prices.set_prices(v);
+    let mut columns = vec![0_u32; starts.len() * stride];
+    columns
+        .par_chunks_mut(stride)
+        .zip(starts)
+        .for_each(|(row, s)| {
+            for (slot, (c, _)) in row.iter_mut().zip(prices.lowest(*s, stride, cost_of)) {
+                *slot = c as u32;
+            }
+        });
+    PricedLists { stride, columns }
+}
+
+/// The first `count` of each row's [`priced_lists`] with their costs, by ascending column, each
+/// row with room for `spare` more pairs (the nearest ones, added next).
+fn priced_candidates(
+    starts: &[Point],
+    targets: &[Point],
+    lists: &PricedLists,
+    count: usize,
+    spare: usize,
+    cost_of: &(impl Fn(f64) -> f64 + Sync),
+) -> Vec<Vec<(usize, f64)>> {
     starts
         .par_iter()
-        .map(|s| {
-            let mut row: Vec<(usize, f64)> = prices
-                .lowest(*s, count, cost_of)
-                .into_iter()
-                .map(|(c, _)| (c, cost_of((targets[c] - *s).norm())))
-                .collect();
+        .enumerate()
+        .map(|(r, s)| {
+            let mut row: Vec<(usize, f64)> = Vec::with_capacity(count + spare);
+            row.extend(
+                lists
+                    .row(r)
+                    .iter()
+                    .take(count)
+                    .map(|&c| (c as usize, cost_of((targets[c as usize] - *s).norm()))),
+            );
             row.sort_unstable_by_key(|e| e.0);
             row
         })
@@ -951,9 +1016,8 @@ fn solve_metric_with(
         .map(|(r, _)| {
             // With no free slot at all nobody moves, and every price may be 0.
             let price = open_prices
-                .lowest(starts[r], 1, &distance)
-                .first()
-                .map_or(0.0, |&(_, price)| price);
+                .least(starts[r], &distance)
+                .map_or(0.0, |(_, price)| price);
             (r, price)
         })
         .collect();
@@ -1132,7 +1196,8 @@ mod tests {
         let n = starts.len();
         let cost_of = |d: f64| d * d;
         let v = coarse_start(starts, targets, &cost_of, 1e-9, 100).expect("coarse prices");
-        let adjacency = priced_candidates(starts, targets, &v, 12, &cost_of);
+        let lists = priced_lists(starts, targets, &v, 12, &cost_of);
+        let adjacency = priced_candidates(starts, targets, &lists, 12, 0, &cost_of);
         let (column_of, u, v) = auction_start(&adjacency, (vec![NONE; n], Vec::new(), v), n);
         let mut matched = 0;
         for (r, row) in adjacency.iter().enumerate() {
