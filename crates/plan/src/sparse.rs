@@ -762,7 +762,9 @@ fn auction_start(adjacency: &[Vec<(usize, f64)>], warm: Warm, columns: usize) ->
             let (mut first, mut second) = ((f64::INFINITY, NONE), f64::INFINITY);
             for &(c, cost) in &adjacency[row] {
                 let w = cost - v[c];
-                if w.total_cmp(&first.0).then(c.cmp(&first.1)).is_lt() {
+                // Ties to the lowest column. (Plain comparisons: the reduced costs are finite,
+                // and with `total_cmp` capt's search at 100,000 took 7.9 s instead of 7.2 s.)
+                if w < first.0 || (w == first.0 && c < first.1) {
                     second = first.0;
                     first = (w, c);
                 } else if w < second {
