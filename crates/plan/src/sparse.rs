@@ -277,7 +277,10 @@ fn solve_nearest_from(
     let first_k = k;
     let priced_start = |priced: usize, lists: &mut PricedLists, v: &[f64]| {
         if priced > lists.stride {
-            let count = (PRICED_LOOKAHEAD * lists.stride).clamp(priced, columns);
+            // Far short (see `PRICED_LOOKAHEAD`): several doublings' worth at once.
+            let far_short = lists.unmatched * PRICED_FAR_SHORT > rows;
+            let ahead = if far_short { PRICED_LOOKAHEAD } else { 1 };
+            let count = (ahead * lists.stride).clamp(priced, columns);
             *lists = priced_lists(starts, targets, v, count, &cost_of);
         }
         let mut adjacency = priced_candidates(starts, targets, lists, priced, first_k, &cost_of);
@@ -300,6 +303,8 @@ fn solve_nearest_from(
         if matched == rows {
             // No other count will be asked for: the memory goes back before the auction.
             *lists = PricedLists::default();
+        } else {
+            lists.unmatched = rows - matched;
         }
         let warm = (matched == rows).then(|| {
             let reduced = augmenting_row_reduction(&adjacency, greedy, v.to_vec(), columns);
@@ -435,14 +440,19 @@ const COARSENING: usize = 4;
 /// take 8.6 s, 32 9.2 s. At 24 the first certificate round finds almost no pair missing.
 const PRICED_CANDIDATES: usize = 24;
 
-/// When [`PRICED_CANDIDATES`] hold no complete matching, the lists are searched for this many
-/// times as many columns at once, and the doubled counts taken as their prefixes: the same
-/// graphs as searching each count anew, for the price of the largest search. On min-total's
-/// reduced fill-first problem at 100,000 slots (9,000 rows) the counts 24, 48, 96 and 192 were
-/// searched and matched in turn (0.64 + 0.66 + 0.84 + 1.00 s); now 24, then 192 (1.0 s). Where
-/// 48 would have done (capt on the sphere of 100,000) the larger search costs 2.1 s instead of
-/// about 1.2 s, and 69 MB while it lasts.
+/// When [`PRICED_CANDIDATES`] leave more than one row in [`PRICED_FAR_SHORT`] unmatched, the
+/// lists are searched for this many times as many columns at once, and the doubled counts taken
+/// as their prefixes: the same graphs as searching each count anew, for the price of the largest
+/// search. On min-total's reduced fill-first problem at 100,000 slots (9,000 rows, 902 unmatched
+/// by 24) the counts 24, 48, 96 and 192 were searched and matched in turn (0.64 + 0.66 + 0.84 +
+/// 1.00 s); now 24, then 192 (1.0 s).
 const PRICED_LOOKAHEAD: usize = 8;
+
+/// Below one row in this many unmatched, the priced lists are only doubled: capt on the sphere
+/// of 100,000 leaves 29 of 90,000 rows unmatched by 24 and matches all with 48 (there the
+/// search of 24 took 1.0 s, that of 192 2.1 s). Min-total's reduced problems there and on the
+/// fill-first grid leave 3.8 % and 10 % unmatched.
+const PRICED_FAR_SHORT: usize = 100;
 
 /// The start of a large square problem from a coarser one: the problem on one in
 /// [`COARSENING`] rows and columns (by index, so a stratified sample of a formation numbered
@@ -514,6 +524,8 @@ struct PricedLists {
     /// Columns per row.
     stride: usize,
     columns: Vec<u32>,
+    /// Rows left unmatched by the last graph taken from these lists.
+    unmatched: usize,
 }
 
 impl PricedLists {
@@ -545,7 +557,11 @@ fn priced_lists(
                 *slot = c as u32;
             }
         });
-    PricedLists { stride, columns }
+    PricedLists {
+        stride,
+        columns,
+        unmatched: 0,
+    }
 }
 
 /// The first `count` of each row's [`priced_lists`] with their costs, by ascending column, each
@@ -762,9 +778,10 @@ fn auction_start(adjacency: &[Vec<(usize, f64)>], warm: Warm, columns: usize) ->
             let (mut first, mut second) = ((f64::INFINITY, NONE), f64::INFINITY);
             for &(c, cost) in &adjacency[row] {
                 let w = cost - v[c];
-                // Ties to the lowest column. (Plain comparisons: the reduced costs are finite,
-                // and with `total_cmp` capt's search at 100,000 took 7.9 s instead of 7.2 s.)
-                if w < first.0 || (w == first.0 && c < first.1) {
+                // Ties to the lowest column (after `<`, `<=` is equality: the reduced costs are
+                // finite). Plain comparisons: with `total_cmp` capt's search at 100,000 took
+                // 7.9 s instead of 7.2 s.
+                if w < first.0 || (w <= first.0 && c < first.1) {
                     second = first.0;
                     first = (w, c);
                 } else if w < second {
@@ -1176,6 +1193,62 @@ mod tests {
                 assert_eq!(used.len(), n, "a permutation");
             }
         }
+    }
+
+    /// Distance costs where the survivors close ranks (min-total's reduced problem: a fill-first
+    /// grid's displaced survivors and free slots) leave more than one row in
+    /// [`PRICED_FAR_SHORT`] unmatched by the first priced candidates, so the lists are searched
+    /// [`PRICED_LOOKAHEAD`] times as far; the solve from them gives the dense optimum.
+    #[test]
+    fn far_short_priced_lists_give_the_dense_optimum() {
+        use regroup_core::generate::{GenerateOptions, Shape, generate_scenario};
+        let scenario = generate_scenario(&GenerateOptions {
+            shape: Shape::Grid,
+            drones: 3000,
+            spacing: 4.0,
+            fail_fraction: 0.1,
+            seed: 5,
+        })
+        .unwrap();
+        let problem = crate::Problem::new(&scenario, crate::FillPolicy::First);
+        let key = |p: &Point| [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
+        let slots: std::collections::HashSet<_> = problem.targets.iter().map(key).collect();
+        let places: std::collections::HashSet<_> = problem.starts.iter().map(key).collect();
+        let moving: Vec<Point> = problem
+            .starts
+            .iter()
+            .filter(|s| !slots.contains(&key(s)))
+            .copied()
+            .collect();
+        let open: Vec<Point> = problem
+            .targets
+            .iter()
+            .filter(|t| !places.contains(&key(t)))
+            .copied()
+            .collect();
+        let n = moving.len();
+        assert_eq!(open.len(), n);
+        let distance = |d: f64| d;
+        // The premise: under the coarse prices the first priced candidates fall far short.
+        let v = coarse_start(&moving, &open, &distance, 1e-9, 100).expect("coarse prices");
+        let lists = priced_lists(&moving, &open, &v, PRICED_CANDIDATES, &distance);
+        let graph = priced_candidates(&moving, &open, &lists, PRICED_CANDIDATES, 0, &distance);
+        let (matched, _) =
+            crate::matching::maximum_matching_from(n, n, |r| graph[r].iter().map(|e| e.0), None);
+        assert!(
+            (n - matched) * PRICED_FAR_SHORT > n,
+            "{matched} of {n} matched"
+        );
+        let sparse = solve_nearest_from(&moving, &open, distance, 1, 1e-9, 100).unwrap();
+        assert!(sparse.coarse_start);
+        let dense = crate::lsap::solve(n, n, |r, c| (open[c] - moving[r]).norm()).unwrap();
+        assert!(
+            (sparse.total - dense.total).abs() <= 1e-9 * dense.total,
+            "{} vs {}",
+            sparse.total,
+            dense.total
+        );
+        assert!(sparse.worst_reduced_cost >= -1e-9);
     }
 
     /// The auction's start keeps only exact complementary slackness: on its graph every matched
