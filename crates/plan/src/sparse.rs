@@ -280,7 +280,9 @@ fn solve_nearest_from(
             // Far short (see `PRICED_LOOKAHEAD`): several doublings' worth at once.
             let far_short = lists.unmatched * PRICED_FAR_SHORT > rows;
             let ahead = if far_short { PRICED_LOOKAHEAD } else { 1 };
-            let count = (ahead * lists.stride).clamp(priced, columns);
+            // (Not `clamp`: it panics where `priced` exceeds `columns`, and only the list
+            // length is bounded by the columns.)
+            let count = (ahead * lists.stride).max(priced).min(columns);
             *lists = priced_lists(starts, targets, v, count, &cost_of);
         }
         let mut adjacency = priced_candidates(starts, targets, lists, priced, first_k, &cost_of);
