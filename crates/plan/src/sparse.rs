@@ -1244,12 +1244,7 @@ mod tests {
         let sparse = solve_nearest_from(&moving, &open, distance, 1, 1e-9, 100).unwrap();
         assert!(sparse.coarse_start);
         let dense = crate::lsap::solve(n, n, |r, c| (open[c] - moving[r]).norm()).unwrap();
-        assert!(
-            (sparse.total - dense.total).abs() <= 1e-9 * dense.total,
-            "{} vs {}",
-            sparse.total,
-            dense.total
-        );
+        assert!((sparse.total - dense.total).abs() <= 1e-9 * dense.total);
         assert!(sparse.worst_reduced_cost >= -1e-9);
     }
 
