@@ -283,7 +283,9 @@ fn solve_nearest_from(
             // (Not `clamp`: it panics where `priced` exceeds `columns`, and only the list
             // length is bounded by the columns.)
             let count = (ahead * lists.stride).max(priced).min(columns);
+            let fallen_short = std::mem::take(&mut lists.matching);
             *lists = priced_lists(starts, targets, v, count, &cost_of);
+            lists.matching = fallen_short;
         }
         let mut adjacency = priced_candidates(starts, targets, lists, priced, first_k, &cost_of);
         for (row, near) in adjacency.iter_mut().zip(nearest(first_k)) {
@@ -295,18 +297,28 @@ fn solve_nearest_from(
         }
         // The auction needs a complete matching to exist on the graph (else it bids until its
         // budget is spent), and so does the solve: Hopcroft-Karp says first.
+        // It starts from the maximum matching of the graph that fell short, when there was one
+        // (this graph holds it: its lists are the longer prefixes): on the sphere of 100,000,
+        // 29 rows short of complete, where the greedy start left thousands to augment along
+        // long paths (2.9-3.3 s with the greedy start, 1.0 s from the matching of 24).
         let greedy = greedy_tight_matching(&adjacency, v, columns);
-        let (matched, _) = crate::matching::maximum_matching_from(
+        let initial = if lists.matching.is_empty() {
+            &greedy
+        } else {
+            &lists.matching
+        };
+        let (matched, matching) = crate::matching::maximum_matching_from(
             rows,
             columns,
             |r| adjacency[r].iter().map(|e| e.0),
-            Some(&greedy),
+            Some(initial),
         );
         if matched == rows {
             // No other count will be asked for: the memory goes back before the auction.
             *lists = PricedLists::default();
         } else {
             lists.unmatched = rows - matched;
+            lists.matching = matching;
         }
         let warm = (matched == rows).then(|| {
             let reduced = augmenting_row_reduction(&adjacency, greedy, v.to_vec(), columns);
@@ -528,6 +540,8 @@ struct PricedLists {
     columns: Vec<u32>,
     /// Rows left unmatched by the last graph taken from these lists.
     unmatched: usize,
+    /// A maximum matching of that graph (`column_of[row]`), when it fell short; empty before.
+    matching: Vec<usize>,
 }
 
 impl PricedLists {
@@ -563,6 +577,7 @@ fn priced_lists(
         stride,
         columns,
         unmatched: 0,
+        matching: Vec::new(),
     }
 }
 
@@ -745,15 +760,7 @@ fn auction_start(adjacency: &[Vec<(usize, f64)>], warm: Warm, columns: usize) ->
     let (mut column_of, _, mut v) = warm;
     let rows = adjacency.len();
     let mut row_of = rows_of(&column_of, columns);
-    // The scale of the costs: the mean of each row's least cost.
-    let scale = adjacency
-        .iter()
-        .map(|row| row.iter().map(|e| e.1).fold(f64::INFINITY, f64::min))
-        .filter(|c| c.is_finite())
-        .sum::<f64>()
-        / rows.max(1) as f64;
-    let mut epsilon = AUCTION_FIRST_EPSILON * scale.max(f64::MIN_POSITIVE);
-    let last = AUCTION_LAST_EPSILON * scale.max(f64::MIN_POSITIVE);
+    let (mut epsilon, last) = auction_epsilons(adjacency);
     let mut budget = AUCTION_BIDS_PER_ROW * rows;
     loop {
         // Rows whose pair is within epsilon of their best keep it (epsilon-complementary
@@ -828,6 +835,49 @@ fn auction_start(adjacency: &[Vec<(usize, f64)>], warm: Warm, columns: usize) ->
     augmenting_row_reduction(adjacency, column_of, v, columns)
 }
 
+/// [`auction_start`]'s first and last epsilon for the graph `adjacency`: the first a tenth of
+/// the mean least cost of the rows ([`AUCTION_FIRST_EPSILON`]), but at most
+/// [`AUCTION_FIRST_GAPS`] mean gaps between a row's least and second least cost; the last
+/// [`AUCTION_LAST_EPSILON`] of the mean least cost (and the first never below it).
+fn auction_epsilons(adjacency: &[Vec<(usize, f64)>]) -> (f64, f64) {
+    // The scale of the costs: the mean of each row's least cost; and the mean gap between each
+    // row's least and second least cost (rows with two candidates or more).
+    let (mut least_sum, mut gap_sum, mut gap_rows) = (0.0, 0.0, 0_usize);
+    for row in adjacency {
+        let (mut first, mut second) = (f64::INFINITY, f64::INFINITY);
+        for &(_, cost) in row {
+            if cost < first {
+                second = first;
+                first = cost;
+            } else if cost < second {
+                second = cost;
+            }
+        }
+        if first.is_finite() {
+            least_sum += first;
+        }
+        if second.is_finite() {
+            gap_sum += second - first;
+            gap_rows += 1;
+        }
+    }
+    let scale = (least_sum / adjacency.len().max(1) as f64).max(f64::MIN_POSITIVE);
+    let mean_gap = gap_sum / gap_rows.max(1) as f64;
+    let last = AUCTION_LAST_EPSILON * scale;
+    // Bounded by the gaps too: where moves are long beside the spacing (a ring of 100,000
+    // closing ranks: mean least cost 1.3e7 m^2, mean gap 7.9e3 m^2) a tenth of the least cost
+    // is many times what separates a row's columns, and its first phases only undo the coarse
+    // prices (see `AUCTION_FIRST_GAPS`).
+    let by_gap = AUCTION_FIRST_GAPS * mean_gap;
+    let first = if by_gap > 0.0 {
+        (AUCTION_FIRST_EPSILON * scale).min(by_gap)
+    } else {
+        AUCTION_FIRST_EPSILON * scale
+    }
+    .max(last);
+    (first, last)
+}
+
 /// `row_of[column]` for the matching `column_of[row]` (`NONE` where free).
 fn rows_of(column_of: &[usize], columns: usize) -> Vec<usize> {
     let mut row_of = vec![NONE; columns];
@@ -857,6 +907,14 @@ fn own_and_least(row: &[(usize, f64)], column: usize, v: &[f64]) -> (f64, f64) {
 /// (tuned on the clustered grid of 100,000: 0.01 spends 14 million bids in its first phase,
 /// 0.1 2.4 million and 1 no fewer in all).
 const AUCTION_FIRST_EPSILON: f64 = 0.1;
+
+/// [`auction_start`]'s first epsilon is at most this many times the mean gap between the rows'
+/// least and second least cost. Measured with capt on the fill-first ring of 100,000 (2 cores),
+/// the first epsilon as a fraction of the mean least cost (the gap's 8 is 0.005 there): 0.1 took
+/// 17.3 s in the sparse solver, 0.03 10.8 s, 0.01 6.7 s, 0.003 6.9 s, 0.001 17.2 s. On the
+/// fill-first grid, the clustered failure and the sphere (moves of a few spacings) 0.1 of the
+/// least cost is the smaller, about 1-1.5 mean gaps, and stays.
+const AUCTION_FIRST_GAPS: f64 = 8.0;
 
 /// [`auction_start`]'s last epsilon, the same way: the augmenting paths left from there are
 /// short (1e-6 took 2-3 s longer on the fill-first grid of 100,000 for capt and min-max; 1e-3
@@ -1300,6 +1358,30 @@ mod tests {
         assert!((sparse.total - dense.total).abs() <= 1e-9 * dense.total);
         // The graph's own optimum is no better than the whole problem's.
         assert!(graph_total >= dense.total - 1e-9 * dense.total);
+    }
+
+    /// The auction's epsilons by hand: a tenth of the mean least cost, unless eight mean gaps
+    /// between a row's two least costs are less (long moves beside the spacing); rows with one
+    /// candidate have no gap; never below the last epsilon.
+    #[test]
+    fn the_first_epsilon_is_bounded_by_the_gaps() {
+        // Short moves: least costs 16 and 48 (mean 32), gaps 20 and 4 (mean 12): 3.2 < 96.
+        let short = vec![vec![(0, 16.0), (1, 36.0)], vec![(1, 48.0), (0, 52.0)]];
+        let (first, last) = auction_epsilons(&short);
+        assert!((first - 3.2).abs() < 1e-12 && (last - 32.0e-4).abs() < 1e-15);
+        // Long moves: least costs 1e6 and 3e6 (mean 2e6), gaps 1,000 and 3,000 (mean 2,000):
+        // 16,000 < 200,000. A row of one candidate counts for the mean least cost only.
+        let long = vec![
+            vec![(0, 1.0e6), (1, 1.001e6)],
+            vec![(1, 3.0e6), (0, 3.003e6)],
+            vec![(2, 2.0e6)],
+        ];
+        let (first, last) = auction_epsilons(&long);
+        assert!((first - 16_000.0).abs() < 1e-6, "{first}");
+        assert!((last - 200.0).abs() < 1e-9, "{last}");
+        // All ties (no gap): the tenth of the mean least cost.
+        let ties = vec![vec![(0, 9.0), (1, 9.0)], vec![(0, 9.0), (1, 9.0)]];
+        assert!((auction_epsilons(&ties).0 - 0.9).abs() < 1e-12);
     }
 
     /// The coarse start (auction included) gives the same plan on one thread and on two.
