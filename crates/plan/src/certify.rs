@@ -27,7 +27,7 @@
 use regroup_core::spatial::CellGrid;
 
 use regroup_core::Point;
-use regroup_core::geometry::closest_approach;
+use regroup_core::geometry::{Approach, closest_approach};
 
 /// The pair of a plan with the least slack under synchronized straight-line motion.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -216,7 +216,8 @@ fn least_clearance(
 /// The move is cut into K slices of the common progress s, K = longest move / radius. In a slice
 /// drone k stays within L_k / 2K of where it is at the slice's middle, so two drones that come
 /// within `radius` in it have middles at most `radius + (L_a + L_b) / 2K <= 2 radius` apart: each
-/// slice hashes the middles into a grid of cells `2 radius` wide and measures only neighbours.
+/// slice hashes the middles into a grid of cells `2 radius` wide and measures only neighbours,
+/// each pair in the one slice that holds its closest approach.
 /// Short moves (a planner's) need one slice or a few; long criss-crossing moves need many, which
 /// keeps each slice's cells small instead of making every pair a candidate.
 fn search(
@@ -257,8 +258,7 @@ fn search(
             .partial_cmp(&(b.clearance(), b.first, b.second))
             .is_some_and(|o| o.is_lt())
     };
-    let measure = |a: usize, b: usize| {
-        let approach = closest_approach(&from[a], &to[a], &from[b], &to[b]);
+    let measure_at = |a: usize, b: usize, approach: Approach| {
         let relative = ((to[a] - from[a]) - (to[b] - from[b])).norm();
         WorstPair {
             first: drones[a].min(drones[b]),
@@ -267,6 +267,19 @@ fn search(
             fraction: approach.fraction,
             margin: margin.of_pair(relative, longest),
         }
+    };
+    let measure =
+        |a: usize, b: usize| measure_at(a, b, closest_approach(&from[a], &to[a], &from[b], &to[b]));
+    // A pair is measured only in the slice that holds its closest approach (its global minimum
+    // over the move), where it is found whenever it comes within `radius` at all (the argument
+    // above, at that instant): drones moving side by side stay neighbours in every slice, and a
+    // ring of 100,000 closing ranks measured each such pair in all of its 500-1,500 slices.
+    // Within a billionth of a slice of either edge it counts for both (rounding).
+    let half_slice = 0.5 / slices as f64;
+    let measure_in = |a: usize, b: usize, middle: f64| {
+        let approach = closest_approach(&from[a], &to[a], &from[b], &to[b]);
+        ((approach.fraction - middle).abs() <= half_slice * (1.0 + 1e-9))
+            .then(|| measure_at(a, b, approach))
     };
     // Many slices of few drones cost more than measuring every pair: a slice costs some 30
     // pair measurements' worth per drone (27 cells looked up and walked).
@@ -316,14 +329,18 @@ fn search(
                 grid.for_each_earlier_neighbour(j, |i| {
                     let a = moving[i];
                     let reach = radius + slack[a] + slack[b];
-                    if (middles[i] - middles[j]).norm() <= reach {
-                        keep_better(&mut best, measure(a, b));
+                    if (middles[i] - middles[j]).norm() <= reach
+                        && let Some(pair) = measure_in(a, b, s)
+                    {
+                        keep_better(&mut best, pair);
                     }
                 });
                 let reach = radius + slack[b];
                 hover_grid.for_each_near(&middles[j], reach, |i| {
-                    if (hover_points[i] - middles[j]).norm() <= reach {
-                        keep_better(&mut best, measure(hovering[i], b));
+                    if (hover_points[i] - middles[j]).norm() <= reach
+                        && let Some(pair) = measure_in(hovering[i], b, s)
+                    {
+                        keep_better(&mut best, pair);
                     }
                 });
             }
@@ -620,6 +637,53 @@ mod tests {
             assert!((got.clearance() - clearance).abs() <= 1e-12, "case {case}");
             assert_eq!((got.first, got.second), (first, second), "case {case}");
         }
+    }
+
+    /// Drones sliding side by side far beyond their spacing (an arc of a ring closing ranks)
+    /// stay neighbours in every slice, and each pair is measured only in the slice of its closest
+    /// approach: the least clearance is still brute force's, with and without a margin.
+    #[test]
+    fn drones_sliding_side_by_side_equal_brute_force() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(31);
+        let (n, arc_radius) = (1500, 3000.0);
+        let on_arc = |metres: f64, height: f64| {
+            let angle = metres / arc_radius;
+            Point::new(arc_radius * angle.cos(), arc_radius * angle.sin(), height)
+        };
+        let from: Vec<Point> = (0..n).map(|k| on_arc(4.0 * k as f64, 10.0)).collect();
+        // Each slides 300 m along the arc, give or take 3 m, and changes height a little:
+        // neighbours close in on each other and open up again mid-move.
+        let to: Vec<Point> = (0..n)
+            .map(|k| {
+                on_arc(
+                    4.0 * k as f64 + 300.0 + rng.random_range(-3.0..3.0),
+                    10.0 + rng.random_range(-0.5..0.5),
+                )
+            })
+            .collect();
+        let drones: Vec<usize> = (0..n).collect();
+        // The sliced grid, not every pair (as `search` decides at its first radius).
+        let endpoints: Vec<Point> = from.iter().chain(&to).copied().collect();
+        let spacing = typical_spacing(endpoints.iter().copied(), n, 1.0);
+        let slices = (306.0 / spacing.max(1.0)).ceil();
+        assert!(
+            slices >= 4.0 && slices * 30.0 < n as f64 / 2.0,
+            "{slices} slices"
+        );
+        let got = certify(&drones, &from, &to, 1.0, FlightMargin::constant(0.0))
+            .worst
+            .unwrap();
+        let (distance, first, second) = brute_force(&drones, &from, &to).unwrap();
+        assert!(distance < 4.0 && got.fraction > 0.0 && got.fraction < 1.0);
+        assert!((got.distance - distance).abs() <= 1e-12);
+        assert_eq!((got.first, got.second), (first, second));
+        let got = certify(&drones, &from, &to, 1.0, FLIGHT_MARGIN)
+            .worst
+            .unwrap();
+        let (clearance, first, second) =
+            brute_force_clearance(&drones, &from, &to, &FLIGHT_MARGIN).unwrap();
+        assert!((got.clearance() - clearance).abs() <= 1e-12);
+        assert_eq!((got.first, got.second), (first, second));
     }
 
     #[test]
