@@ -38,7 +38,7 @@ __all__ = [
 ]
 
 #: The planners, by name (``regroup plan --list`` describes each).
-PLANNERS = ("tps", "doa", "toa", "min-total", "min-max", "capt")
+PLANNERS = ("tps", "doa", "toa", "min-total", "min-max", "capt", "min-energy")
 
 
 def _points(value: Any, name: str, allow_empty: bool = False) -> np.ndarray:

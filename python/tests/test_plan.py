@@ -50,11 +50,17 @@ def test_builtins_are_the_twelve_paper_cases(cli):
         assert name in listed
 
 
+def test_planners_are_the_clis(cli):
+    listed = [p["name"] for p in cli.json("plan", "--list")]
+    assert list(regroup.PLANNERS) == listed
+
+
 # --- plan against `regroup plan --json` ----------------------------------------------------
 
 
 @pytest.mark.parametrize("name", BUILTINS)
-@pytest.mark.parametrize("planner", ["capt", "min-total", "min-max", "doa", "toa", "tps"])
+@pytest.mark.parametrize("planner", ["capt", "min-total", "min-max", "doa", "toa", "tps",
+                                     "min-energy"])
 def test_plan_matches_cli(cli, name, planner):
     expected = cli.json("plan", name, "--planner", planner)
     check_against_cli_json(regroup.plan(regroup.Scenario.builtin(name), planner=planner),

@@ -94,7 +94,7 @@ def test_sweep_without_simulation():
 def test_sweep_paper_cases_all_planners():
     cases = [regroup.Scenario.builtin(n) for n in regroup.Scenario.builtins()]
     frame = regroup.sweep(cases, regroup.PLANNERS)
-    assert len(frame) == 72
+    assert len(frame) == 12 * len(regroup.PLANNERS) == 84
     assert frame["scenario"].tolist() == [n for n in regroup.Scenario.builtins()
                                           for _ in regroup.PLANNERS]
     doa = frame[(frame.scenario == "paper-s1-c2") & (frame.planner == "doa")].iloc[0]

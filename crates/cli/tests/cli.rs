@@ -396,11 +396,19 @@ fn plan_json_has_the_documented_fields() {
 }
 
 #[test]
-fn plan_list_names_all_six_planners() {
+fn plan_list_names_all_seven_planners() {
     let output = regroup(&["plan", "--list"]);
     assert!(output.status.success());
     let text = stdout(&output);
-    for name in ["tps", "doa", "toa", "min-total", "min-max", "capt"] {
+    for name in [
+        "tps",
+        "doa",
+        "toa",
+        "min-total",
+        "min-max",
+        "capt",
+        "min-energy",
+    ] {
         assert!(text.lines().any(|l| l.starts_with(name)), "{name}");
     }
 }

@@ -34,6 +34,9 @@ pub struct PlanJson<'a> {
     repair: Option<RepairJson<'a>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     explored_nodes: Option<u64>,
+    /// min-energy: the plan's E from its table (J) and the table's measured relative error.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    energy: Option<EnergyJson>,
     planning_time_s: f64,
 }
 
@@ -44,6 +47,13 @@ impl<'a> PlanJson<'a> {
         self.repair = RepairJson::of(plan, change, 1.0);
         self
     }
+}
+
+/// The min-energy planner's energy, in JSON.
+#[derive(Serialize)]
+pub struct EnergyJson {
+    planned_energy_j: f64,
+    table_relative_error: f64,
 }
 
 /// What `--safe` changed, in JSON: `kind` (`capt`, `delays` or `layers`), the sentence, and for
@@ -291,6 +301,10 @@ impl<'a> PlanJson<'a> {
             separation: SeparationJson::of(plan),
             repair: None,
             explored_nodes: plan.explored_nodes(),
+            energy: plan.energy().map(|e| EnergyJson {
+                planned_energy_j: e.planned_energy_j,
+                table_relative_error: e.table_relative_error,
+            }),
             planning_time_s: seconds,
         }
     }

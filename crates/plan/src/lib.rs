@@ -14,6 +14,7 @@
 //! | `min-total` | least D_T, exact | linear sum assignment | O(n^3) |
 //! | `min-max` | least D_M, then least sum of squares | lexicographic bottleneck | O(n^3) and matchings |
 //! | `capt` | least sum of squares, with a no-collision certificate | Turpin et al. 2014 | O(n^3) |
+//! | `min-energy` | least E (Eq. 12) of the model's energy table | the paper's objective, exactly | O(n^3), dense |
 //!
 //! ```
 //! use regroup_plan::{FillPolicy, Planner, PlannerKind};
@@ -35,6 +36,7 @@ pub mod error;
 pub mod json;
 pub mod lsap;
 pub mod matching;
+pub mod min_energy;
 pub mod min_max;
 pub mod min_total;
 pub mod plan;
@@ -53,6 +55,7 @@ pub use capt::{Capt, CaptCertificate};
 pub use certify::{FLIGHT_MARGIN, FlightMargin, SeparationCertificate, WorstPair, certify};
 pub use chain::{ChainSearch, Objective};
 pub use error::PlanError;
+pub use min_energy::{EnergyDiagnostics, MinEnergy};
 pub use min_max::MinMax;
 pub use min_total::MinTotal;
 pub use plan::{Diagnostics, Move, Plan, Solution, Target};
@@ -195,6 +198,9 @@ planners! {
     /// Exact minimum sum of squares with CAPT's certificate ([`Capt`]).
     Capt(Capt) = Capt, "capt", paper: false,
         "exact least sum of squared distances, with CAPT's no-collision certificate";
+    /// Exact least energy of the model's energy table ([`MinEnergy`]).
+    MinEnergy(MinEnergy) = MinEnergy::default(), "min-energy", paper: false,
+        "exact least energy E (Eq. 12) under the step reference, from moves flown with the model";
 }
 
 impl PlannerKind {

@@ -81,6 +81,8 @@ pub enum Diagnostics {
         /// Search nodes explored.
         explored_nodes: u64,
     },
+    /// The min-energy planner: the plan's E from its energy table, and the table's error.
+    Energy(crate::EnergyDiagnostics),
 }
 
 impl Plan {
@@ -131,6 +133,14 @@ impl Plan {
     pub fn capt(&self) -> Option<&CaptCertificate> {
         match &self.diagnostics {
             Diagnostics::Capt(c) => Some(c),
+            _ => None,
+        }
+    }
+
+    /// The plan's energy from the min-energy planner's table, for min-energy plans.
+    pub fn energy(&self) -> Option<&crate::EnergyDiagnostics> {
+        match &self.diagnostics {
+            Diagnostics::Energy(e) => Some(e),
             _ => None,
         }
     }

@@ -25,6 +25,7 @@
 
 pub mod care;
 pub mod control;
+pub mod energy;
 pub mod fast_trig;
 pub mod lanes;
 pub mod model;

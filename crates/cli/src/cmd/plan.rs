@@ -235,6 +235,13 @@ pub fn note_if_slow(kind: PlannerKind, survivors: usize) {
             }
         );
     }
+    if kind == PlannerKind::MinEnergy && survivors > 5_000 {
+        crate::note!(
+            "regroup: note: min-energy on {survivors} survivors can take minutes (its dense \
+             solver grows as n^3); capt plans this in seconds, and its plans flew within 8 % of \
+             min-energy's E on 1,000 random cases (docs/ENERGY.md)"
+        );
+    }
 }
 
 /// The mission's policy for `planner` with the fill policy and `--safe` of `args`.
@@ -362,6 +369,14 @@ fn to_text(plan: &Plan, scenario: &regroup_core::Scenario, seconds: f64) -> Stri
     }
     if let Some(n) = plan.explored_nodes() {
         out.push_str(&format!("search nodes          {n}\n"));
+    }
+    if let Some(e) = plan.energy() {
+        out.push_str(&format!(
+            "energy E (table)      {:.4} J, step reference (the table is within {:.2} % of the \
+             model; `regroup simulate` flies it)\n",
+            e.planned_energy_j,
+            100.0 * e.table_relative_error
+        ));
     }
     out.push_str(&format!(
         "valid                 {}\nplanning time         {:.3} ms\n",

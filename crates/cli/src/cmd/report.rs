@@ -15,6 +15,10 @@ use crate::UsageError;
 /// take minutes there (`note_if_slow`).
 const PAPER_PLANNERS_UP_TO: usize = 50;
 
+/// Above this many survivors the default comparison leaves min-energy out: its dense solver
+/// takes seconds at 2,000 and minutes at 10,000.
+const MIN_ENERGY_UP_TO: usize = 5_000;
+
 /// Arguments of `regroup report`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -60,10 +64,21 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                 scenario.survivor_count()
             );
         }
+        // min-energy plans formations in one horizontal plane, densely: left out of the default
+        // comparison elsewhere (named with --planners it says why it cannot plan).
+        let energy = scenario.survivor_count() <= MIN_ENERGY_UP_TO
+            && regroup_plan::min_energy::can_plan(&scenario, regroup_plan::FillPolicy::First);
+        if !energy {
+            crate::note!(
+                "regroup: leaving min-energy out (it plans formations in one horizontal plane of \
+                 at most {MIN_ENERGY_UP_TO} survivors by default: docs/ENERGY.md)"
+            );
+        }
         PlannerKind::ALL
             .iter()
             .copied()
             .filter(|k| !(large && k.is_from_paper()))
+            .filter(|&k| energy || k != PlannerKind::MinEnergy)
             .collect()
     } else {
         let mut seen = Vec::new();

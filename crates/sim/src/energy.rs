@@ -1,0 +1,519 @@
+//! The energy of one drone's move, flown once with the model and kept as a table.
+//!
+//! In the simulator the drones do not interact, so a swarm's E (Eq. 12: rotor power above hover,
+//! integrated until the swarm settles) is the sum of each drone's own E; and under the paper's
+//! step reference a drone's E depends only on its own move: the model (Eqs. 4-7) does not depend
+//! on where the drone is, only on the vector from its hover to its slot. So the E of any move can
+//! be flown once and looked up. [`EnergyTable::fly`] flies a grid of moves with the nonlinear
+//! model and the LQR-I, over the move's length L, its azimuth (its heading from body x, the
+//! drones hovering at yaw 0) and its elevation (its angle above the horizontal), and
+//! [`EnergyTable::energy`] interpolates.
+//!
+//! What the flights show, and the table is built on (`cargo run --release -p regroup-sim
+//! --example energy_table` prints them):
+//! - E grows like L^2 for short moves (the closed loop is linear near hover, and the first-order
+//!   term of the power, proportional to the extra thrust, integrates to the change of vertical
+//!   momentum, zero): 0.0252 J at 1 m, 0.1014 J at 2 m east. Past the tracking error's clamp
+//!   ([`SimParams::max_tracking_error_m`], 12 m) a horizontal move cruises at constant speed,
+//!   and since the model has no drag, the cruise costs nothing above hover: E levels off near 5 J
+//!   east whatever the length. So ln E is interpolated linearly in ln L (exact for any power
+//!   law, both regimes included), below the shortest length flown as L^2.
+//! - E depends on the heading: 4.92 J east and 5.62 J north at 12 m (the rotor arms and the
+//!   yaw moments make x and y differ), symmetric under a heading's reflection (a and -a) and
+//!   reversal (a and 180 deg - a). So the azimuth is folded into [0, 90 deg].
+//!
+//! The table's error is not assumed: [`EnergyTable::fly`] also flies a second set of moves (the
+//! middles of the cells, headings all round the circle) and keeps the largest relative
+//! difference as [`EnergyTable::relative_error`].
+
+use regroup_core::Point;
+
+use crate::reference::ReferenceKind;
+use crate::swarm::{SimError, SimParams, simulate};
+use crate::trace::Leg;
+
+/// Which moves an [`EnergyTable`] is flown for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnergyGrid {
+    /// Move lengths, m, increasing, all above 0 ([`EnergyGrid::lengths_to`]).
+    pub lengths: Vec<f64>,
+    /// Azimuths, radians, increasing within [0, pi/2] (headings are folded into it). Default
+    /// every 7.5 degrees (13).
+    pub azimuths: Vec<f64>,
+    /// Elevations, radians, increasing within [-pi/2, pi/2]: every 15 degrees (13) for
+    /// [`EnergyGrid::full`], `[0.0]` alone for [`EnergyGrid::horizontal`].
+    pub elevations: Vec<f64>,
+}
+
+impl EnergyGrid {
+    /// Horizontal moves only, up to `longest` m, for the model of `params`.
+    pub fn horizontal(params: &SimParams, longest: f64) -> Self {
+        EnergyGrid {
+            elevations: vec![0.0],
+            ..EnergyGrid::full(params, longest)
+        }
+    }
+
+    /// Moves in every direction up to `longest` m, for the model of `params`. Not yet fit for
+    /// use: at 15 degrees between elevations its measured error was 88 % (E of climbs changes
+    /// shape with the elevation near 45 degrees), and some steep climbs of about 19 m diverge in
+    /// the model itself; the min-energy planner flies [`EnergyGrid::horizontal`] only.
+    pub fn full(params: &SimParams, longest: f64) -> Self {
+        EnergyGrid {
+            lengths: EnergyGrid::lengths_to(longest, params.max_tracking_error_m),
+            azimuths: (0..=12)
+                .map(|k| f64::from(k) * 7.5_f64.to_radians())
+                .collect(),
+            elevations: (-6..=6).map(|k| f64::from(k * 15).to_radians()).collect(),
+        }
+    }
+
+    /// Lengths from 5 cm, each [`LENGTH_RATIO`] times the last (1.05 between half and twice
+    /// `clamp`, the tracking error's clamp, where E's growth breaks off), until `longest` m is
+    /// covered (at least 48 m), with `clamp` a length of its own when it is finite.
+    pub fn lengths_to(longest: f64, clamp: f64) -> Vec<f64> {
+        let longest = longest.max(48.0);
+        let near_clamp = |l: f64| clamp.is_finite() && l >= 0.5 * clamp && l < 2.0 * clamp;
+        let mut lengths = vec![0.05];
+        while lengths[lengths.len() - 1] < longest {
+            let last = lengths[lengths.len() - 1];
+            let ratio = if near_clamp(last) { 1.05 } else { LENGTH_RATIO };
+            lengths.push(last * ratio);
+        }
+        if clamp.is_finite() && clamp > 0.05 && clamp < longest {
+            let at = lengths.partition_point(|&l| l < clamp);
+            if (lengths[at] - clamp).abs() > 1e-9 * clamp {
+                lengths.insert(at, clamp);
+            }
+        }
+        lengths
+    }
+
+    /// Whether it holds horizontal moves only.
+    pub fn is_horizontal(&self) -> bool {
+        self.elevations.len() == 1 && self.elevations[0] == 0.0
+    }
+}
+
+/// The ratio of one length of [`EnergyGrid::lengths_to`] to the one before.
+pub const LENGTH_RATIO: f64 = 1.15;
+
+/// E of one drone's move by its length, azimuth and elevation, flown with the model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnergyTable {
+    params: SimParams,
+    grid: EnergyGrid,
+    /// ln E at each (length, azimuth, elevation), by length, then azimuth, then elevation.
+    log_energy: Vec<f64>,
+    ln_lengths: Vec<f64>,
+    relative_error: f64,
+    worst_move: Point,
+}
+
+/// Moves flown side by side in one simulation start this far apart, m: they never interact (the
+/// model has no interaction); the spacing only keeps them apart in the trace.
+const SPACING: f64 = 10_000.0;
+
+impl EnergyTable {
+    /// Flies every move of `grid` with `params` under the step reference (E then depends on the
+    /// move alone), and the validation moves, to build the table and measure its error. The
+    /// time limit is raised so that the longest move settles (600 s, plus 1 s per metre).
+    pub fn fly(params: &SimParams, grid: EnergyGrid) -> Result<EnergyTable, SimError> {
+        check_grid(&grid)?;
+        let longest = grid.lengths[grid.lengths.len() - 1];
+        let params = SimParams {
+            reference: ReferenceKind::Step,
+            // A tenth of a second between samples: only the energy at the end is kept.
+            sample_rate_hz: 10.0,
+            time_limit_s: params.time_limit_s.max(600.0 + longest),
+            ..*params
+        };
+        let mut knots = Vec::new();
+        for &l in &grid.lengths {
+            for &a in &grid.azimuths {
+                for &e in &grid.elevations {
+                    knots.push(Move {
+                        length: l,
+                        azimuth: a,
+                        elevation: e,
+                    });
+                }
+            }
+        }
+        let flown = fly_moves(&params, &knots)?;
+        let mut log_energy = Vec::with_capacity(flown.len());
+        for (m, &e) in knots.iter().zip(&flown) {
+            if !(e > 0.0 && e.is_finite()) {
+                return Err(SimError::InvalidParameter {
+                    parameter: "energy grid",
+                    reason: format!(
+                        "the model's E of a move of {} m (azimuth {:.1} deg, elevation {:.1} \
+                         deg) is {e} J, not above 0: the table interpolates ln E",
+                        m.length,
+                        m.azimuth.to_degrees(),
+                        m.elevation.to_degrees()
+                    ),
+                });
+            }
+            log_energy.push(e.ln());
+        }
+        let ln_lengths = grid.lengths.iter().map(|l| l.ln()).collect();
+        let mut table = EnergyTable {
+            params,
+            grid,
+            log_energy,
+            ln_lengths,
+            relative_error: 0.0,
+            worst_move: Point::zeros(),
+        };
+        let validation = table.validation_moves();
+        let flown = fly_moves(&table.params, &validation)?;
+        for (m, &e) in validation.iter().zip(&flown) {
+            let error = (table.energy(m.displacement()) - e).abs() / e;
+            if error > table.relative_error {
+                table.relative_error = error;
+                table.worst_move = m.displacement();
+            }
+        }
+        Ok(table)
+    }
+
+    /// The simulation parameters the table was flown with (the step reference).
+    pub fn params(&self) -> &SimParams {
+        &self.params
+    }
+
+    /// The moves it was flown for.
+    pub fn grid(&self) -> &EnergyGrid {
+        &self.grid
+    }
+
+    /// The longest move flown, m. Longer moves are extrapolated (ln E straight in ln L, as over
+    /// the last two lengths) and are not covered by [`EnergyTable::relative_error`].
+    pub fn longest(&self) -> f64 {
+        self.grid.lengths[self.grid.lengths.len() - 1]
+    }
+
+    /// The largest relative difference between the table and the model over the validation
+    /// moves (the middle of every cell in length and elevation, at headings all round the
+    /// circle): on them, [`EnergyTable::energy`] is within this fraction of the E flown.
+    pub fn relative_error(&self) -> f64 {
+        self.relative_error
+    }
+
+    /// The validation move of the largest relative error, m.
+    pub fn worst_move(&self) -> Point {
+        self.worst_move
+    }
+
+    /// E, joules, of the move `displacement` (from the drone's hover to its slot), from the
+    /// table. A horizontal-only table ([`EnergyGrid::horizontal`]) answers every move as if it
+    /// were horizontal.
+    pub fn energy(&self, displacement: Point) -> f64 {
+        let length = displacement.norm();
+        if length == 0.0 {
+            return 0.0;
+        }
+        // Fold the heading: E(a) = E(-a) = E(pi - a).
+        let mut azimuth = displacement.y.atan2(displacement.x).abs();
+        if azimuth > std::f64::consts::FRAC_PI_2 {
+            azimuth = std::f64::consts::PI - azimuth;
+        }
+        let elevation = (displacement.z / length).clamp(-1.0, 1.0).asin();
+        self.energy_at(length, azimuth, elevation)
+    }
+
+    /// E, joules, of a move of `length` m at `azimuth` (in [0, pi/2]) and `elevation` rad.
+    fn energy_at(&self, length: f64, azimuth: f64, elevation: f64) -> f64 {
+        let ln_l = length.ln();
+        let knots = &self.ln_lengths;
+        let (i, t) = segment(knots, ln_l);
+        let a = bracket(&self.grid.azimuths, azimuth);
+        let e = bracket(&self.grid.elevations, elevation);
+        let lo = self.log_energy_at(i, a, e);
+        if knots.len() == 1 {
+            // One length: E scales as L^2 from it.
+            return (lo + 2.0 * (ln_l - knots[0])).exp();
+        }
+        let hi = self.log_energy_at(i + 1, a, e);
+        if ln_l < knots[0] {
+            // Shorter than any move flown: E scales as L^2 (the linear regime).
+            return (lo + 2.0 * (ln_l - knots[0])).exp();
+        }
+        (lo + (hi - lo) * t).exp()
+    }
+
+    /// ln E at length knot `i`, interpolated in azimuth and elevation.
+    fn log_energy_at(&self, i: usize, (a, ta): (usize, f64), (e, te): (usize, f64)) -> f64 {
+        let (na, ne) = (self.grid.azimuths.len(), self.grid.elevations.len());
+        let at = |a: usize, e: usize| self.log_energy[(i * na + a) * ne + e];
+        let along = |a: usize| {
+            if te > 0.0 {
+                at(a, e) * (1.0 - te) + at(a, e + 1) * te
+            } else {
+                at(a, e)
+            }
+        };
+        if ta > 0.0 {
+            along(a) * (1.0 - ta) + along(a + 1) * ta
+        } else {
+            along(a)
+        }
+    }
+
+    /// The moves that measure the table's error: each length cell's middle (geometric) and
+    /// half the shortest length, each elevation cell's middle and each elevation knot, at
+    /// headings that step round the whole circle by an irrational angle.
+    fn validation_moves(&self) -> Vec<Move> {
+        let lengths = &self.grid.lengths;
+        let mut mid_lengths: Vec<f64> = lengths.windows(2).map(|w| (w[0] * w[1]).sqrt()).collect();
+        mid_lengths.push(0.5 * lengths[0]);
+        let elevations = &self.grid.elevations;
+        let mut mid_elevations: Vec<f64> =
+            elevations.windows(2).map(|w| 0.5 * (w[0] + w[1])).collect();
+        mid_elevations.extend(elevations.iter().copied());
+        let mut moves = Vec::new();
+        for &length in &mid_lengths {
+            for &elevation in &mid_elevations {
+                for _ in 0..if elevations.len() == 1 { 12 } else { 2 } {
+                    // The golden angle: no two headings alike, spread round the circle.
+                    let azimuth = (moves.len() as f64 * 2.399_963_229_728_653)
+                        % std::f64::consts::TAU
+                        - std::f64::consts::PI;
+                    moves.push(Move {
+                        length,
+                        azimuth,
+                        elevation,
+                    });
+                }
+            }
+        }
+        moves
+    }
+}
+
+/// One move to fly: its length (m), heading and elevation (rad).
+#[derive(Debug, Clone, Copy)]
+struct Move {
+    length: f64,
+    azimuth: f64,
+    elevation: f64,
+}
+
+impl Move {
+    fn displacement(&self) -> Point {
+        Point::new(
+            self.azimuth.cos() * self.elevation.cos(),
+            self.azimuth.sin() * self.elevation.cos(),
+            self.elevation.sin(),
+        ) * self.length
+    }
+}
+
+/// The knot segment `[i, i + 1]` that holds `x` and the fraction of the way along it, for the
+/// increasing `knots` (at least two): below the first, the first segment with fraction 0;
+/// beyond the last, the last segment with the fraction past 1 (linear extrapolation).
+fn segment(knots: &[f64], x: f64) -> (usize, f64) {
+    if knots.len() == 1 {
+        return (0, 0.0);
+    }
+    let i = knots
+        .partition_point(|&k| k <= x)
+        .saturating_sub(1)
+        .min(knots.len() - 2);
+    let t = ((x - knots[i]) / (knots[i + 1] - knots[i])).max(0.0);
+    (i, t)
+}
+
+/// The knot at or below `x` and the fraction of the way to the next, in [0, 1), for the
+/// increasing `knots`; `x` outside them is clamped to the nearest end.
+fn bracket(knots: &[f64], x: f64) -> (usize, f64) {
+    let last = knots.len() - 1;
+    if x <= knots[0] {
+        return (0, 0.0);
+    }
+    if x >= knots[last] {
+        return (last, 0.0);
+    }
+    let i = knots.partition_point(|&k| k <= x) - 1;
+    (i, (x - knots[i]) / (knots[i + 1] - knots[i]))
+}
+
+fn check_grid(grid: &EnergyGrid) -> Result<(), SimError> {
+    let increasing = |v: &[f64]| !v.is_empty() && v.windows(2).all(|w| w[0] < w[1]);
+    if !increasing(&grid.lengths) || !grid.lengths.iter().all(|l| l.is_finite() && *l > 0.0) {
+        return Err(SimError::InvalidParameter {
+            parameter: "energy grid lengths",
+            reason: "must be finite, above 0 and increasing".into(),
+        });
+    }
+    let half_pi = std::f64::consts::FRAC_PI_2 + 1e-12;
+    if !increasing(&grid.azimuths) || !grid.azimuths.iter().all(|a| (0.0..=half_pi).contains(a)) {
+        return Err(SimError::InvalidParameter {
+            parameter: "energy grid azimuths",
+            reason: "must be increasing, within 0 to pi/2 radians".into(),
+        });
+    }
+    if !increasing(&grid.elevations) || !grid.elevations.iter().all(|e| e.abs() <= half_pi) {
+        return Err(SimError::InvalidParameter {
+            parameter: "energy grid elevations",
+            reason: "must be increasing, within -pi/2 to pi/2 radians".into(),
+        });
+    }
+    Ok(())
+}
+
+/// E of each move, flown side by side in one simulation until every one has settled. One
+/// flight for all: a short move's E is only complete once its integrators have converged, long
+/// after the move itself has settled (flown in bands by length, each band stopping when its own
+/// moves settle, the short ones came out 13 % low).
+fn fly_moves(params: &SimParams, moves: &[Move]) -> Result<Vec<f64>, SimError> {
+    let side = (moves.len() as f64).sqrt().ceil() as usize;
+    let legs: Vec<Leg> = moves
+        .iter()
+        .enumerate()
+        .map(|(k, m)| {
+            let from = Point::new(
+                SPACING * (k % side) as f64,
+                SPACING * (k / side) as f64,
+                SPACING,
+            );
+            Leg {
+                drone: k,
+                slot: k,
+                from,
+                to: from + m.displacement(),
+            }
+        })
+        .collect();
+    let trace = simulate(&legs, params)?;
+    if !trace.settled {
+        return Err(SimError::InvalidParameter {
+            parameter: "energy grid lengths",
+            reason: format!(
+                "a move of the table did not settle within {} s",
+                params.time_limit_s
+            ),
+        });
+    }
+    Ok(trace
+        .drones
+        .iter()
+        .map(|d| d.energy.last().copied().unwrap_or(0.0))
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Independent of the table's own validation: horizontal moves at random lengths and
+    /// headings, flown one by one with `simulate` at the default parameters (100 samples per
+    /// second, not the table's 10), agree with the table within its stated error (and a margin
+    /// for the E the default flight's earlier settling leaves out).
+    #[test]
+    fn the_table_agrees_with_moves_flown_on_their_own() {
+        let params = SimParams::default();
+        let table = EnergyTable::fly(&params, EnergyGrid::horizontal(&params, 48.0)).unwrap();
+        assert!(table.relative_error() < 0.02, "{}", table.relative_error());
+        let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+        let mut uniform = || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for k in 0..40 {
+            let length = 0.2 * (40.0_f64 / 0.2).powf(uniform());
+            let azimuth = std::f64::consts::TAU * uniform();
+            let elevation = 0.0;
+            let m = Move {
+                length,
+                azimuth,
+                elevation,
+            };
+            let from = Point::new(0.0, 0.0, 50.0);
+            let leg = Leg {
+                drone: 0,
+                slot: 0,
+                from,
+                to: from + m.displacement(),
+            };
+            let trace = simulate(&[leg], &params).unwrap();
+            let flown = trace.drones[0].energy.last().copied().unwrap();
+            let looked_up = table.energy(m.displacement());
+            assert!(
+                (looked_up - flown).abs() <= (table.relative_error() + 0.01) * flown,
+                "move {k}: {length} m, azimuth {azimuth}: table {looked_up} J, flown {flown} J"
+            );
+        }
+    }
+
+    /// Closed forms of the interpolation: at a knot the flown value; below the shortest
+    /// length, L^2 scaling; a heading and its reflections give the same E.
+    #[test]
+    fn knots_scaling_and_symmetry() {
+        let params = SimParams::default();
+        let grid = EnergyGrid {
+            lengths: vec![0.5, 1.0, 2.0],
+            azimuths: vec![0.0, std::f64::consts::FRAC_PI_2],
+            elevations: vec![0.0],
+        };
+        let table = EnergyTable::fly(&params, grid).unwrap();
+        let east = |l: f64| table.energy(Point::new(l, 0.0, 0.0));
+        let flown = |to: Point| {
+            let leg = Leg {
+                drone: 0,
+                slot: 0,
+                from: Point::new(0.0, 0.0, 10.0),
+                to: Point::new(0.0, 0.0, 10.0) + to,
+            };
+            let p = SimParams {
+                sample_rate_hz: 10.0,
+                ..params
+            };
+            *simulate(&[leg], &p).unwrap().drones[0]
+                .energy
+                .last()
+                .unwrap()
+        };
+        let one = flown(Point::new(1.0, 0.0, 0.0));
+        // The same move but for the tail: the table's flight ends when its slowest move has
+        // settled, this one's when the 1 m move has, and a settled drone's E still changes a
+        // little (here 0.3 %) while its integrators finish converging.
+        assert!(
+            (east(1.0) - one).abs() <= 1e-2 * one,
+            "{} vs {one}",
+            east(1.0)
+        );
+        assert!((east(0.25) - east(0.5) / 4.0).abs() <= 1e-12);
+        assert!((east(0.0)).abs() <= 0.0);
+        let north = table.energy(Point::new(0.0, 1.0, 0.0));
+        assert!((north - flown(Point::new(0.0, 1.0, 0.0))).abs() <= 1e-2 * north);
+        assert!(
+            north > 1.05 * east(1.0),
+            "north {north} J, east {} J",
+            east(1.0)
+        );
+        for (x, y) in [(1.0, 0.7), (-1.0, 0.7), (1.0, -0.7), (-1.0, -0.7)] {
+            let e = table.energy(Point::new(x, y, 0.0));
+            assert!((e - table.energy(Point::new(1.0, 0.7, 0.0))).abs() <= 1e-12);
+        }
+    }
+
+    #[test]
+    fn bad_grids_are_refused() {
+        let params = SimParams::default();
+        let bad = EnergyGrid {
+            lengths: vec![1.0, 0.5],
+            ..EnergyGrid::horizontal(&params, 48.0)
+        };
+        let err = EnergyTable::fly(&params, bad).unwrap_err();
+        assert!(err.to_string().contains("lengths"), "{err}");
+        let bad = EnergyGrid {
+            azimuths: vec![0.0, 2.0],
+            ..EnergyGrid::horizontal(&params, 48.0)
+        };
+        assert!(EnergyTable::fly(&params, bad).is_err());
+    }
+}
