@@ -1139,3 +1139,57 @@ fn safe_repairs_with_delays_or_layers_and_simulate_flies_the_stages() {
         assert!(d > min - 0.1, "{file}: {d}");
     }
 }
+
+/// `--placement translate` with capt and the paper's fill: the slots' centroid moves onto the
+/// survivors' (closed form: worked out here by hand from a file's coordinates), the drones stay,
+/// and the plan's moves go to the moved slots. Refused, exit 2, for a planner without it.
+#[test]
+fn placement_translate_moves_the_slots_centroid_onto_the_survivors() {
+    // Slots 1-3 at (0, 0), (4, 0), (0, 4); drone 4 failed; the three survivors hover 6 m east
+    // of slots 1-3 (so their centroid is the slots' plus (6, 0)).
+    let (_dir, file) = write_scenario(
+        "east.toml",
+        "[formation]\nslots = [[0, 0], [4, 0], [0, 4], [4, 4]]\n[failure]\nfailed = [4]\n\
+         positions = [[6, 0], [10, 0], [6, 4], [20, 20]]\n",
+    );
+    let file = file.to_str().unwrap();
+    let output = regroup(&[
+        "plan",
+        file,
+        "--placement",
+        "translate",
+        "--json",
+        "--quiet",
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let plan: serde_json::Value = serde_json::from_str(&stdout(&output)).unwrap();
+    let t = &plan["placement"]["translation"];
+    for (k, want) in [6.0, 0.0, 0.0].into_iter().enumerate() {
+        assert!((t[k].as_f64().unwrap() - want).abs() < 1e-12, "{t}");
+    }
+    assert_eq!(plan["placement"]["global"], true);
+    assert!((plan["placement"]["objective_fixed"].as_f64().unwrap() - 108.0).abs() < 1e-9);
+    assert!(
+        plan["placement"]["objective_placed"]
+            .as_f64()
+            .unwrap()
+            .abs()
+            < 1e-9
+    );
+    assert!(plan["sum_squared_distance"].as_f64().unwrap().abs() < 1e-9);
+
+    let output = regroup(&[
+        "plan",
+        file,
+        "--placement",
+        "translate",
+        "--planner",
+        "min-max",
+    ]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(
+        stderr(&output).contains("capt and min-total"),
+        "{}",
+        stderr(&output)
+    );
+}

@@ -345,6 +345,23 @@ impl Scenario {
         }
     }
 
+    /// The same scenario with its formation moved by `translation` (metres): every slot
+    /// shifted, every drone where it is. Spacings are unchanged, so the scenario stays valid
+    /// wherever it was (`--placement`).
+    pub fn with_formation_translated(&self, translation: Point) -> Scenario {
+        Scenario {
+            formation: Formation {
+                slots: self
+                    .formation
+                    .slots
+                    .iter()
+                    .map(|s| s + translation)
+                    .collect(),
+            },
+            ..self.clone()
+        }
+    }
+
     /// The origin of the scenario's frame on the Earth, `[latitude, longitude, altitude]`
     /// (degrees, degrees, metres above mean sea level), when the `[vehicles]` table gives one.
     pub fn geodetic_origin(&self) -> Option<[f64; 3]> {

@@ -34,6 +34,9 @@ pub struct PlanJson<'a> {
     repair: Option<RepairJson<'a>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     explored_nodes: Option<u64>,
+    /// `--placement translate`: the formation's translation and the objective before and after.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    placement: Option<PlacementJson>,
     /// min-energy: the plan's E from its table (J) and the table's measured relative error.
     #[serde(skip_serializing_if = "Option::is_none")]
     energy: Option<EnergyJson>,
@@ -41,12 +44,36 @@ pub struct PlanJson<'a> {
 }
 
 impl<'a> PlanJson<'a> {
+    /// With the placement `--placement translate` made; nothing when `placed` is `None`.
+    pub fn placed(mut self, placed: Option<&crate::Placed>) -> Self {
+        self.placement = placed.map(|p| PlacementJson {
+            kind: "translate",
+            translation: [p.translation.x, p.translation.y, p.translation.z],
+            objective_fixed: p.objective_fixed,
+            objective_placed: p.objective_placed,
+            global: p.global,
+        });
+        self
+    }
+
     /// With the repair `--safe` made (`change`, from [`crate::make_safe`]); nothing when
     /// `change` is `None`.
     pub fn repaired(mut self, plan: &'a Plan, change: Option<&'a str>) -> Self {
         self.repair = RepairJson::of(plan, change, 1.0);
         self
     }
+}
+
+/// `--placement translate`, in JSON: the translation of every slot (m), the planner's objective
+/// with the formation where it was and placed, and whether the placement is the proven joint
+/// optimum.
+#[derive(Serialize)]
+pub struct PlacementJson {
+    kind: &'static str,
+    translation: [f64; 3],
+    objective_fixed: f64,
+    objective_placed: f64,
+    global: bool,
 }
 
 /// The min-energy planner's energy, in JSON.
@@ -301,6 +328,7 @@ impl<'a> PlanJson<'a> {
             separation: SeparationJson::of(plan),
             repair: None,
             explored_nodes: plan.explored_nodes(),
+            placement: None,
             energy: plan.energy().map(|e| EnergyJson {
                 planned_energy_j: e.planned_energy_j,
                 table_relative_error: e.table_relative_error,

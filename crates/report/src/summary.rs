@@ -177,7 +177,7 @@ pub struct Finding {
 /// The finding templates: the first line is the title, the rest the text (its whitespace folded
 /// to single spaces, so the prose can be wrapped freely). The functions below compute what each
 /// finding says; the templates say it.
-const FINDING_TEMPLATES: [(&str, &str); 7] = [
+const FINDING_TEMPLATES: [(&str, &str); 8] = [
     ("typo", include_str!("../templates/findings/typo.txt")),
     (
         "crossings",
@@ -196,6 +196,10 @@ const FINDING_TEMPLATES: [(&str, &str); 7] = [
     (
         "energy_constant",
         include_str!("../templates/findings/energy_constant.txt"),
+    ),
+    (
+        "toa_energy",
+        include_str!("../templates/findings/toa_energy.txt"),
     ),
 ];
 
@@ -368,6 +372,49 @@ fn energy_constant(study: &Study) -> Option<FindingData> {
     )
 }
 
+/// The paper's claim that TOA is the most energy-efficient, checked against min-energy's flown E
+/// (both under the step reference, as `regroup paper` flies every plan): in how many cases TOA is
+/// least among the paper's three, and where min-energy uses less. Nothing when no case has both.
+fn toa_energy(study: &Study) -> Option<FindingData> {
+    let mut cases = 0;
+    let mut toa_least = 0;
+    let mut below: Vec<(&str, f64)> = Vec::new();
+    for c in &study.cases {
+        let e = |kind: PlannerKind| {
+            c.methods
+                .iter()
+                .find(|m| m.planner == kind)
+                .map(|m| m.energy)
+        };
+        let (Some(toa), Some(least)) = (e(PlannerKind::Toa), e(PlannerKind::MinEnergy)) else {
+            continue;
+        };
+        cases += 1;
+        let paper_least = [PlannerKind::Tps, PlannerKind::Doa, PlannerKind::Toa]
+            .into_iter()
+            .filter_map(e)
+            .fold(f64::INFINITY, f64::min);
+        // Equal to four decimals counts as a tie (the table's precision).
+        if toa <= paper_least + 0.5e-4 {
+            toa_least += 1;
+        }
+        if least < toa - 0.5e-4 {
+            below.push((c.name.as_str(), 1.0 - least / toa));
+        }
+    }
+    let (worst_case, worst) = below.iter().copied().max_by(|a, b| a.1.total_cmp(&b.1))?;
+    finding(
+        "toa_energy",
+        minijinja::context! {
+            cases,
+            toa_least,
+            below => below.len(),
+            worst_case,
+            worst_percent => format!("{:.1}", 100.0 * worst),
+        },
+    )
+}
+
 /// The findings the study supports, in the report's order. Each is computed from the study, not
 /// written in by hand, except for the Table 2 typo, whose evidence is that the corrected case
 /// reproduces Table 6, and Eq. 13's reading.
@@ -380,6 +427,7 @@ pub fn findings(study: &Study) -> Result<Vec<Finding>, minijinja::Error> {
         table7(study),
         finding("eq13", minijinja::context! {}),
         energy_constant(study),
+        toa_energy(study),
     ];
     let env = finding_templates()?;
     data.into_iter()

@@ -96,6 +96,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         los_clearance: None,
         budget: None,
         safe: true,
+        placement: super::plan::PlacementArg::Fixed,
     })?;
     if !(args.max_speed.is_finite() && args.max_speed > 0.0) {
         return Err(UsageError(format!(

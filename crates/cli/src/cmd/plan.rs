@@ -30,6 +30,15 @@ impl From<Fill> for FillPolicy {
     }
 }
 
+/// Where the formation goes, as a command-line value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PlacementArg {
+    /// Where the scenario puts it (the paper).
+    Fixed,
+    /// Moved by the translation that, with the assignment, minimises the planner's objective.
+    Translate,
+}
+
 /// `--planner`'s values: the registry's names (so `--help` and the error for a wrong name list
 /// them all).
 pub fn planner_parser() -> impl clap::builder::TypedValueParser<Value = PlannerKind> {
@@ -67,6 +76,47 @@ pub struct PlannerArgs {
     /// stderr.
     #[arg(long)]
     pub safe: bool,
+    /// Where the formation goes: `fixed` (where the scenario puts it) or `translate` (all its
+    /// slots moved by the translation that, with the assignment, minimises the planner's
+    /// objective: the joint optimum for capt with --fill first, a local one for capt with
+    /// --fill best and for min-total; other planners refuse it). The drones stay where they
+    /// are; the translation is printed on stderr and in --json's `placement`.
+    #[arg(long, value_enum, default_value = "fixed")]
+    pub placement: PlacementArg,
+}
+
+/// The scenario with its formation placed as `args.placement` asks (unchanged for `fixed`),
+/// and what the placement did; says so on stderr.
+pub fn place(
+    scenario: regroup_core::Scenario,
+    args: &PlannerArgs,
+) -> anyhow::Result<(regroup_core::Scenario, Option<regroup_plan::Placed>)> {
+    if args.placement == PlacementArg::Fixed {
+        return Ok((scenario, None));
+    }
+    let placed = regroup_plan::placement::translate(&scenario, args.planner, args.fill.into())?;
+    let t = placed.translation;
+    let (what, unit) = if args.planner == PlannerKind::Capt {
+        ("sum of squares", "m^2")
+    } else {
+        ("D_T", "m")
+    };
+    crate::note!(
+        "regroup: --placement translate: the formation moved by ({:.4}, {:.4}, {:.4}) m; {what} \
+         {:.4} -> {:.4} {unit} ({})",
+        t.x,
+        t.y,
+        t.z,
+        placed.objective_fixed,
+        placed.objective_placed,
+        if placed.global {
+            "the joint optimum"
+        } else {
+            "a local optimum of the alternation"
+        }
+    );
+    let scenario = placed.scenario.clone();
+    Ok((scenario, Some(placed)))
 }
 
 /// Arguments of `regroup plan`.
@@ -168,6 +218,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let name = args.scenario.as_deref().unwrap_or_default();
     let scenario = regroup_core::load(name)?;
     let planner = choose(&args.planner)?;
+    let (scenario, placed) = place(scenario, &args.planner)?;
     let started = Instant::now();
     // The reference does not matter for planning alone.
     let supervisor = supervisor(planner, &args.planner, regroup_sim::ReferenceKind::Step);
@@ -186,7 +237,9 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let seconds = started.elapsed().as_secs_f64();
     if args.json {
         print_json(
-            &PlanJson::new(&plan, scenario.name(), seconds).repaired(&plan, change.as_deref()),
+            &PlanJson::new(&plan, scenario.name(), seconds)
+                .repaired(&plan, change.as_deref())
+                .placed(placed.as_ref()),
         )?;
     } else {
         print_text(&to_text(&plan, &scenario, seconds))?;

@@ -149,6 +149,7 @@ struct ReplanJson<'a> {
 /// Plans, simulates and measures one scenario.
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let scenario = regroup_core::load(&args.scenario)?;
+    let (scenario, _) = super::plan::place(scenario, &args.planner)?;
     let planner = choose(&args.planner)?;
     let reference = Reference::chosen(args.reference, args.planner.safe)?;
     let trace_to_stdout = args

@@ -63,6 +63,7 @@ pub struct Args {
 /// Runs `regroup view`.
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let scenario = regroup_core::load(&args.scenario)?;
+    let (scenario, _) = super::plan::place(scenario, &args.planner)?;
     check_output_path(&args.output)?;
     let options = PlayerOptions {
         frame_rate_hz: args.frame_rate,
