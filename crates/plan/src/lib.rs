@@ -14,7 +14,7 @@
 //! | `min-total` | least D_T, exact | linear sum assignment | O(n^3) |
 //! | `min-max` | least D_M, then least sum of squares | lexicographic bottleneck | O(n^3) and matchings |
 //! | `capt` | least sum of squares, with a no-collision certificate | Turpin et al. 2014 | O(n^3) |
-//! | `min-energy` | least E (Eq. 12) of the model's energy table | the paper's objective, exactly | O(n^3), dense |
+//! | `min-energy` | least E (Eq. 12) of the model's energy table | the paper's objective, exact for the table | O(n^3), dense |
 //!
 //! ```
 //! use regroup_plan::{FillPolicy, Planner, PlannerKind};

@@ -6,9 +6,11 @@
 //! ([`regroup_sim::energy`]). So the plan of least E is a linear sum assignment on the cost
 //! e(start -> slot), looked up in an [`EnergyTable`] flown with the nonlinear model and the LQR-I
 //! (built once per model and cached for the process), and solved exactly by the dense solver.
-//! Exact for the table: the plan it returns has the least table energy of all assignments, and
-//! the table is within [`EnergyTable::relative_error`] of the model on its validation moves, so
-//! its flown E exceeds any other plan's flown E by at most that fraction of the two plans' E.
+//! Exact for the table: the plan it returns has the least table energy of all assignments. The
+//! table's largest error observed on its validation moves is [`EnergyTable::relative_error`]
+//! (an observation on a sample of moves, not a proven bound; and a plan's flight ends at its own
+//! settling, which moves each drone's E a little): so its flown E can exceed another plan's
+//! flown E by about that fraction of the two plans' E (docs/ENERGY.md: flown, it did not).
 //!
 //! What it does not do yet: moves out of the horizontal plane (the table's elevation axis; some
 //! steep climbs of 19 m diverge in the model itself), the synchronized reference (whose E also
@@ -105,6 +107,13 @@ impl Planner for MinEnergy {
 /// Whether min-energy can plan `problem`: survivors and slots in one horizontal plane, at most
 /// [`MAX_ROWS`] survivors; the error says why not.
 fn check(problem: &Problem<'_>) -> Result<(), PlanError> {
+    let finite = |p: &regroup_core::Point| p.iter().all(|v| v.is_finite());
+    if !(problem.starts.iter().all(finite) && problem.targets.iter().all(finite)) {
+        return Err(PlanError::InvalidParameter {
+            parameter: "min-energy",
+            reason: "a survivor or slot position is not a finite number".into(),
+        });
+    }
     let heights = problem.starts.iter().chain(&problem.targets).map(|p| p.z);
     let (low, high) = heights.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), z| {
         (lo.min(z), hi.max(z))
@@ -125,7 +134,7 @@ fn check(problem: &Problem<'_>) -> Result<(), PlanError> {
             parameter: "min-energy",
             reason: format!(
                 "{} survivors: min-energy solves the dense assignment (O(n^3)) and plans at \
-                 most {MAX_ROWS}; use capt, whose plans flew within 8 % of min-energy's E \
+                 most {MAX_ROWS}; use capt, whose plans flew within 8.1 % of min-energy's E \
                  on 1,000 random cases (docs/ENERGY.md)",
                 problem.rows()
             ),
@@ -160,13 +169,19 @@ fn longest_move(problem: &Problem<'_>) -> f64 {
 /// Tables flown so far in this process, for reuse by every plan with the same model.
 static TABLES: Mutex<Vec<Arc<EnergyTable>>> = Mutex::new(Vec::new());
 
-/// The horizontal energy table of the model `sim` reaching `longest` m: a cached one if one
-/// reaches it, else flown now (about a second) and cached.
+/// The horizontal energy table of the model `sim` reaching `longest` m
+/// ([`EnergyGrid::horizontal`]): the cached one of that very grid, else flown now (1-3 s for
+/// formations up to a few hundred metres across; longer for wider ones, whose longest moves take
+/// longer to fly) and cached.
 pub fn table_for(sim: &SimParams, longest: f64) -> Result<Arc<EnergyTable>, PlanError> {
     let step = SimParams {
         reference: regroup_sim::ReferenceKind::Step,
         ..*sim
     };
+    // Reused only for the very same grid: a table flown to another longest move has slightly
+    // other values at the same lengths (its flight, and so each move's tail of E, lasts longer),
+    // and the same problem must get the same plan whatever was planned before it.
+    let grid = EnergyGrid::horizontal(&step, longest);
     let same_model = |t: &EnergyTable| {
         let p = t.params();
         p.quad == step.quad
@@ -179,13 +194,9 @@ pub fn table_for(sim: &SimParams, longest: f64) -> Result<Arc<EnergyTable>, Plan
     let mut tables = TABLES
         .lock()
         .unwrap_or_else(|poisoned| poisoned.into_inner());
-    if let Some(t) = tables
-        .iter()
-        .find(|t| same_model(t) && t.longest() >= longest)
-    {
+    if let Some(t) = tables.iter().find(|t| same_model(t) && t.grid() == &grid) {
         return Ok(Arc::clone(t));
     }
-    let grid = EnergyGrid::horizontal(&step, longest);
     let table = EnergyTable::fly(&step, grid).map_err(|e| PlanError::Numerical {
         planner: "min-energy",
         reason: format!("the energy table could not be flown: {e}"),

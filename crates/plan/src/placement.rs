@@ -8,8 +8,8 @@
 //!   one that puts the slots' centroid on the survivors', is optimal for every assignment at
 //!   once, and capt on the translated formation is the joint optimum.
 //! - capt with `--fill best`, and min-total (Σ |s_i - g_π(i) - t|): **local, not global.**
-//!   Alternation, from the formation where it is and from where the centroid rule puts it (the
-//!   better kept): the optimal assignment for the current translation, then the optimal translation for that assignment (the centroid rule for
+//!   Alternation, from the formation where it is and from the translation that puts the
+//!   centroid of slots 1..N on the survivors' (the better kept): the optimal assignment for the current translation, then the optimal translation for that assignment (the centroid rule for
 //!   capt; for min-total the geometric median of the moves s_i - g_π(i), by Weiszfeld's
 //!   iteration), until the objective stops falling. Each step can only lower the objective, so
 //!   the result is never worse than the fixed formation, but the joint problem is not convex in
@@ -109,8 +109,8 @@ pub fn translate(
             global: true,
         });
     }
-    // Alternation from two starts, the better kept: the formation where it is, and where the
-    // centroid rule puts it (after failures most survivors sit on their slots, so from where
+    // Alternation from two starts, the better kept: the formation where it is, and the centroid
+    // of slots 1..N on the survivors' (a heuristic start under --fill best) (after failures most survivors sit on their slots, so from where
     // the formation is the median of the moves is often no move at all).
     let centroid = mean(&problem.starts) - mean(&problem.targets[..problem.rows()]);
     let mut best = (Point::zeros(), objective_fixed);

@@ -379,6 +379,7 @@ fn toa_energy(study: &Study) -> Option<FindingData> {
     let mut cases = 0;
     let mut toa_least = 0;
     let mut below: Vec<(&str, f64)> = Vec::new();
+    let mut above = 0;
     for c in &study.cases {
         let e = |kind: PlannerKind| {
             c.methods
@@ -400,6 +401,8 @@ fn toa_energy(study: &Study) -> Option<FindingData> {
         }
         if least < toa - 0.5e-4 {
             below.push((c.name.as_str(), 1.0 - least / toa));
+        } else if least > toa + 0.5e-4 {
+            above += 1;
         }
     }
     let (worst_case, worst) = below.iter().copied().max_by(|a, b| a.1.total_cmp(&b.1))?;
@@ -409,6 +412,7 @@ fn toa_energy(study: &Study) -> Option<FindingData> {
             cases,
             toa_least,
             below => below.len(),
+            above,
             worst_case,
             worst_percent => format!("{:.1}", 100.0 * worst),
         },

@@ -40,7 +40,7 @@ fn the_finding_names_the_cases_where_min_energy_beats_toa() {
     let saving = format!("{:.1} %", 100.0 * (1.0 - least / toa));
     assert!(
         finding.text.contains(&format!(
-            "less than TOA in 1 of the 2, by up to {saving} (paper-s4-c2)"
+            "less than TOA in 1 of the 2, by up to {saving} (paper-s4-c2), and the same"
         )),
         "{}",
         finding.text

@@ -207,9 +207,12 @@ impl EnergyTable {
     }
 
     /// E, joules, of the move `displacement` (from the drone's hover to its slot), from the
-    /// table. A horizontal-only table ([`EnergyGrid::horizontal`]) answers every move as if it
+    /// table; NaN for a displacement that is not finite. A horizontal-only table ([`EnergyGrid::horizontal`]) answers every move as if it
     /// were horizontal.
     pub fn energy(&self, displacement: Point) -> f64 {
+        if !displacement.iter().all(|v| v.is_finite()) {
+            return f64::NAN;
+        }
         let length = displacement.norm();
         if length == 0.0 {
             return 0.0;
@@ -389,10 +392,12 @@ fn fly_moves(params: &SimParams, moves: &[Move]) -> Result<Vec<f64>, SimError> {
     let trace = simulate(&legs, params)?;
     if !trace.settled {
         return Err(SimError::InvalidParameter {
-            parameter: "energy grid lengths",
+            parameter: "energy table",
             reason: format!(
-                "a move of the table did not settle within {} s",
-                params.time_limit_s
+                "a move of the energy table did not settle within {} s (the table covers moves \
+                 up to {:.0} m: as far as the survivors and slots are spread)",
+                params.time_limit_s,
+                moves.iter().map(|m| m.length).fold(0.0, f64::max)
             ),
         });
     }

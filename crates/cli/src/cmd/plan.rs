@@ -291,7 +291,7 @@ pub fn note_if_slow(kind: PlannerKind, survivors: usize) {
     if kind == PlannerKind::MinEnergy && survivors > 5_000 {
         crate::note!(
             "regroup: note: min-energy on {survivors} survivors can take minutes (its dense \
-             solver grows as n^3); capt plans this in seconds, and its plans flew within 8 % of \
+             solver grows as n^3); capt plans this in seconds, and its plans flew within 8.1 % of \
              min-energy's E on 1,000 random cases (docs/ENERGY.md)"
         );
     }
