@@ -400,15 +400,7 @@ fn plan_list_names_all_seven_planners() {
     let output = regroup(&["plan", "--list"]);
     assert!(output.status.success());
     let text = stdout(&output);
-    for name in [
-        "tps",
-        "doa",
-        "toa",
-        "min-total",
-        "min-max",
-        "capt",
-        "min-energy",
-    ] {
+    for name in common::PLANNERS {
         assert!(text.lines().any(|l| l.starts_with(name)), "{name}");
     }
 }

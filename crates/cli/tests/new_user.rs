@@ -349,18 +349,7 @@ fn options_are_honoured_or_refused_never_ignored() {
         .iter()
         .map(|p| p["name"].as_str().unwrap().to_owned())
         .collect();
-    assert_eq!(
-        names,
-        [
-            "tps",
-            "doa",
-            "toa",
-            "min-total",
-            "min-max",
-            "capt",
-            "min-energy"
-        ]
-    );
+    assert_eq!(names, common::PLANNERS);
 }
 
 /// `-` reads the scenario from stdin (TOML or JSON) and `--trace -` writes the CSV to stdout,

@@ -98,15 +98,7 @@ fn paper_on_swarm_1_writes_a_report_that_a_browser_renders() {
     // A player per case and planner, linked from the report.
     let index = std::fs::read_to_string(out.join("index.html")).unwrap();
     for case in ["paper-s1-c1", "paper-s1-c2"] {
-        for planner in [
-            "tps",
-            "doa",
-            "toa",
-            "min-total",
-            "min-max",
-            "capt",
-            "min-energy",
-        ] {
+        for planner in common::PLANNERS {
             let file = format!("players/{case}-{planner}.html");
             let page = std::fs::read_to_string(out.join(&file)).unwrap();
             assert!(page.contains("window.regroupPlayer"), "{file}");

@@ -209,73 +209,22 @@ pub fn table_for(sim: &SimParams, longest: f64) -> Result<Arc<EnergyTable>, Plan
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_points::{apart, brute_force, planar_scenario};
     use crate::{FillPolicy, PlannerKind};
+    use rand::SeedableRng;
     use regroup_core::{Scenario, ScenarioSpec};
-
-    /// A scenario of `slots` (x, y) with drones hovering at `positions`, the drones `failed`
-    /// (1-based) failed.
-    fn scenario(slots: &[[f64; 2]], positions: &[[f64; 2]], failed: Vec<i64>) -> Scenario {
-        let spec = ScenarioSpec::from_slots(
-            slots.iter().map(|p| p.to_vec()).collect(),
-            failed,
-            Some(positions.iter().map(|p| p.to_vec()).collect()),
-        );
-        Scenario::from_spec(spec, "test", "test").unwrap()
-    }
-
-    /// The least of `cost` over every way of giving `rows` rows distinct columns of `columns`.
-    fn brute_force(rows: usize, columns: usize, cost: &dyn Fn(usize, usize) -> f64) -> f64 {
-        fn go(
-            row: usize,
-            rows: usize,
-            used: &mut [bool],
-            cost: &dyn Fn(usize, usize) -> f64,
-            sum: f64,
-        ) -> f64 {
-            if row == rows {
-                return sum;
-            }
-            let mut best = f64::INFINITY;
-            for c in 0..used.len() {
-                if !used[c] {
-                    used[c] = true;
-                    best = best.min(go(row + 1, rows, used, cost, sum + cost(row, c)));
-                    used[c] = false;
-                }
-            }
-            best
-        }
-        go(0, rows, &mut vec![false; columns], cost, 0.0)
-    }
 
     /// Brute force over every assignment on small planar problems: min-energy's table energy is
     /// the least of them all.
     #[test]
     fn min_energy_is_the_brute_force_optimum_of_the_table() {
-        let mut state: u64 = 7;
-        let mut uniform = || {
-            state = state
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
         for case in 0..30 {
             let slots = 4 + case % 4;
             let failed: Vec<i64> = (0..1 + case % 2).map(|k| (1 + 2 * k) as i64).collect();
-            // Points 30 m square, at least 1.5 m apart (more than 2 r_d).
-            let mut points = |n: usize| {
-                let mut out: Vec<[f64; 2]> = Vec::new();
-                while out.len() < n {
-                    let p = [30.0 * uniform(), 30.0 * uniform()];
-                    if out.iter().all(|q| (p[0] - q[0]).hypot(p[1] - q[1]) > 1.5) {
-                        out.push(p);
-                    }
-                }
-                out
-            };
-            let formation = points(slots);
-            let positions = points(slots);
-            let scenario = scenario(&formation, &positions, failed);
+            let formation = apart(&mut rng, slots, 30.0, 0.0);
+            let positions = apart(&mut rng, slots, 30.0, 0.0);
+            let scenario = planar_scenario(&formation, &positions, failed);
             for fill in [FillPolicy::First, FillPolicy::Best] {
                 let plan = PlannerKind::MinEnergy
                     .with_defaults()

@@ -203,48 +203,24 @@ fn geometric_median(points: &[Point]) -> Point {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use regroup_core::ScenarioSpec;
-
-    fn scenario(slots: &[[f64; 2]], positions: &[[f64; 2]], failed: Vec<i64>) -> Scenario {
-        let spec = ScenarioSpec::from_slots(
-            slots.iter().map(|p| p.to_vec()).collect(),
-            failed,
-            Some(positions.iter().map(|p| p.to_vec()).collect()),
-        );
-        Scenario::from_spec(spec, "test", "test").unwrap()
-    }
+    use crate::test_points::{apart, brute_force, planar_scenario as scenario};
+    use rand::SeedableRng;
 
     /// Every assignment (brute force) at every translation of a grid, for the least sum of
     /// squares: no grid point beats the closed form, and the closed form is what it says.
     #[test]
     fn capt_translation_is_the_brute_force_optimum_over_a_grid() {
-        let mut state: u64 = 11;
-        let mut uniform = || {
-            state = state
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
         for case in 0..12 {
             let n = 4 + case % 3;
-            let mut points = |n: usize, offset: f64| {
-                let mut out: Vec<[f64; 2]> = Vec::new();
-                while out.len() < n {
-                    let p = [offset + 12.0 * uniform(), 12.0 * uniform()];
-                    if out.iter().all(|q| (p[0] - q[0]).hypot(p[1] - q[1]) > 1.5) {
-                        out.push(p);
-                    }
-                }
-                out
-            };
-            let slots = points(n, 0.0);
-            let positions = points(n, 5.0);
+            let slots = apart(&mut rng, n, 12.0, 0.0);
+            let positions = apart(&mut rng, n, 12.0, 5.0);
             let s = scenario(&slots, &positions, vec![n as i64]);
             let placed = translate(&s, PlannerKind::Capt, FillPolicy::First).unwrap();
             assert!(placed.global);
             let problem = Problem::new(&s, FillPolicy::First);
             let at = |t: Point| -> f64 {
-                brute_force(problem.rows(), &|r, c| {
+                brute_force(problem.rows(), problem.columns(), &|r, c| {
                     (problem.starts[r] - problem.targets[c] - t).norm_squared()
                 })
             };
@@ -298,24 +274,5 @@ mod tests {
         let err = translate(&s, PlannerKind::MinMax, FillPolicy::First).unwrap_err();
         assert!(err.is_input_error());
         assert!(err.to_string().contains("capt and min-total"), "{err}");
-    }
-
-    /// The least of `cost` over every permutation of `n` rows to `n` columns.
-    fn brute_force(n: usize, cost: &dyn Fn(usize, usize) -> f64) -> f64 {
-        fn go(row: usize, used: &mut [bool], cost: &dyn Fn(usize, usize) -> f64) -> f64 {
-            if row == used.len() {
-                return 0.0;
-            }
-            let mut best = f64::INFINITY;
-            for c in 0..used.len() {
-                if !used[c] {
-                    used[c] = true;
-                    best = best.min(cost(row, c) + go(row + 1, used, cost));
-                    used[c] = false;
-                }
-            }
-            best
-        }
-        go(0, &mut vec![false; n], cost)
     }
 }

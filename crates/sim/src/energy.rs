@@ -421,13 +421,9 @@ mod tests {
         let params = SimParams::default();
         let table = EnergyTable::fly(&params, EnergyGrid::horizontal(&params, 48.0)).unwrap();
         assert!(table.relative_error() < 0.02, "{}", table.relative_error());
-        let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
-        let mut uniform = || {
-            state = state
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(15);
+        let mut uniform = || rng.random_range(0.0..1.0);
         for k in 0..40 {
             let length = 0.2 * (40.0_f64 / 0.2).powf(uniform());
             let azimuth = std::f64::consts::TAU * uniform();

@@ -5,6 +5,17 @@
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
+/// Every planner, in `regroup plan --list`'s order.
+pub const PLANNERS: [&str; 7] = [
+    "tps",
+    "doa",
+    "toa",
+    "min-total",
+    "min-max",
+    "capt",
+    "min-energy",
+];
+
 /// Runs the `regroup` binary with `args`.
 pub fn regroup(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_regroup"))
