@@ -416,13 +416,29 @@ def case_rival(regroup, tmp):
     while rival.recv_msg() is not None:
         rival_got += 1
     drone2 = swarm.vehicles[1].setpoints
-    # From 0.6 s after the claim began (the bridge's reaction, and a vehicle that reads a
-    # setpoint sent just before it late on a loaded machine) to its end + the timeout.
-    during = [t for t in drone2 if claim_start + 0.6 <= t < claim_end + TIMEOUT - 0.1]
+    conflicts = [(event, seen) for event, seen in zip(log.events, log.seen)
+                 if event["event"] == "id_conflict"]
+    resolved = log.of("id_conflict_resolved")
+    # Which setpoints were sent during the claim is judged on the bridge's own clock (each
+    # setpoint's time_boot_ms against the log's t of the conflict and of its end), so a
+    # vehicle loop that reads a datagram late on a loaded machine cannot blur it. The claim
+    # cannot be refused before the rival's first heartbeat is read, so it starts there.
+    began = conflicts[0][0]["t"] if conflicts else float("inf")
+    ended = resolved[0]["t"] if resolved else float("inf")
+    # (time_boot_ms is whole milliseconds: a setpoint sent just after the end can read 1 ms early)
+    during = [t for t in swarm.vehicles[1].stamps if began < t < ended - 0.002]
     after = [t for t in drone2 if t >= claim_end + TIMEOUT + 0.5]
-    check(bool(log.of("id_conflict")), "the log has an id_conflict event")
-    check(bool(log.of("id_conflict_resolved")), "the log has an id_conflict_resolved event")
-    check(not during, f"drone 2 got no setpoints during the claim ({len(during)})")
+    check(bool(conflicts), "the log has an id_conflict event")
+    check(bool(resolved), "the log has an id_conflict_resolved event")
+    if conflicts:
+        noticed = conflicts[0][1] - claim_start
+        check(noticed < 1.5, f"the claim was noticed {noticed:.2f} s after it began (< 1.5 s)")
+    if conflicts and resolved:
+        check(ended - began >= 2.0 + TIMEOUT - 0.5,
+              f"the claim lasted until the rival was silent for the timeout ({ended - began:.2f} s"
+              f" on the bridge's clock, the rival sent for 2 s; timeout {TIMEOUT} s)")
+    check(not during, f"drone 2 got no setpoint sent during the claim ({len(during)}; at "
+          f"{[round(t - began, 2) for t in during[:5]]}... s into it)")
     check(len(after) > 10, f"drone 2 gets setpoints again after it ({len(after)})")
     check(rival_got == 0, f"the rival got nothing ({rival_got} messages)")
     check(not log.of("failure_detected"), "no failure was declared")

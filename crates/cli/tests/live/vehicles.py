@@ -58,6 +58,7 @@ class Vehicle:
         self.silenced = False
         self.silenced_at = None
         self.setpoints = []  # receive times of setpoints addressed to us
+        self.stamps = []  # their time_boot_ms, s: when the bridge sent them, on its clock
         self.foreign = 0  # setpoints addressed to another system id
         self.wrong_frame = 0  # setpoints of the other frame's message
         self.other = 0  # other messages received
@@ -90,6 +91,7 @@ class Vehicle:
                     self.wrong_frame += 1
                     continue
                 self.setpoints.append(now)
+                self.stamps.append(msg.time_boot_ms / 1000.0)
                 if self.geodetic is None:
                     self.target_p = [msg.x, msg.y, msg.z]
                 else:
