@@ -28,6 +28,7 @@ __all__ = [
     "Plan",
     "Flight",
     "plan",
+    "place",
     "assign",
     "linear_sum_assignment",
     "simulate",
@@ -303,6 +304,45 @@ def plan(scenario: Scenario, planner: str = "capt", fill: str = "first", safe: b
         budget = int(budget)
     return Plan(_regroup.plan(_scenario(scenario), str(planner), str(fill), bool(safe),
                               lambda_, los_clearance, budget))
+
+
+def place(scenario: Scenario, planner: str = "capt", placement: str = "free",
+          fill: str = "first", scale_range: Optional[Tuple[float, float]] = None
+          ) -> Tuple[Scenario, dict]:
+    """Lets ``planner`` (``"capt"`` or ``"min-total"``) also choose where the formation goes,
+    as ``regroup plan --placement`` does (docs/PLACEMENT.md).
+
+    placement: ``"translate"`` (every slot moved by one translation) or ``"free"`` (moved,
+    turned about the vertical axis through the slots' centroid and scaled within
+    ``scale_range``, default ``(1, 1)``: no resizing; the scale is raised if need be to keep the
+    slots more than 2 r_d apart). Returns the scenario with its formation placed (the drones
+    where they were; plan or simulate it as any scenario) and what the placement did, as
+    ``regroup plan --json``'s ``placement``: ``kind``, ``translation`` (m), ``rotation_deg``,
+    ``scale``, ``pivot`` (m), ``objective_fixed`` and ``objective_placed`` (capt: sum of squares,
+    m^2; min-total: D_T, m) and ``global`` (whether it is the proven joint optimum).
+
+    >>> import regroup
+    >>> s = regroup.Scenario.builtin("paper-s6-c2")
+    >>> placed, how = regroup.place(s, "capt", "free")
+    >>> round(how["rotation_deg"]), round(regroup.plan(placed).total_distance, 6)
+    (-90, 0.0)
+    """
+    if scale_range is None:
+        low, high = 1.0, 1.0
+    else:
+        try:
+            low, high = scale_range
+        except (TypeError, ValueError):
+            raise ValueError(f"scale_range must be two numbers (low, high), not {scale_range!r}")
+        if placement != "free":
+            raise ValueError(f"scale_range applies to placement=\"free\" only, not {placement!r}")
+        low, high = _number(low, "scale_range low"), _number(high, "scale_range high")
+    inner, text = _regroup.place(_scenario(scenario), str(planner), str(fill), str(placement),
+                                 low, high)
+    how = json.loads(text)
+    for key in ("translation", "pivot"):
+        how[key] = np.array(how[key])
+    return Scenario._wrap(inner), how
 
 
 def _scenario(scenario) -> Any:

@@ -390,6 +390,58 @@ fn plan(
     })
 }
 
+/// `scenario` with its formation placed for `planner` (`placement`: "translate" or "free",
+/// scales in [scale_low, scale_high] for "free"), and what the placement did as the JSON of
+/// `regroup plan --json`'s `placement`.
+#[pyfunction]
+#[pyo3(signature = (scenario, planner, fill, placement, scale_low, scale_high))]
+fn place(
+    py: Python<'_>,
+    scenario: &PyScenario,
+    planner: &str,
+    fill: &str,
+    placement: &str,
+    scale_low: f64,
+    scale_high: f64,
+) -> PyResult<(PyScenario, String)> {
+    use regroup_plan::{Placement, ScaleRange};
+    let kind = planner_choice(planner, None, None, None)?.kind();
+    let fill = fill_policy(fill)?;
+    let placement = match placement {
+        "fixed" => Placement::Fixed,
+        "translate" => Placement::Translate,
+        "free" => Placement::Free,
+        other => {
+            return Err(value_error(format!(
+                "placement: {other:?} is not \"fixed\", \"translate\" or \"free\""
+            )));
+        }
+    };
+    let scales = ScaleRange {
+        low: scale_low,
+        high: scale_high,
+    };
+    let inner = &scenario.inner;
+    let placed = py
+        .detach(|| regroup_plan::placement::place(inner, kind, fill, placement, scales))
+        .map_err(|e| {
+            // The library names the CLI's flags; Python's are the keyword arguments.
+            value_error(
+                e.to_string()
+                    .replacen("--scale-range", "scale_range", 1)
+                    .replacen("--placement", "placement", 1),
+            )
+        })?;
+    let json = serde_json::to_string(&regroup_plan::json::PlacementJson::of(&placed))
+        .map_err(value_error)?;
+    Ok((
+        PyScenario {
+            inner: placed.scenario,
+        },
+        json,
+    ))
+}
+
 fn point_rows(array: &PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<Vec<Point>> {
     let a = array.as_array();
     let dims = a.ncols();
@@ -769,6 +821,7 @@ fn _regroup(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(generate, m)?)?;
     m.add_function(wrap_pyfunction!(random_trial, m)?)?;
     m.add_function(wrap_pyfunction!(plan, m)?)?;
+    m.add_function(wrap_pyfunction!(place, m)?)?;
     m.add_function(wrap_pyfunction!(assign, m)?)?;
     m.add_function(wrap_pyfunction!(linear_sum_assignment, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;

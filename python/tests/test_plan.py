@@ -426,3 +426,60 @@ def test_safe_repairs_with_delays_and_simulate_flies_the_waves():
     # Its stages are certified for the synchronized reference only: the step one is refused.
     with pytest.raises(ValueError, match="synchronized"):
         regroup.simulate(ring, plan=p)
+
+
+# --- place against `regroup plan --placement` ----------------------------------------------
+
+
+@pytest.mark.parametrize("planner", ["capt", "min-total"])
+@pytest.mark.parametrize("name", ["paper-s4-c2", "paper-s5-c2"])
+def test_place_is_the_clis_placement(cli, planner, name):
+    s = regroup.Scenario.builtin(name)
+    placed, how = regroup.place(s, planner, "free", scale_range=(0.8, 1.25))
+    expected = cli.json("plan", name, "--planner", planner, "--placement", "free",
+                        "--scale-range", "0.8,1.25")
+    want = expected["placement"]
+    assert how["kind"] == "free"
+    for key in ("translation", "pivot"):
+        assert isinstance(how[key], np.ndarray)
+        np.testing.assert_array_equal(how[key], want[key])
+    for key in ("rotation_deg", "scale", "objective_fixed", "objective_placed", "global"):
+        assert how[key] == want[key], key
+    # The placed scenario plans as the CLI planned it: the same assignment, to the same slots.
+    got = regroup.plan(placed, planner=planner).to_dict()
+    assert got["assignment"] == expected["assignment"]
+    assert got["total_distance"] == expected["total_distance"]
+    np.testing.assert_array_equal(placed.positions, s.positions)
+    assert not np.array_equal(placed.slots, s.slots)
+    # Free is no worse than where the formation stood.
+    assert how["objective_placed"] <= how["objective_fixed"]
+
+
+def test_place_translate_keeps_the_shape_and_says_it_is_the_joint_optimum():
+    s = regroup.Scenario.builtin("paper-s1-c1")
+    placed, how = regroup.place(s, "capt", "translate")
+    assert how["global"] is True and how["scale"] == 1.0 and how["rotation_deg"] == 0.0
+    np.testing.assert_allclose(placed.slots - s.slots, np.tile(how["translation"], (len(s), 1)),
+                               atol=1e-12)
+
+
+@pytest.mark.parametrize("kwargs, says", [
+    ({"placement": "sideways"}, "placement"),
+    ({"placement": "translate", "scale_range": (0.8, 1.2)}, "scale_range applies"),
+    ({"scale_range": (1.2, 0.8)}, "scale_range"),
+    ({"scale_range": (0.8,)}, "two numbers"),
+    ({"scale_range": (float("nan"), 1.0)}, "scale_range low"),
+    ({"planner": "min-max"}, "capt and min-total"),
+    ({"planner": "warp"}, "unknown planner"),
+    ({"fill": "some"}, "fill"),
+])
+def test_place_refuses_bad_arguments_with_their_names(kwargs, says):
+    s = regroup.Scenario.builtin("paper-s1-c1")
+    with pytest.raises(ValueError, match=says):
+        regroup.place(s, **kwargs)
+
+
+def test_docstring_examples_run():
+    import doctest
+    failures, tried = doctest.testmod(regroup, verbose=False)
+    assert tried >= 2 and failures == 0

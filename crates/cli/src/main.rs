@@ -72,7 +72,9 @@ enum Command {
         allow_negative_numbers = true,
         after_help = "Examples:\n  regroup plan paper-s1-c2 --planner doa\n  \
                       regroup plan paper-s6-c2 --planner min-max --fill best --json\n  \
-                      regroup plan paper-s3-c2 --planner tps --lambda 1000\n  regroup plan --list"
+                      regroup plan paper-s3-c2 --planner tps --lambda 1000\n  \
+                      regroup plan paper-s4-c2 --placement free --scale-range 0.8,1.25\n  \
+                      regroup plan --list"
     )]
     Plan(cmd::plan::Args),
     /// Plan, then fly the plan through the nonlinear quadcopter model with the LQR-I, and

@@ -1185,3 +1185,92 @@ fn placement_translate_moves_the_slots_centroid_onto_the_survivors() {
         stderr(&output)
     );
 }
+
+/// `--placement free`: survivors hovering as slots 1..3 turned a quarter turn about the slots'
+/// centroid and doubled in size; with `--scale-range 1,2` the plan places the formation so that
+/// nobody moves, and says how in --json. Bad ranges are refused with exit 2 and a reason.
+#[test]
+fn placement_free_turns_and_scales_the_formation_onto_the_survivors() {
+    // Slots (0,0), (4,0), (0,4), (4,4): centroid (2,2). Turned +90 degrees and scaled 2 about
+    // it, slot 1 (0,0) goes to (6,-2), slot 2 (4,0) to (6,6), slot 3 (0,4) to (-2,-2).
+    let (_dir, file) = write_scenario(
+        "turned.toml",
+        "[formation]\nslots = [[0, 0], [4, 0], [0, 4], [4, 4]]\n[failure]\nfailed = [4]\n\
+         positions = [[6, -2], [6, 6], [-2, -2], [30, 30]]\n",
+    );
+    let file = file.to_str().unwrap();
+    let output = regroup(&[
+        "plan",
+        file,
+        "--placement",
+        "free",
+        "--scale-range",
+        "1,2",
+        "--json",
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(
+        stderr(&output).contains("turned 90.0000 deg and scaled 2.000000"),
+        "{}",
+        stderr(&output)
+    );
+    let plan: serde_json::Value = serde_json::from_str(&stdout(&output)).unwrap();
+    let placement = &plan["placement"];
+    assert_eq!(placement["kind"], "free");
+    assert!(
+        (placement["rotation_deg"].as_f64().unwrap() - 90.0).abs() < 1e-6,
+        "{placement}"
+    );
+    assert!(
+        (placement["scale"].as_f64().unwrap() - 2.0).abs() < 1e-9,
+        "{placement}"
+    );
+    assert!(
+        plan["sum_squared_distance"].as_f64().unwrap() < 1e-9,
+        "{plan}"
+    );
+    // Without scaling (the default range 1,1) it cannot do as well.
+    let output = regroup(&["plan", file, "--placement", "free", "--json", "--quiet"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let plan: serde_json::Value = serde_json::from_str(&stdout(&output)).unwrap();
+    assert_eq!(plan["placement"]["scale"], 1.0);
+    assert!(
+        plan["sum_squared_distance"].as_f64().unwrap() > 1.0,
+        "{plan}"
+    );
+
+    for (args, says) in [
+        (
+            vec!["--placement", "free", "--scale-range", "2,1"],
+            "LOW <= HIGH",
+        ),
+        (
+            vec!["--placement", "free", "--scale-range", "1,2,3"],
+            "two numbers",
+        ),
+        (
+            vec!["--placement", "translate", "--scale-range", "1,2"],
+            "free only",
+        ),
+        (
+            vec!["--placement", "free", "--scale-range", "0.01,0.05"],
+            "2 r_d",
+        ),
+    ] {
+        let mut all = vec!["plan", file];
+        all.extend(args.iter().copied());
+        let output = regroup(&all);
+        assert_eq!(
+            output.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            stderr(&output)
+        );
+        assert!(
+            stderr(&output).contains(says),
+            "{args:?}: {}",
+            stderr(&output)
+        );
+        assert!(stdout(&output).is_empty());
+    }
+}

@@ -362,6 +362,18 @@ impl Scenario {
         }
     }
 
+    /// The same scenario with every slot moved by `map` (every drone where it is): for
+    /// `--placement free`. The caller keeps the slots more than 2 r_d apart (a rotation and a
+    /// translation do; a scale must be bounded below).
+    pub fn with_formation_mapped(&self, map: impl Fn(&Point) -> Point) -> Scenario {
+        Scenario {
+            formation: Formation {
+                slots: self.formation.slots.iter().map(map).collect(),
+            },
+            ..self.clone()
+        }
+    }
+
     /// The origin of the scenario's frame on the Earth, `[latitude, longitude, altitude]`
     /// (degrees, degrees, metres above mean sea level), when the `[vehicles]` table gives one.
     pub fn geodetic_origin(&self) -> Option<[f64; 3]> {

@@ -1,12 +1,13 @@
-//! `--placement translate` on the paper's twelve cases and on generated formations: for capt and
-//! min-total, the formation where it is and translated, D_T, the sum of squares and E flown
-//! (step reference, the nonlinear model and the LQR-I); the tables of docs/PLACEMENT.md.
+//! `--placement translate` and `--placement free` on the paper's twelve cases and on generated
+//! formations: for capt and min-total, the formation where it is, translated, free (moved and
+//! turned) and free with `--scale-range 0.8,1.25`; D_T and E flown (step reference, the
+//! nonlinear model and the LQR-I) of each; the table of docs/PLACEMENT.md.
 //!
 //! Run: `cargo run --release -p regroup-metrics --example placement_study`
 
 use regroup_core::generate::{GenerateOptions, Shape, generate};
 use regroup_mission::simulate;
-use regroup_plan::placement::translate;
+use regroup_plan::placement::{Placement, ScaleRange, place};
 use regroup_plan::{FillPolicy, Planner, PlannerKind};
 use regroup_sim::SimParams;
 
@@ -36,38 +37,44 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "generated",
         )?);
     }
+    let placements = [
+        (Placement::Fixed, ScaleRange::default()),
+        (Placement::Translate, ScaleRange::default()),
+        (Placement::Free, ScaleRange::default()),
+        (
+            Placement::Free,
+            ScaleRange {
+                low: 0.8,
+                high: 1.25,
+            },
+        ),
+    ];
     println!(
-        "| scenario | planner | translation (m) | D_T fixed -> placed (m) | sum of squares fixed -> \
-         placed (m^2) | E flown fixed -> placed (J) | placement |"
+        "| scenario | planner | D_T (m): fixed / translate / free / free 0.8-1.25 | E flown (J): \
+         fixed / translate / free / free 0.8-1.25 | free 0.8-1.25: turn (deg), scale |"
     );
-    println!("| --- | --- | --- | ---: | ---: | ---: | --- |");
+    println!("| --- | --- | ---: | ---: | --- |");
     for scenario in &scenarios {
         for kind in [PlannerKind::Capt, PlannerKind::MinTotal] {
-            let fixed = kind.with_defaults().plan(scenario, FillPolicy::First)?;
-            let placed = translate(scenario, kind, FillPolicy::First)?;
-            let moved = kind
-                .with_defaults()
-                .plan(&placed.scenario, FillPolicy::First)?;
-            let e = |s: &regroup_core::Scenario, p: &regroup_plan::Plan| {
-                simulate(s, p, &params).map(|t| regroup_metrics::energy(&t))
-            };
-            let t = placed.translation;
+            let (mut distances, mut energies, mut last) = (Vec::new(), Vec::new(), None);
+            for (placement, scales) in placements {
+                let placed = place(scenario, kind, FillPolicy::First, placement, scales)?;
+                let plan = kind
+                    .with_defaults()
+                    .plan(&placed.scenario, FillPolicy::First)?;
+                let trajectory = simulate(&placed.scenario, &plan, &params)?;
+                distances.push(format!("{:.2}", plan.total_distance));
+                energies.push(format!("{:.3}", regroup_metrics::energy(&trajectory)));
+                last = Some(placed.similarity);
+            }
+            let last = last.expect("four placements");
             println!(
-                "| {} | {kind} | ({:.2}, {:.2}) | {:.2} -> {:.2} | {:.1} -> {:.1} | {:.3} -> {:.3} | {} |",
+                "| {} | {kind} | {} | {} | {:.1}, {:.3} |",
                 scenario.name(),
-                t.x,
-                t.y,
-                fixed.total_distance,
-                moved.total_distance,
-                fixed.sum_squared_distance,
-                moved.sum_squared_distance,
-                e(scenario, &fixed)?,
-                e(&placed.scenario, &moved)?,
-                if placed.global {
-                    "joint optimum"
-                } else {
-                    "local (alternation)"
-                }
+                distances.join(" / "),
+                energies.join(" / "),
+                last.rotation_rad.to_degrees() + 0.0,
+                last.scale
             );
         }
     }

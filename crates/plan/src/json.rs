@@ -44,15 +44,10 @@ pub struct PlanJson<'a> {
 }
 
 impl<'a> PlanJson<'a> {
-    /// With the placement `--placement translate` made; nothing when `placed` is `None`.
+    /// With the placement `--placement translate` or `free` made; nothing when `placed` is
+    /// `None`.
     pub fn placed(mut self, placed: Option<&crate::Placed>) -> Self {
-        self.placement = placed.map(|p| PlacementJson {
-            kind: "translate",
-            translation: [p.translation.x, p.translation.y, p.translation.z],
-            objective_fixed: p.objective_fixed,
-            objective_placed: p.objective_placed,
-            global: p.global,
-        });
+        self.placement = placed.map(PlacementJson::of);
         self
     }
 
@@ -64,16 +59,37 @@ impl<'a> PlanJson<'a> {
     }
 }
 
-/// `--placement translate`, in JSON: the translation of every slot (m), the planner's objective
-/// with the formation where it was and placed, and whether the placement is the proven joint
-/// optimum.
+/// `--placement translate` or `free`, in JSON: every slot s went to
+/// pivot + translation + scale R(rotation_deg) (s - pivot) (m; R about the vertical axis,
+/// x towards y), the planner's objective with the formation where it was and placed, and
+/// whether the placement is the proven joint optimum.
 #[derive(Serialize)]
 pub struct PlacementJson {
     kind: &'static str,
     translation: [f64; 3],
+    rotation_deg: f64,
+    scale: f64,
+    pivot: [f64; 3],
     objective_fixed: f64,
     objective_placed: f64,
     global: bool,
+}
+
+impl PlacementJson {
+    /// What `placed` did.
+    pub fn of(placed: &crate::Placed) -> PlacementJson {
+        let s = &placed.similarity;
+        PlacementJson {
+            kind: placed.placement.name(),
+            translation: [s.translation.x, s.translation.y, s.translation.z],
+            rotation_deg: s.rotation_rad.to_degrees(),
+            scale: s.scale,
+            pivot: [s.pivot.x, s.pivot.y, s.pivot.z],
+            objective_fixed: placed.objective_fixed,
+            objective_placed: placed.objective_placed,
+            global: placed.global,
+        }
+    }
 }
 
 /// The min-energy planner's energy, in JSON.

@@ -59,7 +59,7 @@ pub use error::PlanError;
 pub use min_energy::{EnergyDiagnostics, MinEnergy};
 pub use min_max::MinMax;
 pub use min_total::MinTotal;
-pub use placement::{Placed, Placement};
+pub use placement::{Placed, Placement, ScaleRange, Similarity};
 pub use plan::{Diagnostics, Move, Plan, Solution, Target};
 pub use problem::{FillPolicy, Problem};
 pub use safe::{RepairKind, SafePlan, make_safe};

@@ -1,23 +1,32 @@
-//! `--placement translate`: the planner also chooses where the formation goes, a translation
-//! of all its slots minimising the planner's objective jointly with the assignment.
+//! `--placement translate` and `--placement free`: the planner also chooses where the
+//! formation goes, jointly with the assignment: a translation of all its slots (`translate`),
+//! or a similarity, s -> pivot + t + λ R_z(θ) (s - pivot) with the pivot the slots' centroid,
+//! a rotation θ about the vertical axis and a uniform scale λ within `--scale-range` (`free`).
 //!
-//! - capt (sum of squares) with the paper's fill (slots 1..N, every one taken): **exact and
-//!   global, in closed form.** For an assignment π and a translation t the objective is
-//!   Σ |s_i - g_π(i) - t|^2, whose minimum over t is at t = mean(s) - mean(g_π); and when every
+//! - capt (sum of squares) with `translate` and the paper's fill (slots 1..N, every one taken):
+//!   **exact and global, in closed form.** For an assignment π and a translation t the objective
+//!   is Σ |s_i - g_π(i) - t|^2, whose minimum over t is at t = mean(s) - mean(g_π); and when every
 //!   slot is taken, mean(g_π) is the mean of all N slots whatever π is. So one translation, the
 //!   one that puts the slots' centroid on the survivors', is optimal for every assignment at
 //!   once, and capt on the translated formation is the joint optimum.
-//! - capt with `--fill best`, and min-total (Σ |s_i - g_π(i) - t|): **local, not global.**
-//!   Alternation, from the formation where it is and from the translation that puts the
-//!   centroid of slots 1..N on the survivors' (the better kept): the optimal assignment for the current translation, then the optimal translation for that assignment (the centroid rule for
-//!   capt; for min-total the geometric median of the moves s_i - g_π(i), by Weiszfeld's
-//!   iteration), until the objective stops falling. Each step can only lower the objective, so
-//!   the result is never worse than the fixed formation, but the joint problem is not convex in
-//!   (π, t) and the alternation can stop at a local optimum.
+//! - Everything else (capt with `--fill best`, min-total, and `free` for both): **local, not
+//!   global.** Alternation: the optimal assignment for the current placement, then the optimal
+//!   placement for that assignment, until the objective stops falling. For a fixed assignment
+//!   the placement is exact: for the sum of squares a weighted Procrustes fit in closed form
+//!   (centroids; θ = atan2 of the horizontal cross and dot sums; λ the least-squares scale,
+//!   clamped to its range, which is optimal because the objective is a parabola in λ and the
+//!   best θ does not depend on λ); for min-total's sum of distances iteratively reweighted
+//!   Procrustes fits (Weiszfeld's iteration generalised; each fit minimises a majorizer, so the
+//!   sum never rises). Each alternation step can only lower the objective, so the result is
+//!   never worse than the fixed formation; the joint problem is not convex in (π, placement) and
+//!   the alternation can stop at a local optimum, which several starts make rarer: the formation
+//!   where it is, the centroid of slots 1..N on the survivors', and for `free` that start turned
+//!   by every 30 degrees, at the scale range's ends too.
 //! - min-max, min-energy and the paper's planners: not yet; refused with a reason.
 //!
-//! A translation keeps every spacing, so the placed scenario satisfies the scenario's
-//! separation, and the plan on it gets the same certificate as any plan.
+//! A translation or a rotation keeps every spacing and a scale multiplies them all by λ, which
+//! is bounded below so that the slots stay more than 2 r_d apart: the placed scenario satisfies
+//! the scenario's separation, and the plan on it gets the same certificate as any plan.
 
 use regroup_core::{Point, Scenario};
 
@@ -33,6 +42,9 @@ pub enum Placement {
     Fixed,
     /// Moved by the translation that, with the assignment, minimises the planner's objective.
     Translate,
+    /// Moved, turned about the vertical axis and scaled (within a range) by the similarity
+    /// that, with the assignment, minimises the planner's objective.
+    Free,
 }
 
 impl Placement {
@@ -41,36 +53,128 @@ impl Placement {
         match self {
             Placement::Fixed => "fixed",
             Placement::Translate => "translate",
+            Placement::Free => "free",
         }
+    }
+}
+
+/// The similarity a placement applies to every slot: s -> pivot + translation + scale R(s - pivot),
+/// R the rotation by `rotation_rad` about the vertical axis (counter-clockwise seen from above,
+/// x towards y).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Similarity {
+    /// The point the rotation and the scale are about: the centroid of all the slots, m.
+    pub pivot: Point,
+    /// m.
+    pub translation: Point,
+    /// rad, in (-π, π].
+    pub rotation_rad: f64,
+    /// Dimensionless, > 0.
+    pub scale: f64,
+}
+
+impl Similarity {
+    /// No change, about `pivot`.
+    pub fn identity(pivot: Point) -> Similarity {
+        Similarity {
+            pivot,
+            translation: Point::zeros(),
+            rotation_rad: 0.0,
+            scale: 1.0,
+        }
+    }
+
+    /// Where it takes the slot `s`.
+    pub fn apply(&self, s: &Point) -> Point {
+        self.pivot + self.translation + self.linear(&(s - self.pivot))
+    }
+
+    /// The rotation and the scale alone, applied to a vector.
+    fn linear(&self, v: &Point) -> Point {
+        let (sin, cos) = self.rotation_rad.sin_cos();
+        self.scale * Point::new(cos * v.x - sin * v.y, sin * v.x + cos * v.y, v.z)
+    }
+
+    /// `scenario` with its formation so moved.
+    pub fn place(&self, scenario: &Scenario) -> Scenario {
+        scenario.with_formation_mapped(|s| self.apply(s))
     }
 }
 
 /// A formation placed for a planner.
 #[derive(Debug, Clone)]
 pub struct Placed {
+    /// `translate` or `free`.
+    pub placement: Placement,
     /// The scenario with its formation moved (the drones where they were).
     pub scenario: Scenario,
-    /// The translation of every slot, m.
-    pub translation: Point,
+    /// What moved it (a pure translation for `translate`).
+    pub similarity: Similarity,
     /// The planner's objective with the formation where it was (sum of squares in m^2 for
     /// capt, D_T in m for min-total).
     pub objective_fixed: f64,
     /// ... and placed.
     pub objective_placed: f64,
-    /// Whether the placement is the proven joint optimum (capt with fill `first`), not a local
-    /// one.
+    /// Whether the placement is the proven joint optimum (capt with fill `first` and
+    /// `translate`), not a local one.
     pub global: bool,
+}
+
+impl Placed {
+    /// The translation of every slot, m (the whole move for `translate`).
+    pub fn translation(&self) -> Point {
+        self.similarity.translation
+    }
+}
+
+/// The scales `--placement free` may use, dimensionless: `[low, high]`, `0 < low <= high`.
+/// The default, `[1, 1]`, moves and turns the formation without resizing it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScaleRange {
+    /// The least scale (raised, if need be, to the least that keeps the slots more than
+    /// 2 r_d apart).
+    pub low: f64,
+    /// The greatest scale.
+    pub high: f64,
+}
+
+impl Default for ScaleRange {
+    fn default() -> Self {
+        ScaleRange {
+            low: 1.0,
+            high: 1.0,
+        }
+    }
 }
 
 /// Alternation rounds at most (each lowers the objective or ends it).
 const MAX_ROUNDS: usize = 100;
 
-/// Places `scenario`'s formation for `planner` under `fill` (see the module's documentation
-/// for what is exact).
+/// Places `scenario`'s formation for `planner` under `fill` by a translation (see the module's
+/// documentation for what is exact).
 pub fn translate(
     scenario: &Scenario,
     planner: PlannerKind,
     fill: FillPolicy,
+) -> Result<Placed, PlanError> {
+    place(
+        scenario,
+        planner,
+        fill,
+        Placement::Translate,
+        ScaleRange::default(),
+    )
+}
+
+/// Places `scenario`'s formation for `planner` under `fill` as `placement` asks (`scales` is
+/// used by [`Placement::Free`] only; see the module's documentation for what is exact). For
+/// [`Placement::Fixed`] the formation stays (the identity, objectives equal).
+pub fn place(
+    scenario: &Scenario,
+    planner: PlannerKind,
+    fill: FillPolicy,
+    placement: Placement,
+    scales: ScaleRange,
 ) -> Result<Placed, PlanError> {
     let objective = |plan: &crate::Plan| match planner {
         PlannerKind::Capt => plan.sum_squared_distance,
@@ -80,124 +184,283 @@ pub fn translate(
         return Err(PlanError::InvalidParameter {
             parameter: "--placement",
             reason: format!(
-                "translate is implemented for capt and min-total, not yet for {planner}"
+                "{} is implemented for capt and min-total, not yet for {planner}",
+                placement.name()
             ),
         });
     }
+    let free = placement == Placement::Free;
+    let bounds = if free {
+        scale_bounds(scenario, scales)?
+    } else {
+        [1.0, 1.0]
+    };
+    let slots = scenario.formation().slots();
+    let pivot = mean(slots);
+    let identity = Similarity::identity(pivot);
     let chosen = planner.with_defaults();
     let fixed = chosen.plan(scenario, fill)?;
     let objective_fixed = objective(&fixed);
     let problem = Problem::new(scenario, fill);
-    if problem.rows() == 0 {
-        return Ok(Placed {
-            scenario: scenario.clone(),
-            translation: Point::zeros(),
-            objective_fixed,
-            objective_placed: objective_fixed,
-            global: true,
-        });
+    let unchanged = |global| Placed {
+        placement,
+        scenario: scenario.clone(),
+        similarity: identity,
+        objective_fixed,
+        objective_placed: objective_fixed,
+        global,
+    };
+    if placement == Placement::Fixed || problem.rows() == 0 {
+        return Ok(unchanged(true));
     }
-    if planner == PlannerKind::Capt && fill == FillPolicy::First {
-        let translation = mean(&problem.starts) - mean(&problem.targets);
-        let placed = scenario.with_formation_translated(translation);
+    if planner == PlannerKind::Capt && fill == FillPolicy::First && !free {
+        let similarity = Similarity {
+            translation: mean(&problem.starts) - mean(&problem.targets),
+            ..identity
+        };
+        let placed = similarity.place(scenario);
         let plan = chosen.plan(&placed, fill)?;
         return Ok(Placed {
+            placement,
             scenario: placed,
-            translation,
+            similarity,
             objective_fixed,
             objective_placed: objective(&plan),
             global: true,
         });
     }
-    // Alternation from two starts, the better kept: the formation where it is, and the centroid
-    // of slots 1..N on the survivors' (a heuristic start under --fill best) (after failures most survivors sit on their slots, so from where
-    // the formation is the median of the moves is often no move at all).
-    let centroid = mean(&problem.starts) - mean(&problem.targets[..problem.rows()]);
-    let mut best = (Point::zeros(), objective_fixed);
-    for start in [Point::zeros(), centroid] {
-        let found = alternate(scenario, &chosen, fill, start, &objective)?;
+    // The starts: the formation where it is (after failures most survivors sit on their slots,
+    // so from there the median of the moves is often no move at all), and the centroid of
+    // slots 1..N on the survivors' (a heuristic under --fill best); for `free`, also that one
+    // turned by every 30 degrees, at scale 1 (or the nearest allowed) and at the range's ends.
+    let starts_survivors = mean(&problem.starts);
+    let first_slots = &problem.targets[..problem.rows()];
+    let centred = |rotation_rad: f64, scale: f64| {
+        let turned = Similarity {
+            rotation_rad,
+            scale,
+            ..identity
+        };
+        let placed_mean = mean(
+            &first_slots
+                .iter()
+                .map(|s| turned.apply(s))
+                .collect::<Vec<_>>(),
+        );
+        Similarity {
+            translation: starts_survivors - placed_mean,
+            ..turned
+        }
+    };
+    let one = 1.0_f64.clamp(bounds[0], bounds[1]);
+    let mut starts = vec![
+        Similarity {
+            scale: one,
+            ..identity
+        },
+        centred(0.0, one),
+    ];
+    if free {
+        let mut scales = vec![one];
+        for end in bounds {
+            if !scales.contains(&end) {
+                scales.push(end);
+            }
+        }
+        for k in 1..12 {
+            starts.push(centred(std::f64::consts::PI * f64::from(k) / 6.0, one));
+        }
+        for &scale in &scales[1..] {
+            for k in 0..12 {
+                starts.push(centred(std::f64::consts::PI * f64::from(k) / 6.0, scale));
+            }
+        }
+    }
+    let mut best = (identity, objective_fixed);
+    let fit = Fit {
+        planner,
+        free,
+        bounds,
+    };
+    for start in starts {
+        let found = alternate(scenario, &chosen, fill, start, &fit, &objective)?;
         if found.1 < best.1 * (1.0 - 1e-12) {
             best = found;
         }
     }
     Ok(Placed {
-        scenario: scenario.with_formation_translated(best.0),
-        translation: best.0,
+        placement,
+        scenario: best.0.place(scenario),
+        similarity: best.0,
         objective_fixed,
         objective_placed: best.1,
         global: false,
     })
 }
 
-/// The alternation from the translation `start`: the optimal assignment for the translation,
-/// then the optimal translation for the assignment, until the objective stops falling. Returns
-/// the translation and its objective.
+/// `scales` checked and raised to the least scale that keeps the formation's slots more than
+/// 2 r_d apart.
+fn scale_bounds(scenario: &Scenario, scales: ScaleRange) -> Result<[f64; 2], PlanError> {
+    let bad = |reason: String| PlanError::InvalidParameter {
+        parameter: "--scale-range",
+        reason,
+    };
+    let ScaleRange { low, high } = scales;
+    if !(low.is_finite() && high.is_finite() && low > 0.0 && low <= high) {
+        return Err(bad(format!(
+            "must be two positive numbers LOW,HIGH with LOW <= HIGH, not {low},{high}"
+        )));
+    }
+    let slots = scenario.formation().slots();
+    let closest = closest_pair_distance(slots);
+    // Slots exactly 2 r_d apart would be refused, hence the hair above it.
+    let least = scenario.min_separation() / closest * (1.0 + 1e-9);
+    if high < least {
+        return Err(bad(format!(
+            "its upper end {high} is below {least:.6}, the least scale that keeps the slots more              than 2 r_d = {} m apart (the closest two are {closest:.4} m apart)",
+            scenario.min_separation()
+        )));
+    }
+    Ok([low.max(least), high])
+}
+
+/// The least distance between two of `points` (infinity for fewer than two).
+fn closest_pair_distance(points: &[Point]) -> f64 {
+    let Ok(tree) = regroup_core::spatial::NearestTree::new(points) else {
+        return f64::INFINITY;
+    };
+    let two = std::num::NonZero::new(2).expect("2 is not 0");
+    points
+        .iter()
+        .filter_map(|p| {
+            tree.nearest_n(p, two)
+                .into_iter()
+                .map(|j| (points[j] - p).norm())
+                .find(|&d| d > 0.0)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// How a placement is fitted to a fixed assignment.
+struct Fit {
+    planner: PlannerKind,
+    /// Rotation and scale too (else a translation only).
+    free: bool,
+    /// The scale's range.
+    bounds: [f64; 2],
+}
+
+impl Fit {
+    /// The placement minimising the planner's objective for the pairs (drone position, slot as
+    /// the scenario has it), from `current`.
+    fn best_for(&self, pairs: &[(Point, Point)], current: Similarity) -> Similarity {
+        if self.planner == PlannerKind::Capt {
+            return self.procrustes(pairs, None, current);
+        }
+        // Sum of distances: iteratively reweighted fits (weights 1 / residual), each minimising
+        // Σ r_i^2 / (2 r_i_old) + r_i_old / 2 >= Σ r_i, so the sum never rises.
+        let total =
+            |s: &Similarity| -> f64 { pairs.iter().map(|(p, q)| (p - s.apply(q)).norm()).sum() };
+        let mut at = current;
+        let mut value = total(&at);
+        for _ in 0..1_000 {
+            let weights: Vec<f64> = pairs
+                .iter()
+                .map(|(p, q)| 1.0 / (p - at.apply(q)).norm().max(1e-9))
+                .collect();
+            let next = self.procrustes(pairs, Some(&weights), at);
+            let next_value = total(&next);
+            if next_value.is_nan() || next_value >= value {
+                break;
+            }
+            let step = (next.translation - at.translation).norm()
+                + (next.rotation_rad - at.rotation_rad).abs()
+                + (next.scale - at.scale).abs();
+            (at, value) = (next, next_value);
+            if step < 1e-10 {
+                break;
+            }
+        }
+        at
+    }
+
+    /// The weighted least-squares placement: min Σ w_i |p_i - c - λ R b_i|^2 over the
+    /// translation c (and, when free, θ and λ in range), b_i = q_i - pivot.
+    fn procrustes(
+        &self,
+        pairs: &[(Point, Point)],
+        weights: Option<&[f64]>,
+        current: Similarity,
+    ) -> Similarity {
+        let w = |i: usize| weights.map_or(1.0, |w| w[i]);
+        let total: f64 = (0..pairs.len()).map(w).sum();
+        let b = |q: &Point| q - current.pivot;
+        let (mut p_mean, mut b_mean) = (Point::zeros(), Point::zeros());
+        for (i, (p, q)) in pairs.iter().enumerate() {
+            p_mean += w(i) * p;
+            b_mean += w(i) * b(q);
+        }
+        p_mean /= total;
+        b_mean /= total;
+        let mut next = current;
+        if self.free {
+            let (mut dot, mut cross, mut vertical, mut spread) = (0.0, 0.0, 0.0, 0.0);
+            for (i, (p, q)) in pairs.iter().enumerate() {
+                let (a, v) = (p - p_mean, b(q) - b_mean);
+                dot += w(i) * (a.x * v.x + a.y * v.y);
+                cross += w(i) * (a.y * v.x - a.x * v.y);
+                vertical += w(i) * a.z * v.z;
+                spread += w(i) * v.norm_squared();
+            }
+            if dot.hypot(cross) > 0.0 {
+                next.rotation_rad = cross.atan2(dot);
+            }
+            if spread > 0.0 {
+                let (sin, cos) = next.rotation_rad.sin_cos();
+                next.scale = ((cos * dot + sin * cross + vertical) / spread)
+                    .clamp(self.bounds[0], self.bounds[1]);
+            }
+        }
+        // c = p_mean - λ R b_mean is where the pivot goes; the translation is c - pivot.
+        next.translation = p_mean - next.linear(&b_mean) - current.pivot;
+        next
+    }
+}
+
+/// The alternation from the placement `start`: the optimal assignment for the placement,
+/// then the optimal placement for the assignment, until the objective stops falling. Returns
+/// the placement and its objective.
 fn alternate(
     scenario: &Scenario,
     chosen: &crate::PlannerChoice,
     fill: FillPolicy,
-    start: Point,
+    start: Similarity,
+    fit: &Fit,
     objective: &dyn Fn(&crate::Plan) -> f64,
-) -> Result<(Point, f64), PlanError> {
-    let mut translation = start;
-    let mut plan = chosen.plan(&scenario.with_formation_translated(start), fill)?;
+) -> Result<(Similarity, f64), PlanError> {
+    let mut at = start;
+    let mut plan = chosen.plan(&at.place(scenario), fill)?;
     let mut best = objective(&plan);
     let slots = scenario.formation().slots();
     for _ in 0..MAX_ROUNDS {
-        // Every survivor's move to its slot of the formation as it is now placed (zero for
-        // those on their slot).
-        let moves: Vec<Point> = plan
+        let pairs: Vec<(Point, Point)> = plan
             .assignment
             .iter()
-            .map(|t| scenario.positions()[t.drone] - (slots[t.slot] + translation))
+            .map(|t| (scenario.positions()[t.drone], slots[t.slot]))
             .collect();
-        // The optimal translation for this assignment, on top of the current one.
-        let step = match chosen.kind() {
-            PlannerKind::Capt => mean(&moves),
-            _ => geometric_median(&moves),
-        };
-        let candidate = translation + step;
-        let next = chosen.plan(&scenario.with_formation_translated(candidate), fill)?;
+        let candidate = fit.best_for(&pairs, at);
+        let next = chosen.plan(&candidate.place(scenario), fill)?;
         let value = objective(&next);
         if value >= best * (1.0 - 1e-12) || value.is_nan() {
             break;
         }
-        (translation, best, plan) = (candidate, value, next);
+        (at, best, plan) = (candidate, value, next);
     }
-    Ok((translation, best))
+    Ok((at, best))
 }
 
 fn mean(points: &[Point]) -> Point {
     points.iter().fold(Point::zeros(), |a, p| a + p) / points.len() as f64
-}
-
-/// The point of least total distance to `points` (Weiszfeld's iteration from their mean, with
-/// the usual guard at a data point), to 1e-9 m or 1,000 iterations.
-fn geometric_median(points: &[Point]) -> Point {
-    let total = |y: &Point| points.iter().map(|p| (p - y).norm()).sum::<f64>();
-    let mut y = mean(points);
-    for _ in 0..1_000 {
-        let (mut weighted, mut weights) = (Point::zeros(), 0.0);
-        for p in points {
-            let d = (p - y).norm();
-            if d > 1e-12 {
-                weighted += p / d;
-                weights += 1.0 / d;
-            }
-        }
-        if weights == 0.0 {
-            break;
-        }
-        let next = weighted / weights;
-        // A step onto a data point can stall Weiszfeld's iteration: keep the better of the two.
-        let next = if total(&next) <= total(&y) { next } else { y };
-        if (next - y).norm() < 1e-9 {
-            y = next;
-            break;
-        }
-        y = next;
-    }
-    y
 }
 
 #[cfg(test)]
@@ -224,10 +487,10 @@ mod tests {
                     (problem.starts[r] - problem.targets[c] - t).norm_squared()
                 })
             };
-            assert!((at(placed.translation) - placed.objective_placed).abs() < 1e-9);
+            assert!((at(placed.translation()) - placed.objective_placed).abs() < 1e-9);
             assert!(placed.objective_placed <= placed.objective_fixed + 1e-9);
             // A 0.1 m grid 3 m around the answer, and around the origin.
-            for centre in [placed.translation, Point::zeros()] {
+            for centre in [placed.translation(), Point::zeros()] {
                 for i in -30..=30 {
                     for j in -30..=30 {
                         let t = centre + Point::new(0.1 * f64::from(i), 0.1 * f64::from(j), 0.0);
@@ -260,12 +523,258 @@ mod tests {
             "{}",
             placed.objective_placed
         );
-        assert!((placed.translation - Point::new(3.0, 0.0, 0.0)).norm() < 1e-6);
+        assert!((placed.translation() - Point::new(3.0, 0.0, 0.0)).norm() < 1e-6);
         let plan = PlannerKind::MinTotal
             .with_defaults()
             .plan(&placed.scenario, FillPolicy::First)
             .unwrap();
         assert!(plan.total_distance < 1e-6);
+    }
+
+    /// Every ordering of `0..n` (Heap's algorithm).
+    fn permutations(n: usize) -> Vec<Vec<usize>> {
+        fn go(k: usize, a: &mut Vec<usize>, out: &mut Vec<Vec<usize>>) {
+            if k <= 1 {
+                out.push(a.clone());
+                return;
+            }
+            for i in 0..k {
+                go(k - 1, a, out);
+                let j = if k.is_multiple_of(2) { i } else { 0 };
+                a.swap(j, k - 1);
+            }
+        }
+        let mut out = Vec::new();
+        go(n, &mut (0..n).collect(), &mut out);
+        out
+    }
+
+    /// The least total distance from `points` to one point (Weiszfeld, written out again here
+    /// so that the test does not lean on the code it checks), to 1e-10 m.
+    fn least_total_distance(points: &[Point]) -> f64 {
+        let total = |y: &Point| points.iter().map(|p| (p - y).norm()).sum::<f64>();
+        let mut y = points.iter().fold(Point::zeros(), |a, p| a + p) / points.len() as f64;
+        let mut best = total(&y);
+        for _ in 0..5_000 {
+            let (mut num, mut den) = (Point::zeros(), 0.0);
+            for p in points {
+                let d = (p - y).norm().max(1e-12);
+                num += p / d;
+                den += 1.0 / d;
+            }
+            let next = num / den;
+            let value = total(&next);
+            if (next - y).norm() < 1e-10 || value >= best {
+                break;
+            }
+            (y, best) = (next, value);
+        }
+        // A data point itself may be the median (Weiszfeld stalls next to it).
+        points.iter().map(total).fold(best, f64::min)
+    }
+
+    /// The similarity turning by `degrees` and scaling by `scale` about the slots' centroid.
+    fn turned(s: &Scenario, degrees: f64, scale: f64) -> Similarity {
+        Similarity {
+            rotation_rad: degrees.to_radians(),
+            scale,
+            ..Similarity::identity(mean(s.formation().slots()))
+        }
+    }
+
+    /// `--placement free` against brute force: at every rotation of a 2-degree grid and every
+    /// scale of a 9-step grid over the range, every assignment with its best translation
+    /// (closed form for capt, Weiszfeld for min-total); the alternation's answer must be no
+    /// worse than the best grid point, be what it says, and keep the slots apart.
+    #[test]
+    fn free_placement_is_no_worse_than_brute_force_over_a_grid_of_rotations_and_scales() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(21);
+        let scales = ScaleRange {
+            low: 0.7,
+            high: 1.3,
+        };
+        for case in 0..8 {
+            let n = 4 + case % 2;
+            let slots = apart(&mut rng, n, 10.0, 0.0);
+            let positions = apart(&mut rng, n, 10.0, 4.0);
+            let s = scenario(&slots, &positions, vec![n as i64]);
+            let problem = Problem::new(&s, FillPolicy::First);
+            let rows = problem.rows();
+            let orders = permutations(rows);
+            for planner in [PlannerKind::Capt, PlannerKind::MinTotal] {
+                let placed =
+                    place(&s, planner, FillPolicy::First, Placement::Free, scales).unwrap();
+                assert!(!placed.global);
+                let sim = placed.similarity;
+                assert!((scales.low..=scales.high).contains(&sim.scale), "{sim:?}");
+                assert!(
+                    regroup_core::geometry::find_close_pair(
+                        placed.scenario.formation().slots(),
+                        s.min_separation()
+                    )
+                    .is_none()
+                );
+                // The brute-force objective at (rotation, scale): best assignment, best
+                // translation for it.
+                let at = |similarity: &Similarity, translate_too: bool| -> f64 {
+                    let targets: Vec<Point> = problem
+                        .targets
+                        .iter()
+                        .map(|q| similarity.apply(q))
+                        .collect();
+                    orders
+                        .iter()
+                        .map(|order| {
+                            let moves: Vec<Point> = (0..rows)
+                                .map(|r| problem.starts[r] - targets[order[r]])
+                                .collect();
+                            match (planner, translate_too) {
+                                (PlannerKind::Capt, true) => {
+                                    let m = mean(&moves);
+                                    moves.iter().map(|d| (d - m).norm_squared()).sum::<f64>()
+                                }
+                                (PlannerKind::Capt, false) => {
+                                    moves.iter().map(|d| d.norm_squared()).sum()
+                                }
+                                (_, true) => least_total_distance(&moves),
+                                (_, false) => moves.iter().map(|d| d.norm()).sum(),
+                            }
+                        })
+                        .fold(f64::INFINITY, f64::min)
+                };
+                // What it says it is.
+                let claimed = at(&sim, false);
+                assert!(
+                    (claimed - placed.objective_placed).abs() <= 1e-9 * (1.0 + claimed),
+                    "case {case} {planner}: {claimed} vs {}",
+                    placed.objective_placed
+                );
+                let mut grid_best = f64::INFINITY;
+                for step in 0..180 {
+                    for k in 0..9 {
+                        let scale = scales.low + (scales.high - scales.low) * f64::from(k) / 8.0;
+                        grid_best =
+                            grid_best.min(at(&turned(&s, 2.0 * f64::from(step), scale), true));
+                    }
+                }
+                assert!(
+                    placed.objective_placed <= grid_best * (1.0 + 1e-6) + 1e-9,
+                    "case {case} {planner}: free found {} but the grid has {grid_best}",
+                    placed.objective_placed
+                );
+            }
+        }
+    }
+
+    /// Survivors that are slots 1..4 turned 40 degrees, scaled 1.25 and shifted: `free` finds
+    /// that similarity (objective 0); `translate` cannot.
+    #[test]
+    fn free_placement_finds_a_turned_scaled_and_shifted_formation() {
+        let slots = [[0.0, 0.0], [6.0, 0.0], [0.0, 4.0], [6.0, 5.0], [12.0, 0.0]];
+        let s0 = scenario(&slots, &slots, vec![5]);
+        let truth = Similarity {
+            translation: Point::new(2.0, -1.0, 0.0),
+            ..turned(&s0, 40.0, 1.25)
+        };
+        let positions: Vec<[f64; 2]> = slots
+            .iter()
+            .map(|q| {
+                let p = truth.apply(&Point::new(q[0], q[1], 10.0));
+                [p.x, p.y]
+            })
+            .collect();
+        let s = scenario(&slots, &positions, vec![5]);
+        let scales = ScaleRange {
+            low: 0.5,
+            high: 2.0,
+        };
+        for planner in [PlannerKind::Capt, PlannerKind::MinTotal] {
+            let placed = place(&s, planner, FillPolicy::First, Placement::Free, scales).unwrap();
+            assert!(placed.objective_placed < 1e-6, "{planner}: {placed:?}");
+            let sim = placed.similarity;
+            assert!(
+                (sim.rotation_rad.to_degrees() - 40.0).abs() < 1e-4,
+                "{sim:?}"
+            );
+            assert!((sim.scale - 1.25).abs() < 1e-6, "{sim:?}");
+            assert!(
+                (sim.translation - truth.translation).norm() < 1e-4,
+                "{sim:?}"
+            );
+            let only_moved = translate(&s, planner, FillPolicy::First).unwrap();
+            assert!(only_moved.objective_placed > 1.0, "{only_moved:?}");
+        }
+    }
+
+    /// The scale never goes below the one that keeps the slots more than 2 r_d apart, even when
+    /// the range allows less and the survivors are bunched; a range wholly below it is refused.
+    #[test]
+    fn the_scale_is_bounded_below_by_the_separation() {
+        // Slots 3 m apart (closest pair), survivors bunched 1.2 m apart: 2 r_d / 3 m is the
+        // least scale.
+        let slots = [[0.0, 0.0], [3.0, 0.0], [0.0, 3.0], [3.0, 3.0], [6.0, 0.0]];
+        let positions = [
+            [20.0, 20.0],
+            [21.2, 20.0],
+            [20.0, 21.2],
+            [21.2, 21.2],
+            [40.0, 0.0],
+        ];
+        let s = scenario(&slots, &positions, vec![5]);
+        let least = s.min_separation() / 3.0;
+        let wide = ScaleRange {
+            low: 0.01,
+            high: 1.0,
+        };
+        for planner in [PlannerKind::Capt, PlannerKind::MinTotal] {
+            let placed = place(&s, planner, FillPolicy::First, Placement::Free, wide).unwrap();
+            let scale = placed.similarity.scale;
+            assert!(
+                scale >= least && scale < 0.5,
+                "{planner}: scale {scale}, least {least}"
+            );
+            assert!(
+                regroup_core::geometry::find_close_pair(
+                    placed.scenario.formation().slots(),
+                    s.min_separation()
+                )
+                .is_none()
+            );
+        }
+        let below = ScaleRange {
+            low: 0.01,
+            high: least * 0.9,
+        };
+        let err = place(
+            &s,
+            PlannerKind::Capt,
+            FillPolicy::First,
+            Placement::Free,
+            below,
+        )
+        .unwrap_err();
+        assert!(err.is_input_error());
+        assert!(err.to_string().contains("2 r_d"), "{err}");
+        for bad in [
+            [0.0, 1.0],
+            [1.2, 1.1],
+            [f64::NAN, 1.0],
+            [1.0, f64::INFINITY],
+        ] {
+            let range = ScaleRange {
+                low: bad[0],
+                high: bad[1],
+            };
+            let err = place(
+                &s,
+                PlannerKind::Capt,
+                FillPolicy::First,
+                Placement::Free,
+                range,
+            )
+            .unwrap_err();
+            assert!(err.to_string().contains("LOW,HIGH"), "{err}");
+        }
     }
 
     #[test]

@@ -97,6 +97,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         budget: None,
         safe: true,
         placement: super::plan::PlacementArg::Fixed,
+        scale_range: None,
     })?;
     if !(args.max_speed.is_finite() && args.max_speed > 0.0) {
         return Err(UsageError(format!(

@@ -37,6 +37,9 @@ pub enum PlacementArg {
     Fixed,
     /// Moved by the translation that, with the assignment, minimises the planner's objective.
     Translate,
+    /// Moved, turned about the vertical axis and scaled within --scale-range, jointly with the
+    /// assignment.
+    Free,
 }
 
 /// `--planner`'s values: the registry's names (so `--help` and the error for a wrong name list
@@ -76,13 +79,26 @@ pub struct PlannerArgs {
     /// stderr.
     #[arg(long)]
     pub safe: bool,
-    /// Where the formation goes: `fixed` (where the scenario puts it) or `translate` (all its
+    /// Where the formation goes: `fixed` (where the scenario puts it), `translate` (all its
     /// slots moved by the translation that, with the assignment, minimises the planner's
-    /// objective: the joint optimum for capt with --fill first, a local one for capt with
-    /// --fill best and for min-total; other planners refuse it). The drones stay where they
-    /// are; the translation is printed on stderr and in --json's `placement`.
+    /// objective: the joint optimum for capt with --fill first, a local one otherwise) or
+    /// `free` (moved, turned about the vertical axis through the slots' centroid and scaled
+    /// within --scale-range: a local optimum from several starts). capt and min-total only.
+    /// The drones stay where they are; the placement is printed on stderr and in --json's
+    /// `placement` (docs/PLACEMENT.md).
     #[arg(long, value_enum, default_value = "fixed")]
     pub placement: PlacementArg,
+    /// With --placement free: the scales the formation may take, LOW,HIGH (0 < LOW <= HIGH;
+    /// LOW is raised if need be to keep the slots more than 2 r_d apart) [default: 1,1, no
+    /// resizing].
+    #[arg(
+        long,
+        value_name = "LOW,HIGH",
+        value_delimiter = ',',
+        num_args = 1,
+        allow_hyphen_values = true
+    )]
+    pub scale_range: Option<Vec<f64>>,
 }
 
 /// The scenario with its formation placed as `args.placement` asks (unchanged for `fixed`),
@@ -91,22 +107,72 @@ pub fn place(
     scenario: regroup_core::Scenario,
     args: &PlannerArgs,
 ) -> anyhow::Result<(regroup_core::Scenario, Option<regroup_plan::Placed>)> {
-    if args.placement == PlacementArg::Fixed {
+    use regroup_plan::{Placement, ScaleRange};
+    let placement = match args.placement {
+        PlacementArg::Fixed => Placement::Fixed,
+        PlacementArg::Translate => Placement::Translate,
+        PlacementArg::Free => Placement::Free,
+    };
+    let scales = match (&args.scale_range, placement) {
+        (None, _) => ScaleRange::default(),
+        (Some(_), Placement::Fixed | Placement::Translate) => {
+            return Err(UsageError(format!(
+                "--scale-range applies to --placement free only (here --placement {})",
+                placement.name()
+            ))
+            .into());
+        }
+        (Some(v), Placement::Free) => match v.as_slice() {
+            [low, high] => ScaleRange {
+                low: *low,
+                high: *high,
+            },
+            _ => {
+                return Err(UsageError(format!(
+                    "--scale-range takes two numbers LOW,HIGH (e.g. 0.8,1.25), not {} of them",
+                    v.len()
+                ))
+                .into());
+            }
+        },
+    };
+    if placement == Placement::Fixed {
         return Ok((scenario, None));
     }
-    let placed = regroup_plan::placement::translate(&scenario, args.planner, args.fill.into())?;
-    let t = placed.translation;
+    let placed = regroup_plan::placement::place(
+        &scenario,
+        args.planner,
+        args.fill.into(),
+        placement,
+        scales,
+    )?;
+    // Shown to 4 places: a rounding residue is 0, not -0.0000.
+    let shown = |x: f64| if x.abs() < 5e-5 { 0.0 } else { x };
+    let s = placed.similarity;
     let (what, unit) = if args.planner == PlannerKind::Capt {
         ("sum of squares", "m^2")
     } else {
         ("D_T", "m")
     };
+    let turned = if placement == Placement::Free {
+        format!(
+            ", turned {:.4} deg and scaled {:.6} about ({:.4}, {:.4}, {:.4})",
+            shown(s.rotation_rad.to_degrees()),
+            s.scale,
+            shown(s.pivot.x),
+            shown(s.pivot.y),
+            shown(s.pivot.z)
+        )
+    } else {
+        String::new()
+    };
     crate::note!(
-        "regroup: --placement translate: the formation moved by ({:.4}, {:.4}, {:.4}) m; {what} \
+        "regroup: --placement {}: the formation moved by ({:.4}, {:.4}, {:.4}) m{turned}; {what} \
          {:.4} -> {:.4} {unit} ({})",
-        t.x,
-        t.y,
-        t.z,
+        placement.name(),
+        shown(s.translation.x),
+        shown(s.translation.y),
+        shown(s.translation.z),
         placed.objective_fixed,
         placed.objective_placed,
         if placed.global {
