@@ -136,7 +136,11 @@ pub struct Supervisor {
 
 impl Supervisor {
     /// `planner` filling slots 1..N, plans not made safe, references of `reference`.
-    pub fn new(planner: PlannerChoice, reference: ReferenceKind) -> Self {
+    pub fn new(mut planner: PlannerChoice, reference: ReferenceKind) -> Self {
+        // min-energy minimises the E of the reference the drones will fly.
+        if let PlannerChoice::MinEnergy(m) = &mut planner {
+            m.sim.reference = reference;
+        }
         Supervisor {
             planner,
             fill: FillPolicy::First,

@@ -202,7 +202,7 @@ planners! {
         "exact least sum of squared distances, with CAPT's no-collision certificate";
     /// Exact least energy of the model's energy table ([`MinEnergy`]).
     MinEnergy(MinEnergy) = MinEnergy::default(), "min-energy", paper: false,
-        "exact least energy E (Eq. 12) under the step reference, from moves flown with the model";
+        "exact least energy E (Eq. 12) from moves flown with the model (synchronized: of the quickest plans)";
 }
 
 impl PlannerKind {

@@ -14,9 +14,12 @@
 //!
 //! What it does not do yet: moves out of the horizontal plane (the table's elevation axis; some
 //! steep climbs of 19 m diverge in the model itself), the synchronized reference (whose E also
-//! depends on the common duration), and the sparse solver (the cost depends on the heading, not
-//! on the distance alone, which the sparse solver's certificate needs): formations must lie in
-//! one horizontal plane, and the size is that of the dense solver.
+//! depends on the common duration), and the sparse solver: formations must lie in one
+//! horizontal plane, and the size is that of the dense solver. The sparse solver's certificate
+//! rules far pairs out by a cost that grows with distance, but E stops growing past the
+//! tracking error's clamp (docs/ENERGY.md: at the optimal prices of a 2,700-survivor grid a
+//! distance bound leaves 178 pairs per row, and some optimal slots are a drone's farthest), so
+//! the problem is not local and a sparse graph holding the optimum would be nearly dense.
 
 use std::sync::{Arc, Mutex};
 
@@ -51,12 +54,17 @@ impl MinEnergy {
 /// approximately: the table's moves start from hover, level.
 const PLANAR_TOLERANCE_M: f64 = 0.1;
 
-/// Above this many pairs the costs are computed as the solver asks for them instead of held
-/// in a matrix (8 bytes a pair: 200 MB).
+/// Up to this many pairs the costs are held in a matrix of f64 (8 bytes a pair: 200 MB).
 const MATRIX_PAIRS: usize = 25_000_000;
 
+/// Above [`MATRIX_PAIRS`] and up to this many, in a matrix of f32 (4 bytes a pair: 400 MB at
+/// 10,000 x 10,000), since interpolating each cost as the solver asks for it (a logarithm, an
+/// arctangent and an exponential, asked for O(n^3) times) was 7 times slower. The solve is then
+/// exact for the costs rounded to f32 (a relative 6e-8, against the table's 1 % error).
+const MATRIX_PAIRS_F32: usize = MAX_ROWS * MAX_ROWS;
+
 /// The most survivors min-energy plans: its dense solver grows as n^3 (9,000 survivors of a
-/// fill-first grid took 535 s on 2 cores), and beyond this it would take hours.
+/// fill-first grid took 68 s on 2 cores), and the cost matrix takes 4 bytes a pair.
 pub const MAX_ROWS: usize = 10_000;
 
 /// What the min-energy planner found out about its plan.
@@ -66,6 +74,9 @@ pub struct EnergyDiagnostics {
     pub planned_energy_j: f64,
     /// The table's measured error ([`EnergyTable::relative_error`]), a fraction.
     pub table_relative_error: f64,
+    /// Under the synchronized reference: the common duration the plan was made for, s (the
+    /// least any plan can have, set by min-max's bottleneck); `None` under the step.
+    pub duration_s: Option<f64>,
 }
 
 impl Planner for MinEnergy {
@@ -75,19 +86,61 @@ impl Planner for MinEnergy {
 
     fn solve(&self, problem: &Problem<'_>) -> Result<Solution, PlanError> {
         check(problem)?;
-        let table = table_for(&self.sim, longest_move(problem))?;
         let (rows, columns) = (problem.rows(), problem.columns());
-        let cost = |r: usize, c: usize| table.energy(problem.targets[c] - problem.starts[r]);
-        let solved = if rows.saturating_mul(columns) <= MATRIX_PAIRS {
-            use rayon::prelude::*;
-            let matrix: Vec<f64> = (0..rows * columns)
-                .into_par_iter()
-                .map(|k| cost(k / columns, k % columns))
-                .collect();
-            crate::lsap::solve(rows, columns, |r, c| matrix[r * columns + c])
-        } else {
-            crate::lsap::solve(rows, columns, cost)
+        // Under the synchronized reference a move's E depends on the common duration too, which
+        // the plan's longest move sets. The duration is fixed first, as the least any plan can
+        // have: min-max's bottleneck D_M* gives T = 1.875 D_M* / max_speed. Then the plan of
+        // least E among those that fit in it (no move longer than D_M*) is an assignment on the
+        // table flown at T, with the longer pairs forbidden: exact for that table.
+        let (table, within) = match self.sim.reference {
+            regroup_sim::ReferenceKind::Step => {
+                (table_for(&self.sim, longest_move(problem))?, f64::INFINITY)
+            }
+            regroup_sim::ReferenceKind::Synchronized { max_speed } => {
+                let quickest = crate::MinMax.solve(problem)?;
+                let bottleneck = quickest
+                    .column_of
+                    .iter()
+                    .enumerate()
+                    .map(|(r, &c)| (problem.targets[c] - problem.starts[r]).norm())
+                    .fold(0.0, f64::max);
+                if bottleneck == 0.0 {
+                    // Every survivor on a slot of its own: nobody moves, E is 0.
+                    return Ok(Solution {
+                        column_of: quickest.column_of,
+                        diagnostics: Diagnostics::Energy(EnergyDiagnostics {
+                            planned_energy_j: 0.0,
+                            table_relative_error: 0.0,
+                            duration_s: Some(0.0),
+                        }),
+                    });
+                }
+                let duration = regroup_sim::reference::MIN_JERK_PEAK_RATE * bottleneck / max_speed;
+                // The same rounded distance as the one min-max measured passes; a hair more
+                // keeps its own plan feasible whatever the order of the sums.
+                (
+                    synchronized_table_for(&self.sim, bottleneck, duration)?,
+                    bottleneck * (1.0 + 1e-12),
+                )
+            }
         };
+        let cost = |r: usize, c: usize| {
+            let d = problem.targets[c] - problem.starts[r];
+            if d.norm() <= within {
+                table.energy(d)
+            } else {
+                f64::INFINITY
+            }
+        };
+        let pairs = rows.saturating_mul(columns);
+        let storage = if pairs <= MATRIX_PAIRS {
+            Storage::F64
+        } else if pairs <= MATRIX_PAIRS_F32 {
+            Storage::F32
+        } else {
+            Storage::OnTheFly
+        };
+        let solved = dense_solve(rows, columns, &cost, storage);
         let column_of = solved
             .map_err(|_| PlanError::Infeasible {
                 planner: "min-energy",
@@ -99,8 +152,44 @@ impl Planner for MinEnergy {
             diagnostics: Diagnostics::Energy(EnergyDiagnostics {
                 planned_energy_j,
                 table_relative_error: table.relative_error(),
+                duration_s: table.duration_s(),
             }),
         })
+    }
+}
+
+/// How the dense solve holds its costs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Storage {
+    F64,
+    F32,
+    OnTheFly,
+}
+
+/// The dense assignment on `cost`, its costs held as `storage` says.
+fn dense_solve(
+    rows: usize,
+    columns: usize,
+    cost: &(impl Fn(usize, usize) -> f64 + Sync),
+    storage: Storage,
+) -> Result<crate::lsap::Assignment, crate::lsap::Infeasible> {
+    use rayon::prelude::*;
+    match storage {
+        Storage::F64 => {
+            let matrix: Vec<f64> = (0..rows * columns)
+                .into_par_iter()
+                .map(|k| cost(k / columns, k % columns))
+                .collect();
+            crate::lsap::solve(rows, columns, |r, c| matrix[r * columns + c])
+        }
+        Storage::F32 => {
+            let matrix: Vec<f32> = (0..rows * columns)
+                .into_par_iter()
+                .map(|k| cost(k / columns, k % columns) as f32)
+                .collect();
+            crate::lsap::solve(rows, columns, |r, c| f64::from(matrix[r * columns + c]))
+        }
+        Storage::OnTheFly => crate::lsap::solve(rows, columns, cost),
     }
 }
 
@@ -174,14 +263,35 @@ static TABLES: Mutex<Vec<Arc<EnergyTable>>> = Mutex::new(Vec::new());
 /// formations up to a few hundred metres across; longer for wider ones, whose longest moves take
 /// longer to fly) and cached.
 pub fn table_for(sim: &SimParams, longest: f64) -> Result<Arc<EnergyTable>, PlanError> {
+    cached_table(sim, EnergyGrid::horizontal(sim, longest), None)
+}
+
+/// The horizontal energy table of the model `sim` under the synchronized reference at
+/// `duration_s` seconds, for moves up to `longest` m: cached as [`table_for`]'s.
+pub fn synchronized_table_for(
+    sim: &SimParams,
+    longest: f64,
+    duration_s: f64,
+) -> Result<Arc<EnergyTable>, PlanError> {
+    cached_table(
+        sim,
+        EnergyGrid::horizontal(sim, longest).up_to(longest),
+        Some(duration_s),
+    )
+}
+
+fn cached_table(
+    sim: &SimParams,
+    grid: EnergyGrid,
+    duration_s: Option<f64>,
+) -> Result<Arc<EnergyTable>, PlanError> {
     let step = SimParams {
         reference: regroup_sim::ReferenceKind::Step,
         ..*sim
     };
-    // Reused only for the very same grid: a table flown to another longest move has slightly
-    // other values at the same lengths (its flight, and so each move's tail of E, lasts longer),
-    // and the same problem must get the same plan whatever was planned before it.
-    let grid = EnergyGrid::horizontal(&step, longest);
+    // Reused only for the very same grid and duration: a table flown to another longest move
+    // has slightly other values at the same lengths (its flight, and so each move's tail of E,
+    // lasts longer), and the same problem must get the same plan whatever was planned before.
     let same_model = |t: &EnergyTable| {
         let p = t.params();
         p.quad == step.quad
@@ -190,6 +300,7 @@ pub fn table_for(sim: &SimParams, longest: f64) -> Result<Arc<EnergyTable>, Plan
             && p.max_tracking_error_m.to_bits() == step.max_tracking_error_m.to_bits()
             && p.settle_distance_m.to_bits() == step.settle_distance_m.to_bits()
             && p.settle_speed_m_s.to_bits() == step.settle_speed_m_s.to_bits()
+            && t.duration_s().map(f64::to_bits) == duration_s.map(f64::to_bits)
     };
     let mut tables = TABLES
         .lock()
@@ -197,7 +308,11 @@ pub fn table_for(sim: &SimParams, longest: f64) -> Result<Arc<EnergyTable>, Plan
     if let Some(t) = tables.iter().find(|t| same_model(t) && t.grid() == &grid) {
         return Ok(Arc::clone(t));
     }
-    let table = EnergyTable::fly(&step, grid).map_err(|e| PlanError::Numerical {
+    let flown = match duration_s {
+        None => EnergyTable::fly(&step, grid),
+        Some(duration) => EnergyTable::fly_synchronized(&step, grid, duration),
+    };
+    let table = flown.map_err(|e| PlanError::Numerical {
         planner: "min-energy",
         reason: format!("the energy table could not be flown: {e}"),
     })?;
@@ -213,6 +328,141 @@ mod tests {
     use crate::{FillPolicy, PlannerKind};
     use rand::SeedableRng;
     use regroup_core::{Scenario, ScenarioSpec};
+
+    /// Under the synchronized reference, brute force over every assignment: the least possible
+    /// longest move D_M* (found by brute force too), the duration it sets, and among the
+    /// assignments with no move longer than D_M* the least E of the table flown at that
+    /// duration: min-energy's plan has it, with that duration. And where the heading decides, it
+    /// is not min-max's plan (the least sum of squares within D_M*).
+    #[test]
+    fn synchronized_min_energy_is_the_brute_force_optimum_among_the_quickest_plans() {
+        let sim = SimParams {
+            reference: regroup_sim::ReferenceKind::Synchronized { max_speed: 1.0 },
+            ..SimParams::default()
+        };
+        let planner = MinEnergy::for_model(sim);
+        let mut rng = rand::rngs::StdRng::seed_from_u64(17);
+        let mut below_min_max = 0;
+        for case in 0..10 {
+            let slots = 5 + case % 3;
+            let formation = apart(&mut rng, slots, 12.0, 0.0);
+            let positions = apart(&mut rng, slots, 12.0, 0.0);
+            let scenario = planar_scenario(&formation, &positions, vec![2]);
+            let problem = Problem::new(&scenario, FillPolicy::First);
+            let length = |r: usize, c: usize| (problem.targets[c] - problem.starts[r]).norm();
+            // D_M* by brute force: the least over assignments of the longest move (the max
+            // as a "sum" is not brute_force's, so: the least threshold admitting a complete
+            // assignment, over the distinct pair lengths).
+            let (rows, columns) = (problem.rows(), problem.columns());
+            let mut lengths: Vec<f64> = (0..rows)
+                .flat_map(|r| (0..columns).map(move |c| (r, c)))
+                .map(|(r, c)| length(r, c))
+                .collect();
+            lengths.sort_by(f64::total_cmp);
+            let fits = |b: f64| {
+                brute_force(rows, columns, &|r, c| {
+                    if length(r, c) <= b {
+                        0.0
+                    } else {
+                        f64::INFINITY
+                    }
+                })
+                .is_finite()
+            };
+            let bottleneck = *lengths.iter().find(|&&b| fits(b)).unwrap();
+            let duration = regroup_sim::reference::MIN_JERK_PEAK_RATE * bottleneck;
+            let table = synchronized_table_for(&sim, bottleneck, duration).unwrap();
+            let cost = |r: usize, c: usize| {
+                if length(r, c) <= bottleneck * (1.0 + 1e-12) {
+                    table.energy(problem.targets[c] - problem.starts[r])
+                } else {
+                    f64::INFINITY
+                }
+            };
+            let best = brute_force(rows, columns, &cost);
+            let plan = planner.plan(&scenario, FillPolicy::First).unwrap();
+            let Diagnostics::Energy(d) = plan.diagnostics else {
+                panic!("no energy diagnostics")
+            };
+            assert_eq!(d.duration_s, Some(duration), "case {case}");
+            assert!(
+                (plan.max_distance - bottleneck).abs() <= 1e-9,
+                "case {case}"
+            );
+            assert!(
+                (d.planned_energy_j - best).abs() <= 1e-12 * best.max(1.0),
+                "case {case}: {} J against brute force's {best} J",
+                d.planned_energy_j
+            );
+            let min_max = PlannerKind::MinMax
+                .with_defaults()
+                .plan(&scenario, FillPolicy::First)
+                .unwrap();
+            let of = |p: &crate::Plan| -> f64 {
+                p.moves.iter().map(|m| table.energy(m.to - m.from)).sum()
+            };
+            assert!((of(&plan) - d.planned_energy_j).abs() <= 1e-9 * best.max(1.0));
+            if of(&plan) < of(&min_max) * (1.0 - 1e-9) {
+                below_min_max += 1;
+            }
+        }
+        // On random cases the two mostly agree (slow moves are in the model's linear regime,
+        // E close to a constant times L^2, and min-max's second stage is the least sum of
+        // squares); they part where the heading decides. Drones 1 and 2 swap two slots either
+        // along x (sum of squares 32.0009 m^2) or along y (31.7609 m^2, 0.75 % less); drone 3's
+        // 6 m move sets D_M* for both. min-max takes the y swap; E along y is 1.5 % dearer at
+        // these speeds, and min-energy takes x.
+        let _ = below_min_max;
+        let scenario = planar_scenario(
+            &[[4.0, 0.0], [0.0, 3.97], [26.0, 0.0], [50.0, 50.0]],
+            &[[0.0, 0.0], [4.0, 4.0], [20.0, 0.0], [60.0, 60.0]],
+            vec![4],
+        );
+        let plan = planner.plan(&scenario, FillPolicy::First).unwrap();
+        let min_max = PlannerKind::MinMax
+            .with_defaults()
+            .plan(&scenario, FillPolicy::First)
+            .unwrap();
+        let slot_of =
+            |p: &crate::Plan, drone: usize| p.moves.iter().find(|m| m.drone == drone).unwrap().slot;
+        assert_eq!((slot_of(&min_max, 0), slot_of(&min_max, 1)), (1, 0));
+        assert_eq!((slot_of(&plan, 0), slot_of(&plan, 1)), (0, 1));
+        assert!((plan.max_distance - 6.0).abs() < 1e-12);
+    }
+
+    /// The three ways of holding the costs give the same optimum: f32 rounding moves the total
+    /// by no more than its 6e-8 relative error per cost, and the solve on the costs as computed
+    /// is the one of f64.
+    #[test]
+    fn the_f32_matrix_and_costs_on_the_fly_give_the_f64_optimum() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+        for case in 0..10 {
+            let n = 30 + 7 * case;
+            let formation = apart(&mut rng, n, 60.0, 0.0);
+            let positions = apart(&mut rng, n, 60.0, 0.0);
+            let scenario = planar_scenario(&formation, &positions, vec![1, 2, 3]);
+            let problem = Problem::new(&scenario, FillPolicy::First);
+            let table = table_for(&SimParams::default(), longest_move(&problem)).unwrap();
+            let cost = |r: usize, c: usize| table.energy(problem.targets[c] - problem.starts[r]);
+            let (rows, columns) = (problem.rows(), problem.columns());
+            let total = |storage| {
+                let a = dense_solve(rows, columns, &cost, storage).unwrap();
+                a.column_of
+                    .iter()
+                    .enumerate()
+                    .map(|(r, &c)| cost(r, c))
+                    .sum::<f64>()
+            };
+            let exact = total(Storage::F64);
+            assert!((total(Storage::OnTheFly) - exact).abs() <= 1e-12 * exact);
+            let rounded = total(Storage::F32);
+            assert!(
+                rounded >= exact - 1e-12
+                    && rounded <= exact * (1.0 + 2.0 * f64::from(f32::EPSILON)),
+                "case {case}: {rounded} against {exact}"
+            );
+        }
+    }
 
     /// Brute force over every assignment on small planar problems: min-energy's table energy is
     /// the least of them all.

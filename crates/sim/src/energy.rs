@@ -89,6 +89,15 @@ impl EnergyGrid {
         lengths
     }
 
+    /// The grid without the lengths past the first that covers `longest` m (lengths_to flies
+    /// at least 48 m; a synchronized table needs no move longer than the plan's longest, and
+    /// long moves in a short duration are fast ones the model need not be asked to fly).
+    pub fn up_to(mut self, longest: f64) -> Self {
+        let keep = self.lengths.partition_point(|&l| l < longest) + 1;
+        self.lengths.truncate(keep.max(2));
+        self
+    }
+
     /// Whether it holds horizontal moves only.
     pub fn is_horizontal(&self) -> bool {
         self.elevations.len() == 1 && self.elevations[0] == 0.0
@@ -108,6 +117,8 @@ pub struct EnergyTable {
     ln_lengths: Vec<f64>,
     relative_error: f64,
     worst_move: Point,
+    /// The synchronized reference's duration every move was flown with, s (`None`: the step).
+    duration_s: Option<f64>,
 }
 
 /// Moves flown side by side in one simulation start this far apart, m: they never interact (the
@@ -119,13 +130,40 @@ impl EnergyTable {
     /// move alone), and the validation moves, to build the table and measure its error. The
     /// time limit is raised so that the longest move settles (600 s, plus 1 s per metre).
     pub fn fly(params: &SimParams, grid: EnergyGrid) -> Result<EnergyTable, SimError> {
+        EnergyTable::fly_timed(params, grid, None)
+    }
+
+    /// As [`EnergyTable::fly`], but every move flown with the synchronized reference's
+    /// minimum-jerk profile over `duration_s` seconds, whatever its length: the E of a move in a
+    /// swarm whose common duration is `duration_s` (set by the plan's longest move).
+    pub fn fly_synchronized(
+        params: &SimParams,
+        grid: EnergyGrid,
+        duration_s: f64,
+    ) -> Result<EnergyTable, SimError> {
+        if !(duration_s.is_finite() && duration_s > 0.0) {
+            return Err(SimError::InvalidParameter {
+                parameter: "energy table duration",
+                reason: format!("must be a positive number of seconds, not {duration_s}"),
+            });
+        }
+        EnergyTable::fly_timed(params, grid, Some(duration_s))
+    }
+
+    fn fly_timed(
+        params: &SimParams,
+        grid: EnergyGrid,
+        duration_s: Option<f64>,
+    ) -> Result<EnergyTable, SimError> {
         check_grid(&grid)?;
         let longest = grid.lengths[grid.lengths.len() - 1];
         let params = SimParams {
             reference: ReferenceKind::Step,
             // A tenth of a second between samples: only the energy at the end is kept.
             sample_rate_hz: 10.0,
-            time_limit_s: params.time_limit_s.max(600.0 + longest),
+            time_limit_s: params
+                .time_limit_s
+                .max(600.0 + longest + duration_s.unwrap_or(0.0)),
             ..*params
         };
         let mut knots = Vec::new();
@@ -140,7 +178,7 @@ impl EnergyTable {
                 }
             }
         }
-        let flown = fly_moves(&params, &knots)?;
+        let flown = fly_moves(&params, &knots, duration_s)?;
         let mut log_energy = Vec::with_capacity(flown.len());
         for (m, &e) in knots.iter().zip(&flown) {
             if !(e > 0.0 && e.is_finite()) {
@@ -165,9 +203,10 @@ impl EnergyTable {
             ln_lengths,
             relative_error: 0.0,
             worst_move: Point::zeros(),
+            duration_s,
         };
         let validation = table.validation_moves();
-        let flown = fly_moves(&table.params, &validation)?;
+        let flown = fly_moves(&table.params, &validation, duration_s)?;
         for (m, &e) in validation.iter().zip(&flown) {
             let error = (table.energy(m.displacement()) - e).abs() / e;
             if error > table.relative_error {
@@ -181,6 +220,12 @@ impl EnergyTable {
     /// The simulation parameters the table was flown with (the step reference).
     pub fn params(&self) -> &SimParams {
         &self.params
+    }
+
+    /// The synchronized reference's duration its moves were flown with, s; `None` for the
+    /// step reference ([`EnergyTable::fly`]).
+    pub fn duration_s(&self) -> Option<f64> {
+        self.duration_s
     }
 
     /// The moves it was flown for.
@@ -370,7 +415,24 @@ fn check_grid(grid: &EnergyGrid) -> Result<(), SimError> {
 /// flight for all: a short move's E is only complete once its integrators have converged, long
 /// after the move itself has settled (flown in bands by length, each band stopping when its own
 /// moves settle, the short ones came out 13 % low).
-fn fly_moves(params: &SimParams, moves: &[Move]) -> Result<Vec<f64>, SimError> {
+fn fly_moves(
+    params: &SimParams,
+    moves: &[Move],
+    duration_s: Option<f64>,
+) -> Result<Vec<f64>, SimError> {
+    // A synchronized reference's duration is set by the longest move flown with it
+    // (`Timing::new`): the peak speed that makes it `duration_s` for this batch.
+    let params = &match duration_s {
+        None => *params,
+        Some(duration) => SimParams {
+            reference: ReferenceKind::Synchronized {
+                max_speed: crate::reference::MIN_JERK_PEAK_RATE
+                    * moves.iter().map(|m| m.length).fold(0.0, f64::max)
+                    / duration,
+            },
+            ..*params
+        },
+    };
     let side = (moves.len() as f64).sqrt().ceil() as usize;
     let legs: Vec<Leg> = moves
         .iter()
@@ -411,6 +473,55 @@ fn fly_moves(params: &SimParams, moves: &[Move]) -> Result<Vec<f64>, SimError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A synchronized table at duration T against a swarm flown as the simulator flies plans:
+    /// three moves whose longest (10 m) sets T = 1.875 x 10 m / 1 m/s; each drone's E is the
+    /// table's at T within its error (and a margin for when the swarm settles).
+    #[test]
+    fn a_synchronized_table_gives_each_drone_of_a_swarm_its_energy() {
+        let params = SimParams {
+            reference: ReferenceKind::Synchronized { max_speed: 1.0 },
+            ..SimParams::default()
+        };
+        let duration = crate::reference::MIN_JERK_PEAK_RATE * 10.0;
+        let grid = EnergyGrid::horizontal(&params, 10.0).up_to(10.0);
+        assert!(grid.lengths[grid.lengths.len() - 1] >= 10.0);
+        assert!(grid.lengths[grid.lengths.len() - 2] < 10.0);
+        let table = EnergyTable::fly_synchronized(&params, grid, duration).unwrap();
+        assert_eq!(table.duration_s(), Some(duration));
+        assert!(table.relative_error() < 0.05, "{}", table.relative_error());
+        let moves = [
+            Point::new(10.0, 0.0, 0.0),
+            Point::new(3.0 * 0.766, 3.0 * 0.643, 0.0),
+            Point::new(-6.0 * 0.174, 6.0 * 0.985, 0.0),
+        ];
+        let legs: Vec<Leg> = moves
+            .iter()
+            .enumerate()
+            .map(|(k, m)| {
+                let from = Point::new(100.0 * k as f64, 0.0, 10.0);
+                Leg {
+                    drone: k,
+                    slot: k,
+                    from,
+                    to: from + m,
+                }
+            })
+            .collect();
+        let trace = simulate(&legs, &params).unwrap();
+        for (k, m) in moves.iter().enumerate() {
+            let flown = *trace.drones[k].energy.last().unwrap();
+            let tabled = table.energy(*m);
+            assert!(
+                (tabled - flown).abs() <= (table.relative_error() + 0.01) * flown,
+                "move {k}: table {tabled} J, flown {flown} J"
+            );
+        }
+        // The same moves under the step reference cost more: the synchronized profile is gentle.
+        let step =
+            EnergyTable::fly(&SimParams::default(), EnergyGrid::horizontal(&params, 10.0)).unwrap();
+        assert!(step.energy(moves[0]) > 2.0 * table.energy(moves[0]));
+    }
 
     /// Independent of the table's own validation: horizontal moves at random lengths and
     /// headings, flown one by one with `simulate` at the default parameters (100 samples per
