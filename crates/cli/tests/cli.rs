@@ -1170,6 +1170,7 @@ fn placement_translate_moves_the_slots_centroid_onto_the_survivors() {
     );
     assert!(plan["sum_squared_distance"].as_f64().unwrap().abs() < 1e-9);
 
+    // min-max's translation finds the same shift: nobody's move is longer than 0.
     let output = regroup(&[
         "plan",
         file,
@@ -1177,6 +1178,24 @@ fn placement_translate_moves_the_slots_centroid_onto_the_survivors() {
         "translate",
         "--planner",
         "min-max",
+        "--json",
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let plan: serde_json::Value = serde_json::from_str(&stdout(&output)).unwrap();
+    assert!(plan["max_distance"].as_f64().unwrap() < 1e-6, "{plan}");
+    assert!(
+        stderr(&output).contains("D_M 6.0000 -> 0.0000 m"),
+        "{}",
+        stderr(&output)
+    );
+
+    let output = regroup(&[
+        "plan",
+        file,
+        "--placement",
+        "translate",
+        "--planner",
+        "min-energy",
     ]);
     assert_eq!(output.status.code(), Some(2));
     assert!(

@@ -32,6 +32,7 @@
 pub mod capt;
 pub mod certify;
 pub mod chain;
+mod enclosing;
 pub mod error;
 pub mod json;
 pub mod lsap;

@@ -22,7 +22,12 @@
 //!   the alternation can stop at a local optimum, which several starts make rarer: the formation
 //!   where it is, the centroid of slots 1..N on the survivors', and for `free` that start turned
 //!   by every 30 degrees, at the scale range's ends too.
-//! - min-max, min-energy and the paper's planners: not yet; refused with a reason.
+//! - min-max with `translate`: **local**. For a fixed assignment the translation minimising
+//!   the longest move is the centre of the smallest ball around the moves
+//!   (Welzl's algorithm); the alternation with the bottleneck assignment stalls where the
+//!   longest move's kinks meet, so a compass search on the translation follows it (every point
+//!   planned exactly), then the alternation again.
+//! - min-max with `free`, min-energy and the paper's planners: not yet; refused with a reason.
 //!
 //! A translation or a rotation keeps every spacing and a scale multiplies them all by λ, which
 //! is bounded below so that the slots stay more than 2 r_d apart: the placed scenario satisfies
@@ -111,7 +116,7 @@ pub struct Placed {
     /// What moved it (a pure translation for `translate`).
     pub similarity: Similarity,
     /// The planner's objective with the formation where it was (sum of squares in m^2 for
-    /// capt, D_T in m for min-total).
+    /// capt, D_T in m for min-total, D_M in m for min-max).
     pub objective_fixed: f64,
     /// ... and placed.
     pub objective_placed: f64,
@@ -178,18 +183,31 @@ pub fn place(
 ) -> Result<Placed, PlanError> {
     let objective = |plan: &crate::Plan| match planner {
         PlannerKind::Capt => plan.sum_squared_distance,
+        PlannerKind::MinMax => plan.max_distance,
         _ => plan.total_distance,
     };
-    if !matches!(planner, PlannerKind::Capt | PlannerKind::MinTotal) {
+    let free = placement == Placement::Free;
+    let implemented = match planner {
+        PlannerKind::Capt | PlannerKind::MinTotal => true,
+        PlannerKind::MinMax => !free,
+        _ => false,
+    };
+    if !implemented {
         return Err(PlanError::InvalidParameter {
             parameter: "--placement",
-            reason: format!(
-                "{} is implemented for capt and min-total, not yet for {planner}",
-                placement.name()
-            ),
+            reason: if planner == PlannerKind::MinMax {
+                "free is implemented for capt and min-total, not yet for min-max (which has \
+                 translate)"
+                    .into()
+            } else {
+                format!(
+                    "{} is implemented for capt and min-total (and translate for min-max), not \
+                     yet for {planner}",
+                    placement.name()
+                )
+            },
         });
     }
-    let free = placement == Placement::Free;
     let bounds = if free {
         scale_bounds(scenario, scales)?
     } else {
@@ -283,7 +301,23 @@ pub fn place(
         bounds,
     };
     for start in starts {
-        let found = alternate(scenario, &chosen, fill, start, &fit, &objective)?;
+        let mut found = alternate(scenario, &chosen, fill, start, &fit, &objective)?;
+        if planner == PlannerKind::MinMax && found.1 > 0.0 {
+            // The longest move is not smooth in the translation, and the alternation can stall
+            // where the best assignment at the translation has its ball's centre there too
+            // while another assignment is better a little way off: a compass search on the
+            // translation from each start's end (each point planned exactly; from the best
+            // start's alone was not enough on the tests' cases), then the alternation again.
+            let searched = compass(scenario, &chosen, fill, found, &objective)?;
+            if searched.1 < found.1 * (1.0 - 1e-12) {
+                let again = alternate(scenario, &chosen, fill, searched.0, &fit, &objective)?;
+                found = if again.1 < searched.1 {
+                    again
+                } else {
+                    searched
+                };
+            }
+        }
         if found.1 < best.1 * (1.0 - 1e-12) {
             best = found;
         }
@@ -354,8 +388,18 @@ impl Fit {
     /// The placement minimising the planner's objective for the pairs (drone position, slot as
     /// the scenario has it), from `current`.
     fn best_for(&self, pairs: &[(Point, Point)], current: Similarity) -> Similarity {
-        if self.planner == PlannerKind::Capt {
-            return self.procrustes(pairs, None, current);
+        match self.planner {
+            PlannerKind::Capt => return self.procrustes(pairs, None, current),
+            PlannerKind::MinMax => {
+                // The longest of |p - q - t| is least at the centre of the smallest ball
+                // around the moves p - q (translation only: `free` is refused for min-max).
+                let moves: Vec<Point> = pairs.iter().map(|(p, q)| p - q).collect();
+                return Similarity {
+                    translation: crate::enclosing::enclosing_ball(&moves).centre,
+                    ..current
+                };
+            }
+            _ => {}
         }
         // Sum of distances: iteratively reweighted fits (weights 1 / residual), each minimising
         // Σ r_i^2 / (2 r_i_old) + r_i_old / 2 >= Σ r_i, so the sum never rises.
@@ -425,6 +469,66 @@ impl Fit {
         next.translation = p_mean - next.linear(&b_mean) - current.pivot;
         next
     }
+}
+
+/// Compass-search plans at most, per start.
+const MAX_COMPASS_PLANS: usize = 400;
+
+/// A compass search on the translation from `(at, value)`: steps along the horizontal axes and
+/// diagonals (and vertically when the survivors and slots are not in one plane), from a quarter
+/// of the objective down to 1e-5 of it, halving when no step improves; every point is
+/// planned exactly. Returns the best translation found and its objective.
+fn compass(
+    scenario: &Scenario,
+    chosen: &crate::PlannerChoice,
+    fill: FillPolicy,
+    (mut at, mut value): (Similarity, f64),
+    objective: &dyn Fn(&crate::Plan) -> f64,
+) -> Result<(Similarity, f64), PlanError> {
+    let heights = scenario
+        .positions()
+        .iter()
+        .chain(scenario.formation().slots())
+        .map(|p| p.z);
+    let (low, high) = heights.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), z| {
+        (l.min(z), h.max(z))
+    });
+    let d = std::f64::consts::FRAC_1_SQRT_2;
+    let mut directions = vec![
+        Point::new(1.0, 0.0, 0.0),
+        Point::new(-1.0, 0.0, 0.0),
+        Point::new(0.0, 1.0, 0.0),
+        Point::new(0.0, -1.0, 0.0),
+        Point::new(d, d, 0.0),
+        Point::new(-d, d, 0.0),
+        Point::new(d, -d, 0.0),
+        Point::new(-d, -d, 0.0),
+    ];
+    if high - low > 1e-9 {
+        directions.extend([Point::new(0.0, 0.0, 1.0), Point::new(0.0, 0.0, -1.0)]);
+    }
+    let mut step = 0.25 * value;
+    let mut plans = 0;
+    while step > 1e-5 * value && plans < MAX_COMPASS_PLANS {
+        let mut improved = false;
+        for direction in &directions {
+            let candidate = Similarity {
+                translation: at.translation + direction * step,
+                ..at
+            };
+            let plan = chosen.plan(&candidate.place(scenario), fill)?;
+            plans += 1;
+            let v = objective(&plan);
+            if v < value * (1.0 - 1e-12) {
+                (at, value, improved) = (candidate, v, true);
+                break;
+            }
+        }
+        if !improved {
+            step *= 0.5;
+        }
+    }
+    Ok((at, value))
 }
 
 /// The alternation from the placement `start`: the optimal assignment for the placement,
@@ -777,11 +881,68 @@ mod tests {
         }
     }
 
+    /// min-max with `translate`: the alternation (bottleneck assignment, then the centre of the
+    /// smallest ball around the moves) against brute force over every assignment at every
+    /// point of two 0.1 m grids (around the answer and the origin): no grid point has a
+    /// shorter longest move, and the answer is what it says.
+    #[test]
+    fn min_max_translation_is_no_worse_than_brute_force_over_a_grid() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(31);
+        for case in 0..10 {
+            let n = 4 + case % 3;
+            let slots = apart(&mut rng, n, 12.0, 0.0);
+            let positions = apart(&mut rng, n, 12.0, 5.0);
+            let s = scenario(&slots, &positions, vec![n as i64]);
+            let placed = translate(&s, PlannerKind::MinMax, FillPolicy::First).unwrap();
+            assert!(!placed.global);
+            assert!(placed.objective_placed <= placed.objective_fixed + 1e-12);
+            let problem = Problem::new(&s, FillPolicy::First);
+            let orders = permutations(problem.rows());
+            let at = |t: Point| -> f64 {
+                orders
+                    .iter()
+                    .map(|order| {
+                        (0..problem.rows())
+                            .map(|r| (problem.starts[r] - problem.targets[order[r]] - t).norm())
+                            .fold(0.0, f64::max)
+                    })
+                    .fold(f64::INFINITY, f64::min)
+            };
+            let t = placed.translation();
+            assert!(
+                (at(t) - placed.objective_placed).abs() < 1e-9,
+                "case {case}"
+            );
+            for centre in [t, Point::zeros()] {
+                for i in -30..=30 {
+                    for j in -30..=30 {
+                        let g = centre + Point::new(0.1 * f64::from(i), 0.1 * f64::from(j), 0.0);
+                        assert!(
+                            at(g) >= placed.objective_placed - 1e-9,
+                            "case {case}: {g:?} gives {} < {}",
+                            at(g),
+                            placed.objective_placed
+                        );
+                    }
+                }
+            }
+        }
+    }
+
     #[test]
     fn other_planners_are_refused_with_a_reason() {
         let s = regroup_core::load("paper-s1-c1").unwrap();
-        let err = translate(&s, PlannerKind::MinMax, FillPolicy::First).unwrap_err();
+        let err = translate(&s, PlannerKind::MinEnergy, FillPolicy::First).unwrap_err();
         assert!(err.is_input_error());
         assert!(err.to_string().contains("capt and min-total"), "{err}");
+        let err = place(
+            &s,
+            PlannerKind::MinMax,
+            FillPolicy::First,
+            Placement::Free,
+            ScaleRange::default(),
+        )
+        .unwrap_err();
+        assert!(err.to_string().contains("not yet for min-max"), "{err}");
     }
 }

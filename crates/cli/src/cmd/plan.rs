@@ -83,7 +83,8 @@ pub struct PlannerArgs {
     /// slots moved by the translation that, with the assignment, minimises the planner's
     /// objective: the joint optimum for capt with --fill first, a local one otherwise) or
     /// `free` (moved, turned about the vertical axis through the slots' centroid and scaled
-    /// within --scale-range: a local optimum from several starts). capt and min-total only.
+    /// within --scale-range: a local optimum from several starts). capt and min-total; min-max
+    /// with translate.
     /// The drones stay where they are; the placement is printed on stderr and in --json's
     /// `placement` (docs/PLACEMENT.md).
     #[arg(long, value_enum, default_value = "fixed")]
@@ -149,10 +150,10 @@ pub fn place(
     // Shown to 4 places: a rounding residue is 0, not -0.0000.
     let shown = |x: f64| if x.abs() < 5e-5 { 0.0 } else { x };
     let s = placed.similarity;
-    let (what, unit) = if args.planner == PlannerKind::Capt {
-        ("sum of squares", "m^2")
-    } else {
-        ("D_T", "m")
+    let (what, unit) = match args.planner {
+        PlannerKind::Capt => ("sum of squares", "m^2"),
+        PlannerKind::MinMax => ("D_M", "m"),
+        _ => ("D_T", "m"),
     };
     let turned = if placement == Placement::Free {
         format!(
