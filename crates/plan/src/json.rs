@@ -97,9 +97,6 @@ impl PlacementJson {
 pub struct EnergyJson {
     planned_energy_j: f64,
     table_relative_error: f64,
-    /// Under the synchronized reference, the duration the plan was made for, s.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    reference_duration_s: Option<f64>,
 }
 
 /// What `--safe` changed, in JSON: `kind` (`capt`, `delays` or `layers`), the sentence, and for
@@ -351,7 +348,6 @@ impl<'a> PlanJson<'a> {
             energy: plan.energy().map(|e| EnergyJson {
                 planned_energy_j: e.planned_energy_j,
                 table_relative_error: e.table_relative_error,
-                reference_duration_s: e.duration_s,
             }),
             planning_time_s: seconds,
         }

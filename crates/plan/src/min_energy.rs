@@ -64,8 +64,16 @@ const MATRIX_PAIRS: usize = 25_000_000;
 const MATRIX_PAIRS_F32: usize = MAX_ROWS * MAX_ROWS;
 
 /// The most survivors min-energy plans: its dense solver grows as n^3 (9,000 survivors of a
-/// fill-first grid took 68 s on 2 cores), and the cost matrix takes 4 bytes a pair.
+/// fill-first grid took 44 s on 2 cores), and the cost matrix takes 4 bytes a pair.
 pub const MAX_ROWS: usize = 10_000;
+
+/// The longest common duration min-energy flies a synchronized table for, s: each table's
+/// flights last that long plus their settling, and a slower swarm's moves have E near 0.
+pub const MAX_SYNCHRONIZED_DURATION_S: f64 = 600.0;
+
+/// Tables kept in the process's cache at most (the oldest goes first): a synchronized table
+/// is flown for each plan's own duration, so a long-running process (`live`) would pile them up.
+const CACHED_TABLES: usize = 16;
 
 /// What the min-energy planner found out about its plan.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -116,6 +124,18 @@ impl Planner for MinEnergy {
                     });
                 }
                 let duration = regroup_sim::reference::MIN_JERK_PEAK_RATE * bottleneck / max_speed;
+                if duration.is_nan() || duration > MAX_SYNCHRONIZED_DURATION_S {
+                    return Err(PlanError::InvalidParameter {
+                        parameter: "min-energy",
+                        reason: format!(
+                            "under the synchronized reference min-energy flies its energy table \
+                             at the plan's common duration, here {duration:.0} s (the least \
+                             longest move {bottleneck:.3} m at a peak speed of {max_speed} m/s), \
+                             and does so up to {MAX_SYNCHRONIZED_DURATION_S} s: raise \
+                             --max-speed, or use min-max (the same duration)"
+                        ),
+                    });
+                }
                 // The same rounded distance as the one min-max measured passes; a hair more
                 // keeps its own plan feasible whatever the order of the sums.
                 (
@@ -317,6 +337,9 @@ fn cached_table(
         reason: format!("the energy table could not be flown: {e}"),
     })?;
     let table = Arc::new(table);
+    if tables.len() >= CACHED_TABLES {
+        tables.remove(0);
+    }
     tables.push(Arc::clone(&table));
     Ok(table)
 }
@@ -342,7 +365,6 @@ mod tests {
         };
         let planner = MinEnergy::for_model(sim);
         let mut rng = rand::rngs::StdRng::seed_from_u64(17);
-        let mut below_min_max = 0;
         for case in 0..10 {
             let slots = 5 + case % 3;
             let formation = apart(&mut rng, slots, 12.0, 0.0);
@@ -402,9 +424,8 @@ mod tests {
                 p.moves.iter().map(|m| table.energy(m.to - m.from)).sum()
             };
             assert!((of(&plan) - d.planned_energy_j).abs() <= 1e-9 * best.max(1.0));
-            if of(&plan) < of(&min_max) * (1.0 - 1e-9) {
-                below_min_max += 1;
-            }
+            // min-max's plan is one of the quickest too: never below min-energy's.
+            assert!(of(&plan) <= of(&min_max) * (1.0 + 1e-12), "case {case}");
         }
         // On random cases the two mostly agree (slow moves are in the model's linear regime,
         // E close to a constant times L^2, and min-max's second stage is the least sum of
@@ -412,7 +433,6 @@ mod tests {
         // along x (sum of squares 32.0009 m^2) or along y (31.7609 m^2, 0.75 % less); drone 3's
         // 6 m move sets D_M* for both. min-max takes the y swap; E along y is 1.5 % dearer at
         // these speeds, and min-energy takes x.
-        let _ = below_min_max;
         let scenario = planar_scenario(
             &[[4.0, 0.0], [0.0, 3.97], [26.0, 0.0], [50.0, 50.0]],
             &[[0.0, 0.0], [4.0, 4.0], [20.0, 0.0], [60.0, 60.0]],

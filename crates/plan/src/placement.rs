@@ -152,6 +152,10 @@ impl Default for ScaleRange {
     }
 }
 
+/// The largest scale `--scale-range` may allow (a formation a hundred times its size is far
+/// beyond any reconfiguration; much larger ones overflow the coordinates' range).
+pub const MAX_SCALE: f64 = 100.0;
+
 /// Alternation rounds at most (each lowers the objective or ends it).
 const MAX_ROUNDS: usize = 100;
 
@@ -187,6 +191,17 @@ pub fn place(
         _ => plan.total_distance,
     };
     let free = placement == Placement::Free;
+    if placement == Placement::Fixed {
+        let objective_fixed = objective(&planner.with_defaults().plan(scenario, fill)?);
+        return Ok(Placed {
+            placement,
+            scenario: scenario.clone(),
+            similarity: Similarity::identity(mean(scenario.formation().slots())),
+            objective_fixed,
+            objective_placed: objective_fixed,
+            global: true,
+        });
+    }
     let implemented = match planner {
         PlannerKind::Capt | PlannerKind::MinTotal => true,
         PlannerKind::MinMax => !free,
@@ -255,7 +270,8 @@ pub fn place(
     let first_slots = &problem.targets[..problem.rows()];
     let centred = |rotation_rad: f64, scale: f64| {
         let turned = Similarity {
-            rotation_rad,
+            // In (-π, π], as the fits give it.
+            rotation_rad: rotation_rad.sin().atan2(rotation_rad.cos()),
             scale,
             ..identity
         };
@@ -301,7 +317,13 @@ pub fn place(
         bounds,
     };
     for start in starts {
-        let mut found = alternate(scenario, &chosen, fill, start, &fit, &objective)?;
+        // A start the planner cannot plan (a formation so far out that a solver fails) is
+        // skipped; the formation where it is always can be.
+        let mut found = match alternate(scenario, &chosen, fill, start, &fit, &objective) {
+            Ok(found) => found,
+            Err(e) if !e.is_input_error() => continue,
+            Err(e) => return Err(e),
+        };
         if planner == PlannerKind::MinMax && found.1 > 0.0 {
             // The longest move is not smooth in the translation, and the alternation can stall
             // where the best assignment at the translation has its ball's centre there too
@@ -322,9 +344,20 @@ pub fn place(
             best = found;
         }
     }
+    let placed = best.0.place(scenario);
+    let beyond = |p: &Point| p.iter().any(|v| v.abs() > regroup_core::MAX_COORDINATE_M);
+    if placed.formation().slots().iter().any(beyond) {
+        return Err(PlanError::InvalidParameter {
+            parameter: "--placement",
+            reason: format!(
+                "the placed formation reaches beyond +-{} m",
+                regroup_core::MAX_COORDINATE_M
+            ),
+        });
+    }
     Ok(Placed {
         placement,
-        scenario: best.0.place(scenario),
+        scenario: placed,
         similarity: best.0,
         objective_fixed,
         objective_placed: best.1,
@@ -342,20 +375,30 @@ fn scale_bounds(scenario: &Scenario, scales: ScaleRange) -> Result<[f64; 2], Pla
     let ScaleRange { low, high } = scales;
     if !(low.is_finite() && high.is_finite() && low > 0.0 && low <= high) {
         return Err(bad(format!(
-            "must be two positive numbers LOW,HIGH with LOW <= HIGH, not {low},{high}"
+            "must be two positive numbers LOW,HIGH with LOW <= HIGH, not {},{}",
+            regroup_core::shown(low),
+            regroup_core::shown(high)
+        )));
+    }
+    if high > MAX_SCALE {
+        return Err(bad(format!(
+            "its upper end {} is above {MAX_SCALE}, the largest scale a placement may take",
+            regroup_core::shown(high)
         )));
     }
     let slots = scenario.formation().slots();
     let closest = closest_pair_distance(slots);
-    // Slots exactly 2 r_d apart would be refused, hence the hair above it.
-    let least = scenario.min_separation() / closest * (1.0 + 1e-9);
-    if high < least {
+    // At `touching` the closest two slots would be exactly 2 r_d apart, which is refused.
+    let touching = scenario.min_separation() / closest;
+    if high <= touching {
         return Err(bad(format!(
-            "its upper end {high} is below {least:.6}, the least scale that keeps the slots more              than 2 r_d = {} m apart (the closest two are {closest:.4} m apart)",
+            "its upper end {} must exceed {touching:.6}: at that scale the closest two slots \
+             ({closest:.4} m apart) would be 2 r_d = {} m apart, and slots must be more than that",
+            regroup_core::shown(high),
             scenario.min_separation()
         )));
     }
-    Ok([low.max(least), high])
+    Ok([low.max(touching * (1.0 + 1e-9)).min(high), high])
 }
 
 /// The least distance between two of `points` (infinity for fewer than two).
@@ -711,6 +754,8 @@ mod tests {
                 assert!(!placed.global);
                 let sim = placed.similarity;
                 assert!((scales.low..=scales.high).contains(&sim.scale), "{sim:?}");
+                let pi = std::f64::consts::PI;
+                assert!(sim.rotation_rad > -pi && sim.rotation_rad <= pi, "{sim:?}");
                 assert!(
                     regroup_core::geometry::find_close_pair(
                         placed.scenario.formation().slots(),
@@ -879,6 +924,22 @@ mod tests {
             .unwrap_err();
             assert!(err.to_string().contains("LOW,HIGH"), "{err}");
         }
+        let huge = ScaleRange {
+            low: 1.0,
+            high: 1e160,
+        };
+        let err = place(
+            &s,
+            PlannerKind::Capt,
+            FillPolicy::First,
+            Placement::Free,
+            huge,
+        )
+        .unwrap_err();
+        assert!(
+            err.is_input_error() && err.to_string().contains("above 100"),
+            "{err}"
+        );
     }
 
     /// min-max with `translate`: the alternation (bottleneck assignment, then the centre of the

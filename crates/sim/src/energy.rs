@@ -121,6 +121,10 @@ pub struct EnergyTable {
     duration_s: Option<f64>,
 }
 
+/// The least E a table holds, J: below it (slow, short moves under the synchronized reference)
+/// E is rounding.
+const E_FLOOR_J: f64 = 1e-15;
+
 /// Moves flown side by side in one simulation start this far apart, m: they never interact (the
 /// model has no interaction); the spacing only keeps them apart in the trace.
 const SPACING: f64 = 10_000.0;
@@ -181,6 +185,13 @@ impl EnergyTable {
         let flown = fly_moves(&params, &knots, duration_s)?;
         let mut log_energy = Vec::with_capacity(flown.len());
         for (m, &e) in knots.iter().zip(&flown) {
+            // A slow, short move's E is a few picojoules and its rounding may leave it a hair
+            // below 0: floored (ln E needs E > 0); a clearly negative E is an error.
+            let e = if e.is_finite() && e > -1e-9 {
+                e.max(E_FLOOR_J)
+            } else {
+                e
+            };
             if !(e > 0.0 && e.is_finite()) {
                 return Err(SimError::InvalidParameter {
                     parameter: "energy grid",
@@ -208,6 +219,7 @@ impl EnergyTable {
         let validation = table.validation_moves();
         let flown = fly_moves(&table.params, &validation, duration_s)?;
         for (m, &e) in validation.iter().zip(&flown) {
+            let e = e.max(E_FLOOR_J);
             let error = (table.energy(m.displacement()) - e).abs() / e;
             if error > table.relative_error {
                 table.relative_error = error;

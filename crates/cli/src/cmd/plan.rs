@@ -176,7 +176,7 @@ pub fn place(
         shown(s.translation.z),
         placed.objective_fixed,
         placed.objective_placed,
-        if placed.global {
+        if placed.global || placed.objective_placed <= 1e-12 {
             "the joint optimum"
         } else {
             "a local optimum of the alternation"
