@@ -463,6 +463,19 @@ def test_place_translate_keeps_the_shape_and_says_it_is_the_joint_optimum():
                                atol=1e-12)
 
 
+def test_place_min_max_translate_and_fixed_for_any_planner(cli):
+    s = regroup.Scenario.builtin("paper-s6-c2")
+    placed, how = regroup.place(s, "min-max", "translate")
+    expected = cli.json("plan", "paper-s6-c2", "--planner", "min-max", "--placement", "translate")
+    assert how["objective_placed"] == expected["placement"]["objective_placed"]
+    assert regroup.plan(placed, planner="min-max").max_distance == expected["max_distance"]
+    assert how["objective_placed"] < how["objective_fixed"]
+    # "fixed" leaves the formation where it is, whatever the planner (as the CLI's default).
+    same, how = regroup.place(s, "min-energy", "fixed")
+    np.testing.assert_array_equal(same.slots, s.slots)
+    assert how["kind"] == "fixed" and how["objective_placed"] == how["objective_fixed"]
+
+
 @pytest.mark.parametrize("kwargs, says", [
     ({"placement": "sideways"}, "placement"),
     ({"placement": "translate", "scale_range": (0.8, 1.2)}, "scale_range applies"),

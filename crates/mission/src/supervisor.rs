@@ -136,11 +136,7 @@ pub struct Supervisor {
 
 impl Supervisor {
     /// `planner` filling slots 1..N, plans not made safe, references of `reference`.
-    pub fn new(mut planner: PlannerChoice, reference: ReferenceKind) -> Self {
-        // min-energy minimises the E of the reference the drones will fly.
-        if let PlannerChoice::MinEnergy(m) = &mut planner {
-            m.sim.reference = reference;
-        }
+    pub fn new(planner: PlannerChoice, reference: ReferenceKind) -> Self {
         Supervisor {
             planner,
             fill: FillPolicy::First,
@@ -154,7 +150,16 @@ impl Supervisor {
     /// Plans `scenario` (as it is now) and, when `safe`, makes the plan pass the separation
     /// check. Returns the plan and what was changed.
     pub fn plan(&self, scenario: &Scenario) -> Result<(Plan, Option<String>), PlanError> {
-        let plan = self.planner.plan(scenario, self.fill)?;
+        // min-energy minimises the E of the reference the drones will fly: this supervisor's,
+        // whatever its planner was built with.
+        let plan = match &self.planner {
+            PlannerChoice::MinEnergy(m) if m.sim.reference != self.reference => {
+                let mut m = m.clone();
+                m.sim.reference = self.reference;
+                PlannerChoice::MinEnergy(m).plan(scenario, self.fill)?
+            }
+            planner => planner.plan(scenario, self.fill)?,
+        };
         if !self.safe {
             return Ok((plan, None));
         }
@@ -441,5 +446,40 @@ fn note_slots(slots: &mut [usize], plan: &Plan) {
         if let Some(s) = slots.get_mut(t.drone) {
             *s = t.slot;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A min-energy planner built for the step plans for the supervisor's reference: under the
+    /// synchronized one its plan says the duration it was made for (the least longest move's,
+    /// 1.875 D_M / max_speed), and its D_M is min-max's; a struct literal that changes the
+    /// reference after `new` is followed too.
+    #[test]
+    fn min_energy_plans_for_the_supervisors_reference() {
+        let scenario = regroup_core::load("paper-s5-c1").unwrap();
+        let reference = ReferenceKind::Synchronized { max_speed: 2.0 };
+        let min_energy = regroup_plan::PlannerKind::MinEnergy.with_defaults();
+        let duration_of = |supervisor: &Supervisor| {
+            let (plan, _) = supervisor.plan(&scenario).unwrap();
+            (plan.energy().unwrap().duration_s, plan.max_distance)
+        };
+        let min_max = regroup_plan::PlannerKind::MinMax
+            .with_defaults()
+            .plan(&scenario, FillPolicy::First)
+            .unwrap();
+        let (duration, longest) = duration_of(&Supervisor::new(min_energy.clone(), reference));
+        assert!((longest - min_max.max_distance).abs() < 1e-12);
+        let expected = regroup_sim::reference::MIN_JERK_PEAK_RATE * min_max.max_distance / 2.0;
+        assert!((duration.unwrap() - expected).abs() < 1e-12, "{duration:?}");
+        let step = Supervisor::new(min_energy.clone(), ReferenceKind::Step);
+        assert_eq!(duration_of(&step).0, None);
+        let changed = Supervisor {
+            reference,
+            ..Supervisor::new(min_energy, ReferenceKind::Step)
+        };
+        assert!(duration_of(&changed).0.is_some());
     }
 }
