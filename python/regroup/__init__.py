@@ -309,8 +309,8 @@ def plan(scenario: Scenario, planner: str = "capt", fill: str = "first", safe: b
 def place(scenario: Scenario, planner: str = "capt", placement: str = "free",
           fill: str = "first", scale_range: Optional[Tuple[float, float]] = None
           ) -> Tuple[Scenario, dict]:
-    """Lets ``planner`` (``"capt"``, ``"min-total"``, or ``"min-max"`` with ``"translate"``)
-    also choose where the formation goes,
+    """Lets ``planner`` (``"capt"``, ``"min-total"`` or ``"min-max"``) also choose where the
+    formation goes,
     as ``regroup plan --placement`` does (docs/PLACEMENT.md).
 
     placement: ``"translate"`` (every slot moved by one translation) or ``"free"`` (moved,

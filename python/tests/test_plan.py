@@ -482,7 +482,7 @@ def test_place_min_max_translate_and_fixed_for_any_planner(cli):
     ({"scale_range": (1.2, 0.8)}, "scale_range"),
     ({"scale_range": (0.8,)}, "two numbers"),
     ({"scale_range": (float("nan"), 1.0)}, "scale_range low"),
-    ({"planner": "min-max"}, "capt and min-total"),
+    ({"planner": "min-energy"}, "capt, min-total and min-max"),
     ({"planner": "warp"}, "unknown planner"),
     ({"fill": "some"}, "fill"),
 ])

@@ -1199,7 +1199,7 @@ fn placement_translate_moves_the_slots_centroid_onto_the_survivors() {
     ]);
     assert_eq!(output.status.code(), Some(2));
     assert!(
-        stderr(&output).contains("capt and min-total"),
+        stderr(&output).contains("capt, min-total and min-max"),
         "{}",
         stderr(&output)
     );

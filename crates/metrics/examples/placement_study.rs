@@ -1,7 +1,7 @@
 //! `--placement translate` and `--placement free` on the paper's twelve cases and on generated
 //! formations: for capt and min-total, the formation where it is, translated, free (moved and
-//! turned) and free with `--scale-range 0.8,1.25`; for min-max, where it is and translated; D_T
-//! (D_M for min-max) and E flown (step reference, the nonlinear model and the LQR-I) of each; the
+//! turned) and free with `--scale-range 0.8,1.25`, for min-max too; D_T (D_M for min-max) and
+//! E flown (step reference, the nonlinear model and the LQR-I) of each; the
 //! tables of docs/PLACEMENT.md.
 //!
 //! Run: `cargo run --release -p regroup-metrics --example placement_study`
@@ -81,34 +81,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     println!();
     println!(
-        "| scenario | min-max D_M (m): fixed / translate | D_T (m): fixed / translate | E flown (J): \
-         fixed / translate |"
+        "| scenario | min-max D_M (m): fixed / translate / free / free 0.8-1.25 | E flown (J): \
+         fixed / translate / free / free 0.8-1.25 |"
     );
-    println!("| --- | ---: | ---: | ---: |");
+    println!("| --- | ---: | ---: |");
     for scenario in &scenarios {
         let kind = PlannerKind::MinMax;
-        let (mut longest, mut distances, mut energies) = (Vec::new(), Vec::new(), Vec::new());
-        for placement in [Placement::Fixed, Placement::Translate] {
-            let placed = place(
-                scenario,
-                kind,
-                FillPolicy::First,
-                placement,
-                ScaleRange::default(),
-            )?;
+        let (mut longest, mut energies) = (Vec::new(), Vec::new());
+        for (placement, scales) in placements {
+            let placed = place(scenario, kind, FillPolicy::First, placement, scales)?;
             let plan = kind
                 .with_defaults()
                 .plan(&placed.scenario, FillPolicy::First)?;
             let trajectory = simulate(&placed.scenario, &plan, &params)?;
             longest.push(format!("{:.2}", plan.max_distance));
-            distances.push(format!("{:.2}", plan.total_distance));
             energies.push(format!("{:.3}", regroup_metrics::energy(&trajectory)));
         }
         println!(
-            "| {} | {} | {} | {} |",
+            "| {} | {} | {} |",
             scenario.name(),
             longest.join(" / "),
-            distances.join(" / "),
             energies.join(" / ")
         );
     }

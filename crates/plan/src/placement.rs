@@ -27,7 +27,10 @@
 //!   (Welzl's algorithm); the alternation with the bottleneck assignment stalls where the
 //!   longest move's kinks meet, so a compass search on the translation follows it (every point
 //!   planned exactly), then the alternation again.
-//! - min-max with `free`, min-energy and the paper's planners: not yet; refused with a reason.
+//! - min-max with `free`: **local**. Per assignment, Lawson's iteration (reweighted Procrustes
+//!   fits whose weights grow with the residuals) for the turn and scale and the smallest ball
+//!   for the translation; the compass search then moves the turn and scale too.
+//! - min-energy and the paper's planners: not yet; refused with a reason.
 //!
 //! A translation or a rotation keeps every spacing and a scale multiplies them all by λ, which
 //! is bounded below so that the slots stay more than 2 r_d apart: the placed scenario satisfies
@@ -202,25 +205,16 @@ pub fn place(
             global: true,
         });
     }
-    let implemented = match planner {
-        PlannerKind::Capt | PlannerKind::MinTotal => true,
-        PlannerKind::MinMax => !free,
-        _ => false,
-    };
-    if !implemented {
+    if !matches!(
+        planner,
+        PlannerKind::Capt | PlannerKind::MinTotal | PlannerKind::MinMax
+    ) {
         return Err(PlanError::InvalidParameter {
             parameter: "--placement",
-            reason: if planner == PlannerKind::MinMax {
-                "free is implemented for capt and min-total, not yet for min-max (which has \
-                 translate)"
-                    .into()
-            } else {
-                format!(
-                    "{} is implemented for capt and min-total (and translate for min-max), not \
-                     yet for {planner}",
-                    placement.name()
-                )
-            },
+            reason: format!(
+                "{} is implemented for capt, min-total and min-max, not yet for {planner}",
+                placement.name()
+            ),
         });
     }
     let bounds = if free {
@@ -316,30 +310,40 @@ pub fn place(
         free,
         bounds,
     };
+    let mut ends: Vec<(Similarity, f64)> = Vec::new();
     for start in starts {
         // A start the planner cannot plan (a formation so far out that a solver fails) is
         // skipped; the formation where it is always can be.
-        let mut found = match alternate(scenario, &chosen, fill, start, &fit, &objective) {
-            Ok(found) => found,
+        match alternate(scenario, &chosen, fill, start, &fit, &objective) {
+            Ok(found) => ends.push(found),
             Err(e) if !e.is_input_error() => continue,
             Err(e) => return Err(e),
-        };
-        if planner == PlannerKind::MinMax && found.1 > 0.0 {
-            // The longest move is not smooth in the translation, and the alternation can stall
-            // where the best assignment at the translation has its ball's centre there too
-            // while another assignment is better a little way off: a compass search on the
-            // translation from each start's end (each point planned exactly; from the best
-            // start's alone was not enough on the tests' cases), then the alternation again.
-            let searched = compass(scenario, &chosen, fill, found, &objective)?;
-            if searched.1 < found.1 * (1.0 - 1e-12) {
+        }
+    }
+    if planner == PlannerKind::MinMax {
+        // The longest move is not smooth in the placement, and the alternation can stall where
+        // the best assignment at the placement has its ball's centre there too while another
+        // assignment is better a little way off: a compass search on the placement (every
+        // point planned exactly) from the ends of the three best starts (from the best one's
+        // alone was not enough on the tests' cases), then the alternation again.
+        ends.sort_by(|a, b| a.1.total_cmp(&b.1));
+        ends.truncate(COMPASS_STARTS);
+        for end in ends.iter_mut() {
+            if end.1 == 0.0 {
+                continue;
+            }
+            let searched = compass(scenario, &chosen, fill, *end, &fit, &objective)?;
+            if searched.1 < end.1 * (1.0 - 1e-12) {
                 let again = alternate(scenario, &chosen, fill, searched.0, &fit, &objective)?;
-                found = if again.1 < searched.1 {
+                *end = if again.1 < searched.1 {
                     again
                 } else {
                     searched
                 };
             }
         }
+    }
+    for found in ends {
         if found.1 < best.1 * (1.0 - 1e-12) {
             best = found;
         }
@@ -434,12 +438,33 @@ impl Fit {
         match self.planner {
             PlannerKind::Capt => return self.procrustes(pairs, None, current),
             PlannerKind::MinMax => {
-                // The longest of |p - q - t| is least at the centre of the smallest ball
-                // around the moves p - q (translation only: `free` is refused for min-max).
-                let moves: Vec<Point> = pairs.iter().map(|(p, q)| p - q).collect();
-                return Similarity {
-                    translation: crate::enclosing::enclosing_ball(&moves).centre,
-                    ..current
+                let linear = if self.free {
+                    self.lawson(pairs, current)
+                } else {
+                    current
+                };
+                // For the rotation and scale as they are, the longest of |p - pivot - t -
+                // λR(q - pivot)| is least with t the centre of the smallest ball around the
+                // moves p - pivot - λR(q - pivot).
+                let moves: Vec<Point> = pairs
+                    .iter()
+                    .map(|(p, q)| p - linear.pivot - linear.linear(&(q - linear.pivot)))
+                    .collect();
+                let ball = crate::enclosing::enclosing_ball(&moves);
+                let placed = Similarity {
+                    translation: ball.centre,
+                    ..linear
+                };
+                let longest = |s: &Similarity| {
+                    pairs
+                        .iter()
+                        .map(|(p, q)| (p - s.apply(q)).norm())
+                        .fold(0.0, f64::max)
+                };
+                return if longest(&placed) <= longest(&current) {
+                    placed
+                } else {
+                    current
                 };
             }
             _ => {}
@@ -469,6 +494,42 @@ impl Fit {
             }
         }
         at
+    }
+
+    /// The rotation and scale of least longest residual for the pairs, approached by Lawson's
+    /// iteration (weighted least squares whose weights grow with each pair's residual, which
+    /// for a linear model converges to the minimax fit; here the model is linear in the
+    /// translation and in λ e^{iθ} horizontally): the iterate of least longest residual, from
+    /// `current`.
+    fn lawson(&self, pairs: &[(Point, Point)], current: Similarity) -> Similarity {
+        let longest = |s: &Similarity| {
+            pairs
+                .iter()
+                .map(|(p, q)| (p - s.apply(q)).norm())
+                .fold(0.0, f64::max)
+        };
+        let mut best = (current, longest(&current));
+        let mut weights = vec![1.0 / pairs.len() as f64; pairs.len()];
+        let mut at = current;
+        for _ in 0..LAWSON_ROUNDS {
+            at = self.procrustes(pairs, Some(&weights), at);
+            let value = longest(&at);
+            if value < best.1 {
+                best = (at, value);
+            }
+            let mut total = 0.0;
+            for (w, (p, q)) in weights.iter_mut().zip(pairs) {
+                *w *= (p - at.apply(q)).norm();
+                total += *w;
+            }
+            if !(total > 0.0 && total.is_finite()) {
+                break;
+            }
+            for w in &mut weights {
+                *w /= total;
+            }
+        }
+        best.0
     }
 
     /// The weighted least-squares placement: min Σ w_i |p_i - c - λ R b_i|^2 over the
@@ -514,18 +575,26 @@ impl Fit {
     }
 }
 
+/// Lawson iterations per fit of min-max's `free` placement.
+const LAWSON_ROUNDS: usize = 300;
+
+/// The starts a compass search follows (the best after their alternation).
+const COMPASS_STARTS: usize = 3;
+
 /// Compass-search plans at most, per start.
 const MAX_COMPASS_PLANS: usize = 400;
 
-/// A compass search on the translation from `(at, value)`: steps along the horizontal axes and
-/// diagonals (and vertically when the survivors and slots are not in one plane), from a quarter
-/// of the objective down to 1e-5 of it, halving when no step improves; every point is
-/// planned exactly. Returns the best translation found and its objective.
+/// A compass search on the placement from `(at, value)`: steps of the translation along the
+/// horizontal axes and diagonals (and vertically when the survivors and slots are not in one
+/// plane), and with `free` of the rotation and the scale by as much at the formation's rim,
+/// from a quarter of the objective down to 1e-5 of it, halving when no step improves; every
+/// point is planned exactly. Returns the best placement found and its objective.
 fn compass(
     scenario: &Scenario,
     chosen: &crate::PlannerChoice,
     fill: FillPolicy,
     (mut at, mut value): (Similarity, f64),
+    fit: &Fit,
     objective: &dyn Fn(&crate::Plan) -> f64,
 ) -> Result<(Similarity, f64), PlanError> {
     let heights = scenario
@@ -537,28 +606,57 @@ fn compass(
         (l.min(z), h.max(z))
     });
     let d = std::f64::consts::FRAC_1_SQRT_2;
-    let mut directions = vec![
-        Point::new(1.0, 0.0, 0.0),
-        Point::new(-1.0, 0.0, 0.0),
-        Point::new(0.0, 1.0, 0.0),
-        Point::new(0.0, -1.0, 0.0),
-        Point::new(d, d, 0.0),
-        Point::new(-d, d, 0.0),
-        Point::new(d, -d, 0.0),
-        Point::new(-d, -d, 0.0),
-    ];
+    // (translation, rotation, scale) per unit step.
+    let mut directions: Vec<(Point, f64, f64)> = [
+        (1.0, 0.0),
+        (-1.0, 0.0),
+        (0.0, 1.0),
+        (0.0, -1.0),
+        (d, d),
+        (-d, d),
+        (d, -d),
+        (-d, -d),
+    ]
+    .into_iter()
+    .map(|(x, y)| (Point::new(x, y, 0.0), 0.0, 0.0))
+    .collect();
     if high - low > 1e-9 {
-        directions.extend([Point::new(0.0, 0.0, 1.0), Point::new(0.0, 0.0, -1.0)]);
+        directions.extend([
+            (Point::new(0.0, 0.0, 1.0), 0.0, 0.0),
+            (Point::new(0.0, 0.0, -1.0), 0.0, 0.0),
+        ]);
+    }
+    if fit.free {
+        // A turn or a rescale that moves the formation's farthest slot by one step.
+        let rim = scenario
+            .formation()
+            .slots()
+            .iter()
+            .map(|s| (s - at.pivot).norm())
+            .fold(0.0, f64::max);
+        if rim > 0.0 {
+            for sign in [1.0, -1.0] {
+                directions.push((Point::zeros(), sign / rim, 0.0));
+                if fit.bounds[0] < fit.bounds[1] {
+                    directions.push((Point::zeros(), 0.0, sign / (rim * at.scale)));
+                }
+            }
+        }
     }
     let mut step = 0.25 * value;
     let mut plans = 0;
     while step > 1e-5 * value && plans < MAX_COMPASS_PLANS {
         let mut improved = false;
-        for direction in &directions {
+        for (translation, rotation, scale) in &directions {
             let candidate = Similarity {
-                translation: at.translation + direction * step,
+                translation: at.translation + translation * step,
+                rotation_rad: at.rotation_rad + rotation * step,
+                scale: (at.scale + scale * step * at.scale).clamp(fit.bounds[0], fit.bounds[1]),
                 ..at
             };
+            if candidate == at {
+                continue;
+            }
             let plan = chosen.plan(&candidate.place(scenario), fill)?;
             plans += 1;
             let v = objective(&plan);
@@ -571,6 +669,7 @@ fn compass(
             step *= 0.5;
         }
     }
+    at.rotation_rad = at.rotation_rad.sin().atan2(at.rotation_rad.cos());
     Ok((at, value))
 }
 
@@ -731,7 +830,8 @@ mod tests {
 
     /// `--placement free` against brute force: at every rotation of a 2-degree grid and every
     /// scale of a 9-step grid over the range, every assignment with its best translation
-    /// (closed form for capt, Weiszfeld for min-total); the alternation's answer must be no
+    /// (closed form for capt, Weiszfeld for min-total, the smallest ball's centre for min-max);
+    /// the alternation's answer (with min-max's compass search) must be no
     /// worse than the best grid point, be what it says, and keep the slots apart.
     #[test]
     fn free_placement_is_no_worse_than_brute_force_over_a_grid_of_rotations_and_scales() {
@@ -748,7 +848,11 @@ mod tests {
             let problem = Problem::new(&s, FillPolicy::First);
             let rows = problem.rows();
             let orders = permutations(rows);
-            for planner in [PlannerKind::Capt, PlannerKind::MinTotal] {
+            for planner in [
+                PlannerKind::Capt,
+                PlannerKind::MinTotal,
+                PlannerKind::MinMax,
+            ] {
                 let placed =
                     place(&s, planner, FillPolicy::First, Placement::Free, scales).unwrap();
                 assert!(!placed.global);
@@ -784,6 +888,14 @@ mod tests {
                                 }
                                 (PlannerKind::Capt, false) => {
                                     moves.iter().map(|d| d.norm_squared()).sum()
+                                }
+                                // The smallest ball's radius (its own brute-force test is
+                                // in `enclosing`).
+                                (PlannerKind::MinMax, true) => {
+                                    crate::enclosing::enclosing_ball(&moves).radius
+                                }
+                                (PlannerKind::MinMax, false) => {
+                                    moves.iter().map(|d| d.norm()).fold(0.0, f64::max)
                                 }
                                 (_, true) => least_total_distance(&moves),
                                 (_, false) => moves.iter().map(|d| d.norm()).sum(),
@@ -993,17 +1105,22 @@ mod tests {
     #[test]
     fn other_planners_are_refused_with_a_reason() {
         let s = regroup_core::load("paper-s1-c1").unwrap();
-        let err = translate(&s, PlannerKind::MinEnergy, FillPolicy::First).unwrap_err();
-        assert!(err.is_input_error());
-        assert!(err.to_string().contains("capt and min-total"), "{err}");
-        let err = place(
-            &s,
-            PlannerKind::MinMax,
-            FillPolicy::First,
-            Placement::Free,
-            ScaleRange::default(),
-        )
-        .unwrap_err();
-        assert!(err.to_string().contains("not yet for min-max"), "{err}");
+        for planner in [PlannerKind::MinEnergy, PlannerKind::Tps, PlannerKind::Doa] {
+            for placement in [Placement::Translate, Placement::Free] {
+                let err = place(
+                    &s,
+                    planner,
+                    FillPolicy::First,
+                    placement,
+                    ScaleRange::default(),
+                )
+                .unwrap_err();
+                assert!(err.is_input_error());
+                assert!(
+                    err.to_string().contains("capt, min-total and min-max"),
+                    "{err}"
+                );
+            }
+        }
     }
 }

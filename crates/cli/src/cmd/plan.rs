@@ -83,8 +83,7 @@ pub struct PlannerArgs {
     /// slots moved by the translation that, with the assignment, minimises the planner's
     /// objective: the joint optimum for capt with --fill first, a local one otherwise) or
     /// `free` (moved, turned about the vertical axis through the slots' centroid and scaled
-    /// within --scale-range: a local optimum from several starts). capt and min-total; min-max
-    /// with translate.
+    /// within --scale-range: a local optimum from several starts). capt, min-total and min-max.
     /// The drones stay where they are; the placement is printed on stderr and in --json's
     /// `placement` (docs/PLACEMENT.md).
     #[arg(long, value_enum, default_value = "fixed")]
