@@ -50,6 +50,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             },
         ),
     ];
+    // One placement of a scenario's formation for a planner, planned and flown: the plan, the
+    // similarity and E.
+    let fly = |scenario: &regroup_core::Scenario,
+               kind: PlannerKind,
+               (placement, scales): (Placement, ScaleRange)|
+     -> Result<
+        (regroup_plan::Plan, regroup_plan::Similarity, f64),
+        Box<dyn std::error::Error>,
+    > {
+        let placed = place(scenario, kind, FillPolicy::First, placement, scales)?;
+        let plan = kind
+            .with_defaults()
+            .plan(&placed.scenario, FillPolicy::First)?;
+        let trajectory = simulate(&placed.scenario, &plan, &params)?;
+        Ok((
+            plan,
+            placed.similarity,
+            regroup_metrics::energy(&trajectory),
+        ))
+    };
     println!(
         "| scenario | planner | D_T (m): fixed / translate / free / free 0.8-1.25 | E flown (J): \
          fixed / translate / free / free 0.8-1.25 | free 0.8-1.25: turn (deg), scale |"
@@ -58,15 +78,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for scenario in &scenarios {
         for kind in [PlannerKind::Capt, PlannerKind::MinTotal] {
             let (mut distances, mut energies, mut last) = (Vec::new(), Vec::new(), None);
-            for (placement, scales) in placements {
-                let placed = place(scenario, kind, FillPolicy::First, placement, scales)?;
-                let plan = kind
-                    .with_defaults()
-                    .plan(&placed.scenario, FillPolicy::First)?;
-                let trajectory = simulate(&placed.scenario, &plan, &params)?;
+            for chosen in placements {
+                let (plan, similarity, energy) = fly(scenario, kind, chosen)?;
                 distances.push(format!("{:.2}", plan.total_distance));
-                energies.push(format!("{:.3}", regroup_metrics::energy(&trajectory)));
-                last = Some(placed.similarity);
+                energies.push(format!("{energy:.3}"));
+                last = Some(similarity);
             }
             let last = last.expect("four placements");
             println!(
@@ -88,14 +104,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for scenario in &scenarios {
         let kind = PlannerKind::MinMax;
         let (mut longest, mut energies) = (Vec::new(), Vec::new());
-        for (placement, scales) in placements {
-            let placed = place(scenario, kind, FillPolicy::First, placement, scales)?;
-            let plan = kind
-                .with_defaults()
-                .plan(&placed.scenario, FillPolicy::First)?;
-            let trajectory = simulate(&placed.scenario, &plan, &params)?;
+        for chosen in placements {
+            let (plan, _, energy) = fly(scenario, kind, chosen)?;
             longest.push(format!("{:.2}", plan.max_distance));
-            energies.push(format!("{:.3}", regroup_metrics::energy(&trajectory)));
+            energies.push(format!("{energy:.3}"));
         }
         println!(
             "| {} | {} | {} |",

@@ -735,18 +735,23 @@ mod tests {
             };
             assert!((at(placed.translation()) - placed.objective_placed).abs() < 1e-9);
             assert!(placed.objective_placed <= placed.objective_fixed + 1e-9);
-            // A 0.1 m grid 3 m around the answer, and around the origin.
-            for centre in [placed.translation(), Point::zeros()] {
-                for i in -30..=30 {
-                    for j in -30..=30 {
-                        let t = centre + Point::new(0.1 * f64::from(i), 0.1 * f64::from(j), 0.0);
-                        assert!(
-                            at(t) >= placed.objective_placed - 1e-9,
-                            "case {case}: {t:?} gives {} < {}",
-                            at(t),
-                            placed.objective_placed
-                        );
-                    }
+            no_grid_translation_beats(&at, &placed, case);
+        }
+    }
+
+    /// No point of a 0.1 m grid 3 m around `placed`'s translation, or around the origin, gives
+    /// a lower objective (`at`, by brute force) than `placed`'s.
+    fn no_grid_translation_beats(at: &dyn Fn(Point) -> f64, placed: &Placed, case: usize) {
+        for centre in [placed.translation(), Point::zeros()] {
+            for i in -30..=30 {
+                for j in -30..=30 {
+                    let t = centre + Point::new(0.1 * f64::from(i), 0.1 * f64::from(j), 0.0);
+                    assert!(
+                        at(t) >= placed.objective_placed - 1e-9,
+                        "case {case}: {t:?} gives {} < {}",
+                        at(t),
+                        placed.objective_placed
+                    );
                 }
             }
         }
@@ -1086,19 +1091,7 @@ mod tests {
                 (at(t) - placed.objective_placed).abs() < 1e-9,
                 "case {case}"
             );
-            for centre in [t, Point::zeros()] {
-                for i in -30..=30 {
-                    for j in -30..=30 {
-                        let g = centre + Point::new(0.1 * f64::from(i), 0.1 * f64::from(j), 0.0);
-                        assert!(
-                            at(g) >= placed.objective_placed - 1e-9,
-                            "case {case}: {g:?} gives {} < {}",
-                            at(g),
-                            placed.objective_placed
-                        );
-                    }
-                }
-            }
+            no_grid_translation_beats(&at, &placed, case);
         }
     }
 
