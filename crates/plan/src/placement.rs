@@ -237,7 +237,7 @@ pub fn place(
         objective_placed: objective_fixed,
         global,
     };
-    if placement == Placement::Fixed || problem.rows() == 0 {
+    if problem.rows() == 0 {
         return Ok(unchanged(true));
     }
     if planner == PlannerKind::Capt && fill == FillPolicy::First && !free {
