@@ -54,10 +54,12 @@ impl EnergyGrid {
         }
     }
 
-    /// Moves in every direction up to `longest` m, for the model of `params`. Not yet fit for
-    /// use: at 15 degrees between elevations its measured error was 88 % (E of climbs changes
-    /// shape with the elevation near 45 degrees), and some steep climbs of about 19 m diverge in
-    /// the model itself; the min-energy planner flies [`EnergyGrid::horizontal`] only.
+    /// Moves in every direction up to `longest` m, for the model of `params`. Not fit for use:
+    /// at 15 degrees between elevations its measured error was 88 %, at 5 degrees 85 % (under
+    /// the step reference climbs of 12 m and more at 25 to 85 degrees saturate the rotors, and
+    /// E jumps with the elevation; under the synchronized reference slow descents have E below
+    /// 0, which ln E cannot hold: `cargo run --release -p regroup-sim --example
+    /// energy_climbs`); the min-energy planner flies [`EnergyGrid::horizontal`] only.
     pub fn full(params: &SimParams, longest: f64) -> Self {
         EnergyGrid {
             lengths: EnergyGrid::lengths_to(longest, params.max_tracking_error_m),
