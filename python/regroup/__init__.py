@@ -309,9 +309,9 @@ def plan(scenario: Scenario, planner: str = "capt", fill: str = "first", safe: b
 def place(scenario: Scenario, planner: str = "capt", placement: str = "free",
           fill: str = "first", scale_range: Optional[Tuple[float, float]] = None
           ) -> Tuple[Scenario, dict]:
-    """Lets ``planner`` (``"capt"``, ``"min-total"`` or ``"min-max"``) also choose where the
-    formation goes,
-    as ``regroup plan --placement`` does (docs/PLACEMENT.md).
+    """Lets ``planner`` (``"capt"``, ``"min-total"``, ``"min-max"`` or ``"min-energy"``, its E
+    under the step reference) also choose where the formation goes, as
+    ``regroup plan --placement`` does (docs/PLACEMENT.md).
 
     placement: ``"translate"`` (every slot moved by one translation) or ``"free"`` (moved,
     turned about the vertical axis through the slots' centroid and scaled within
@@ -320,7 +320,8 @@ def place(scenario: Scenario, planner: str = "capt", placement: str = "free",
     where they were; plan or simulate it as any scenario) and what the placement did, as
     ``regroup plan --json``'s ``placement``: ``kind``, ``translation`` (m), ``rotation_deg``,
     ``scale``, ``pivot`` (m), ``objective_fixed`` and ``objective_placed`` (capt: sum of squares,
-    m^2; min-total: D_T, m; min-max: D_M, m) and ``global`` (whether it is the proven joint optimum).
+    m^2; min-total: D_T, m; min-max: D_M, m; min-energy: E from its table, J) and ``global``
+    (whether it is the proven joint optimum).
 
     >>> import regroup
     >>> s = regroup.Scenario.builtin("paper-s6-c2")

@@ -431,7 +431,7 @@ def test_safe_repairs_with_delays_and_simulate_flies_the_waves():
 # --- place against `regroup plan --placement` ----------------------------------------------
 
 
-@pytest.mark.parametrize("planner", ["capt", "min-total"])
+@pytest.mark.parametrize("planner", ["capt", "min-total", "min-energy"])
 @pytest.mark.parametrize("name", ["paper-s4-c2", "paper-s5-c2"])
 def test_place_is_the_clis_placement(cli, planner, name):
     s = regroup.Scenario.builtin(name)
@@ -482,7 +482,7 @@ def test_place_min_max_translate_and_fixed_for_any_planner(cli):
     ({"scale_range": (1.2, 0.8)}, "scale_range"),
     ({"scale_range": (0.8,)}, "two numbers"),
     ({"scale_range": (float("nan"), 1.0)}, "scale_range low"),
-    ({"planner": "min-energy"}, "capt, min-total and min-max"),
+    ({"planner": "tps"}, "capt, min-total, min-max and min-energy"),
     ({"planner": "warp"}, "unknown planner"),
     ({"fill": "some"}, "fill"),
 ])

@@ -5,26 +5,17 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 mod common;
-use common::{regroup, stderr, stdout, write_scenario};
+use common::{refused, regroup, stderr, stdout, write_scenario};
 
 /// Runs `regroup show FILE` on `contents` and checks it is rejected as bad input: exit code 2,
 /// nothing on stdout, and a message on stderr naming the file and each of `needles`.
 fn assert_rejected(file_name: &str, contents: &str, needles: &[&str]) {
     let (_dir, path) = write_scenario(file_name, contents);
-    let output = regroup(&["show", path.to_str().unwrap()]);
-    let message = stderr(&output);
-    assert_eq!(output.status.code(), Some(2), "{file_name}: {message}");
-    assert!(stdout(&output).is_empty(), "no result on stdout");
+    let message = refused(&["show", path.to_str().unwrap()], needles);
     assert!(
         message.contains(path.to_str().unwrap()),
         "the message names the file: {message}"
     );
-    for needle in needles {
-        assert!(
-            message.contains(needle),
-            "{needle:?} missing from: {message}"
-        );
-    }
     assert!(!message.contains("panicked"), "{message}");
 }
 
@@ -129,22 +120,13 @@ fn zero_failures_is_valid() {
 fn missing_file() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("absent.toml");
-    let output = regroup(&["show", path.to_str().unwrap()]);
-    assert_eq!(output.status.code(), Some(2));
-    let message = stderr(&output);
+    let message = refused(&["show", path.to_str().unwrap()], &["cannot read"]);
     assert!(message.contains(path.to_str().unwrap()), "{message}");
-    assert!(message.contains("cannot read"), "{message}");
 }
 
 #[test]
 fn unknown_name() {
-    let output = regroup(&["show", "paper-s9-c9"]);
-    assert_eq!(output.status.code(), Some(2));
-    let message = stderr(&output);
-    assert!(
-        message.contains("paper-s9-c9") && message.contains("paper-s1-c1"),
-        "{message}"
-    );
+    refused(&["show", "paper-s9-c9"], &["paper-s9-c9", "paper-s1-c1"]);
 }
 
 #[test]
@@ -333,10 +315,8 @@ fn zero_drone_radius() {
 
 #[test]
 fn bad_arguments_exit_2() {
-    let output = regroup(&["show"]);
-    assert_eq!(output.status.code(), Some(2));
-    let output = regroup(&["no-such-command"]);
-    assert_eq!(output.status.code(), Some(2));
+    refused(&["show"], &[]);
+    refused(&["no-such-command"], &[]);
 }
 
 #[test]
@@ -414,14 +394,8 @@ fn plan_refusals_exit_2() {
         &["plan", "paper-s1-c1", "--planner", "tps", "--lambda", "-1"],
         &["plan", "--list", "paper-s1-c1"],
     ] {
-        let output = regroup(args);
-        assert_eq!(
-            output.status.code(),
-            Some(2),
-            "{args:?}: {}",
-            stderr(&output)
-        );
-        assert!(!stderr(&output).contains("panicked"));
+        let message = refused(args, &[]);
+        assert!(!message.contains("panicked"));
     }
 }
 
@@ -554,16 +528,17 @@ fn plan_with_threads(file: &str, planner: &str, threads: &str) -> serde_json::Va
 fn simulate_refusals_exit_2_and_leave_no_file() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("never.csv");
-    let output = regroup(&[
-        "simulate",
-        "paper-s1-c1",
-        "--dt",
-        "0.1",
-        "--trace",
-        csv.to_str().unwrap(),
-    ]);
-    assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
-    assert!(stderr(&output).contains("dt"));
+    refused(
+        &[
+            "simulate",
+            "paper-s1-c1",
+            "--dt",
+            "0.1",
+            "--trace",
+            csv.to_str().unwrap(),
+        ],
+        &["dt"],
+    );
     assert!(!csv.exists());
     let output = regroup(&[
         "simulate",
@@ -607,22 +582,19 @@ fn generate_writes_a_valid_scenario_that_show_reads() {
     }
     // Too tight for 2 r_d: refused, nothing written.
     let path = dir.path().join("tight.toml");
-    let output = regroup(&[
-        "generate",
-        "grid",
-        "--n",
-        "10",
-        "--spacing",
-        "0.5",
-        "-o",
-        path.to_str().unwrap(),
-    ]);
-    assert_eq!(output.status.code(), Some(2));
     // Said in terms of the flag, not of the keys of a file the user never wrote.
-    assert!(
-        stderr(&output).contains("--spacing must be more than 1 m"),
-        "{}",
-        stderr(&output)
+    refused(
+        &[
+            "generate",
+            "grid",
+            "--n",
+            "10",
+            "--spacing",
+            "0.5",
+            "-o",
+            path.to_str().unwrap(),
+        ],
+        &["--spacing must be more than 1 m"],
     );
     assert!(!path.exists());
 }
@@ -649,8 +621,7 @@ fn bench_reports_every_planner_and_size() {
             pair[1]["sum_squared_distance"].as_f64() <= pair[0]["sum_squared_distance"].as_f64()
         );
     }
-    let output = regroup(&["bench", "--n", "0"]);
-    assert_eq!(output.status.code(), Some(2));
+    refused(&["bench", "--n", "0"], &[]);
 }
 
 /// `bench --scenario` times given scenarios: min-total's D_T on paper-s1-c1 against brute force
@@ -694,12 +665,9 @@ fn bench_times_given_scenarios() {
     let search = rows[0]["median_solve_time_s"].as_f64().unwrap();
     let whole = rows[0]["median_time_s"].as_f64().unwrap();
     assert!(search > 0.0 && whole > 0.0);
-    let output = regroup(&["bench", "--scenario", "no-such-scenario"]);
-    assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
-    assert!(
-        stderr(&output).contains("no-such-scenario"),
-        "{}",
-        stderr(&output)
+    refused(
+        &["bench", "--scenario", "no-such-scenario"],
+        &["no-such-scenario"],
     );
 }
 
@@ -843,9 +811,10 @@ fn safe_replaces_an_uncertified_plan_or_refuses_the_step_reference() {
     );
     assert!(stderr(&safe).contains("--safe: the min-total plan is not certified"));
 
-    let step = regroup(&["simulate", "paper-s2-c1", "--safe", "--reference", "step"]);
-    assert_eq!(step.status.code(), Some(2));
-    assert!(stderr(&step).contains("--safe certifies synchronized"));
+    refused(
+        &["simulate", "paper-s2-c1", "--safe", "--reference", "step"],
+        &["--safe certifies synchronized"],
+    );
 }
 
 /// Regression (issue 13): a search budget too small for the replan after a failure during the
@@ -898,14 +867,10 @@ fn rotors_that_cannot_lift_the_drone_exit_2_and_a_long_step_settles() {
         "[formation]\nslots = [[0, 0], [25, 0]]\n[failure]\nfailed = [1]\n",
     );
     let file = path.to_str().unwrap();
-    let refused = regroup(&["simulate", file, "--thrust-to-weight", "0.9"]);
-    assert_eq!(refused.status.code(), Some(2), "{}", stderr(&refused));
-    assert!(
-        stderr(&refused).contains("--thrust-to-weight") && stderr(&refused).contains("lift"),
-        "{}",
-        stderr(&refused)
+    refused(
+        &["simulate", file, "--thrust-to-weight", "0.9"],
+        &["--thrust-to-weight", "lift"],
     );
-    assert!(stdout(&refused).is_empty());
     let flown = regroup(&["simulate", file, "--json", "--sample-rate", "10"]);
     assert!(flown.status.success(), "{}", stderr(&flown));
     let json: serde_json::Value = serde_json::from_slice(&flown.stdout).unwrap();
@@ -926,19 +891,8 @@ fn negative_values_are_refused_by_their_own_rule() {
             "--dt must be in (0, 0.005]",
         ),
     ] {
-        let output = regroup(args);
-        assert_eq!(
-            output.status.code(),
-            Some(2),
-            "{args:?}: {}",
-            stderr(&output)
-        );
-        assert!(
-            stderr(&output).contains(rule),
-            "{args:?}: {}",
-            stderr(&output)
-        );
-        assert!(!stderr(&output).contains("unexpected argument"));
+        let message = refused(args, &[rule]);
+        assert!(!message.contains("unexpected argument"));
     }
 }
 
@@ -1020,17 +974,19 @@ fn generate_can_fail_one_cluster() {
             .unwrap()
             .contains("in one cluster")
     );
-    let bad = regroup(&[
-        "generate",
-        "grid",
-        "--n",
-        "9",
-        "--failure",
-        "everywhere",
-        "-o",
-        file,
-    ]);
-    assert_eq!(bad.status.code(), Some(2));
+    refused(
+        &[
+            "generate",
+            "grid",
+            "--n",
+            "9",
+            "--failure",
+            "everywhere",
+            "-o",
+            file,
+        ],
+        &[],
+    );
 }
 
 /// Issue 15: `bench --layout` times formations whose survivors must close ranks.
@@ -1061,8 +1017,10 @@ fn bench_times_the_closing_ranks_layouts() {
         // 10 % (30 %) of 500 failed: 450 (350) survivors fill slots 1..450 (1..350).
         assert_eq!(rows[0]["n"], survivors);
     }
-    let both = regroup(&["bench", "--layout", "cluster", "--scenario", "paper-s1-c1"]);
-    assert_eq!(both.status.code(), Some(2));
+    refused(
+        &["bench", "--layout", "cluster", "--scenario", "paper-s1-c1"],
+        &[],
+    );
 }
 
 /// Issue 19: where neither the plan asked for nor capt's is certified, `--safe` repairs with
@@ -1189,6 +1147,8 @@ fn placement_translate_moves_the_slots_centroid_onto_the_survivors() {
         stderr(&output)
     );
 
+    // min-energy's too (E 0: nobody moves), under the step reference; with the synchronized
+    // reference it is refused, as are the paper's planners.
     let output = regroup(&[
         "plan",
         file,
@@ -1196,12 +1156,32 @@ fn placement_translate_moves_the_slots_centroid_onto_the_survivors() {
         "translate",
         "--planner",
         "min-energy",
+        "--json",
     ]);
-    assert_eq!(output.status.code(), Some(2));
+    assert!(output.status.success(), "{}", stderr(&output));
+    let plan: serde_json::Value = serde_json::from_str(&stdout(&output)).unwrap();
+    assert!(plan["max_distance"].as_f64().unwrap() < 1e-3, "{plan}");
+    assert!(plan["placement"]["objective_placed"].as_f64().unwrap() < 1e-9);
     assert!(
-        stderr(&output).contains("capt, min-total and min-max"),
-        "{}",
-        stderr(&output)
+        plan["placement"]["objective_fixed"].as_f64().unwrap() > 1.0,
+        "{plan}"
+    );
+    refused(
+        &[
+            "simulate",
+            file,
+            "--placement",
+            "translate",
+            "--planner",
+            "min-energy",
+            "--reference",
+            "synchronized",
+        ],
+        &["--reference step"],
+    );
+    refused(
+        &["plan", file, "--placement", "translate", "--planner", "tps"],
+        &["capt, min-total, min-max and min-energy"],
     );
 }
 
@@ -1278,18 +1258,6 @@ fn placement_free_turns_and_scales_the_formation_onto_the_survivors() {
     ] {
         let mut all = vec!["plan", file];
         all.extend(args.iter().copied());
-        let output = regroup(&all);
-        assert_eq!(
-            output.status.code(),
-            Some(2),
-            "{args:?}: {}",
-            stderr(&output)
-        );
-        assert!(
-            stderr(&output).contains(says),
-            "{args:?}: {}",
-            stderr(&output)
-        );
-        assert!(stdout(&output).is_empty());
+        refused(&all, &[says]);
     }
 }

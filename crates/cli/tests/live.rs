@@ -9,7 +9,7 @@
 use std::sync::Mutex;
 
 mod common;
-use common::{python_with, regroup, run_python_test, stderr, write_scenario};
+use common::{python_with, refused, run_python_test, write_scenario};
 
 /// The Python cases run one at a time: each times a bridge and its vehicles in real time.
 static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
@@ -72,12 +72,9 @@ const THREE: &str = "[formation]\nslots = [[0, 0], [4, 0], [8, 0]]\n";
 fn only_udpin_is_accepted_and_the_error_says_how_to_write_it() {
     let (_dir, path) = write_scenario("three.toml", THREE);
     let path = path.to_str().unwrap();
-    let out = regroup(&["live", path, "--connect", "tcp:127.0.0.1:5760"]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        stderr(&out).contains("only udpin:HOST:PORT"),
-        "{}",
-        stderr(&out)
+    refused(
+        &["live", path, "--connect", "tcp:127.0.0.1:5760"],
+        &["only udpin:HOST:PORT"],
     );
 }
 
@@ -85,21 +82,18 @@ fn only_udpin_is_accepted_and_the_error_says_how_to_write_it() {
 fn nobody_answering_within_wait_is_an_error_naming_the_missing_vehicles() {
     let (dir, path) = write_scenario("three.toml", THREE);
     let log = dir.path().join("run.jsonl");
-    let out = regroup(&[
-        "live",
-        path.to_str().unwrap(),
-        "--connect",
-        "udpin:127.0.0.1:0",
-        "--wait",
-        "0.3",
-        "--log",
-        log.to_str().unwrap(),
-    ]);
-    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
-    let err = stderr(&out);
-    assert!(
-        err.contains("no heartbeat from drone 1 (system id 1), drone 2 (system id 2), drone 3"),
-        "{err}"
+    refused(
+        &[
+            "live",
+            path.to_str().unwrap(),
+            "--connect",
+            "udpin:127.0.0.1:0",
+            "--wait",
+            "0.3",
+            "--log",
+            log.to_str().unwrap(),
+        ],
+        &["no heartbeat from drone 1 (system id 1), drone 2 (system id 2), drone 3"],
     );
     let first = std::fs::read_to_string(&log).unwrap();
     assert!(
@@ -121,9 +115,10 @@ fn bad_flags_and_vehicle_tables_are_refused_with_their_names() {
         ),
         ("--max-speed", "nan", "--max-speed must be a positive"),
     ] {
-        let out = regroup(&["live", path, "--connect", "udpin:127.0.0.1:0", flag, value]);
-        assert_eq!(out.status.code(), Some(2), "{flag}");
-        assert!(stderr(&out).contains(says), "{flag}: {}", stderr(&out));
+        refused(
+            &["live", path, "--connect", "udpin:127.0.0.1:0", flag, value],
+            &[says],
+        );
     }
     let tables = [
         ("[vehicles]\nsystem_ids = [1, 2]\n", "has 2 entries"),
@@ -140,15 +135,16 @@ fn bad_flags_and_vehicle_tables_are_refused_with_their_names() {
     for (table, says) in tables {
         let (_dir, path) = write_scenario("v.toml", &format!("{THREE}{table}"));
         let path = path.to_str().unwrap();
-        let out = regroup(&[
-            "live",
-            path,
-            "--connect",
-            "udpin:127.0.0.1:0",
-            "--wait",
-            "0.2",
-        ]);
-        assert_eq!(out.status.code(), Some(2), "{table}");
-        assert!(stderr(&out).contains(says), "{table}: {}", stderr(&out));
+        refused(
+            &[
+                "live",
+                path,
+                "--connect",
+                "udpin:127.0.0.1:0",
+                "--wait",
+                "0.2",
+            ],
+            &[says],
+        );
     }
 }

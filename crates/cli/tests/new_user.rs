@@ -5,7 +5,7 @@ mod common;
 
 use std::process::{Command, Output, Stdio};
 
-use common::{regroup, stderr, stdout, write_scenario};
+use common::{refused, regroup, stderr, stdout, write_scenario};
 
 /// Runs regroup through `sh` with a umask, the way a user's shell would.
 fn regroup_with_umask(umask: &str, args: &[&str]) -> Output {
@@ -51,14 +51,10 @@ fn coordinates_beyond_ten_thousand_km_are_refused_naming_the_key() {
             "far.toml",
             &format!("[formation]\nslots = [[0, 0], [{far}, 0]]\n[failure]\nfailed = [1]\n"),
         );
-        let output = regroup(&["plan", path.to_str().unwrap(), "--planner", "tps"]);
-        assert_eq!(output.status.code(), Some(2), "{far}: {}", stderr(&output));
-        let message = stderr(&output);
-        assert!(
-            message.contains("formation.slots[1][0]") && message.contains("within +-1e7"),
-            "{message}"
+        refused(
+            &["plan", path.to_str().unwrap(), "--planner", "tps"],
+            &["formation.slots[1][0]", "within +-1e7"],
         );
-        assert!(stdout(&output).is_empty());
     }
 }
 
@@ -155,17 +151,14 @@ fn unwritable_output_paths_exit_2_naming_the_path_once() {
         ("--trace", missing.to_str().unwrap()),
         ("--trace", folder.as_str()),
     ] {
-        let output = regroup(&["simulate", "paper-s1-c1", flag, path]);
-        let message = stderr(&output);
-        assert_eq!(output.status.code(), Some(2), "{message}");
+        let message = refused(&["simulate", "paper-s1-c1", flag, path], &[]);
         assert_eq!(message.matches(path).count(), 1, "{message}");
         assert!(
             !message.contains(".tmp") && !message.contains(".regroup-"),
             "{message}"
         );
     }
-    let output = regroup(&["generate", "grid", "--n", "4", "-o", &folder]);
-    assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
+    refused(&["generate", "grid", "--n", "4", "-o", &folder], &[]);
     // Nothing was left behind in the folder.
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
 }
@@ -324,12 +317,9 @@ fn unacceptable_results_exit_3() {
 /// `--max-speed` was ignored under `--reference step`; `plan --list --json` printed text.
 #[test]
 fn options_are_honoured_or_refused_never_ignored() {
-    let output = regroup(&["simulate", "paper-s1-c1", "--max-speed", "2"]);
-    assert_eq!(output.status.code(), Some(2));
-    assert!(
-        stderr(&output).contains("--max-speed"),
-        "{}",
-        stderr(&output)
+    refused(
+        &["simulate", "paper-s1-c1", "--max-speed", "2"],
+        &["--max-speed"],
     );
     let output = regroup(&[
         "simulate",
@@ -383,8 +373,7 @@ fn dash_is_stdin_and_stdout() {
     );
     assert!(csv.lines().count() > 100);
     assert!(stderr(&output).contains("D_T flown"), "{}", stderr(&output));
-    let both = regroup(&["simulate", "paper-s1-c1", "--trace", "-", "--json"]);
-    assert_eq!(both.status.code(), Some(2));
+    refused(&["simulate", "paper-s1-c1", "--trace", "-", "--json"], &[]);
 
     let generated = regroup(&["generate", "ring", "--n", "6", "-o", "-"]);
     assert!(generated.status.success());
@@ -414,14 +403,9 @@ fn dash_is_stdin_and_stdout() {
 mod second_look {
     use super::*;
 
+    /// `common::refused` with one needle, and no panic.
     fn refused(args: &[&str], needle: &str) {
-        let output = regroup(args);
-        let message = stderr(&output);
-        assert_eq!(output.status.code(), Some(2), "{args:?}: {message}");
-        assert!(
-            message.contains(needle),
-            "{args:?}: {needle:?} not in {message}"
-        );
+        let message = common::refused(args, &[needle]);
         assert!(!message.contains("panicked"), "{message}");
     }
 
@@ -626,13 +610,7 @@ fn safe_with_the_step_reference_is_refused_alike_everywhere() {
     ] {
         let mut args = command.clone();
         args.extend(["--safe", "--reference", "step"]);
-        let output = regroup(&args);
-        assert_eq!(output.status.code(), Some(2), "{command:?}");
-        assert!(
-            stderr(&output).contains("cannot be combined with --reference step"),
-            "{command:?}: {}",
-            stderr(&output)
-        );
+        refused(&args, &["cannot be combined with --reference step"]);
     }
     assert!(!page.exists() && !folder.exists());
 }

@@ -5,7 +5,7 @@
 use std::process::Command;
 
 mod common;
-use common::{chromium, regroup, stderr, stdout, write_scenario};
+use common::{chromium, refused, regroup, stderr, stdout, write_scenario};
 
 const HEXAGON: &str = "name = \"my-hexagon\"\n[formation]\n\
     slots = [[0, 0], [3, 0], [6, 0], [1.5, 2.6], [4.5, 2.6], [7.5, 2.6], [0, 5.2], [3, 5.2], [6, 5.2]]\n\
@@ -72,8 +72,7 @@ fn a_report_for_any_scenario_matches_the_plans_and_renders() {
     let other = dir.path().join("other");
     std::fs::create_dir(&other).unwrap();
     std::fs::write(other.join("notes.txt"), "mine").unwrap();
-    let refused = regroup(&["report", path, "--out", other.to_str().unwrap()]);
-    assert_eq!(refused.status.code(), Some(2));
+    refused(&["report", path, "--out", other.to_str().unwrap()], &[]);
     assert!(other.join("notes.txt").exists());
 
     let Some(browser) = chromium() else {
@@ -100,9 +99,10 @@ fn a_report_for_any_scenario_matches_the_plans_and_renders() {
 #[test]
 fn paper_points_a_scenario_of_ones_own_to_report() {
     let (_dir, path) = write_scenario("hexagon.toml", HEXAGON);
-    let out = regroup(&["paper", "--cases", path.to_str().unwrap()]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(stderr(&out).contains("regroup report"), "{}", stderr(&out));
+    refused(
+        &["paper", "--cases", path.to_str().unwrap()],
+        &["regroup report"],
+    );
 }
 
 #[test]
@@ -156,16 +156,18 @@ fn report_safe_repairs_each_plan_flies_the_stages_and_says_which_or_refuses() {
 
     // The step reference cannot be certified: a usage error, nothing written.
     let step = dir.path().join("step");
-    let run = regroup(&[
-        "report",
-        path,
-        "--safe",
-        "--reference",
-        "step",
-        "--out",
-        step.to_str().unwrap(),
-    ]);
-    assert_eq!(run.status.code(), Some(2), "{}", stderr(&run));
+    refused(
+        &[
+            "report",
+            path,
+            "--safe",
+            "--reference",
+            "step",
+            "--out",
+            step.to_str().unwrap(),
+        ],
+        &[],
+    );
     assert!(!step.exists());
 
     // Slots 1.04 m apart at r_d = 0.5 m: no repair can be certified, the report still shows the

@@ -10,7 +10,9 @@
 use std::path::Path;
 
 mod common;
-use common::{chromium, dump_dom, python_with, regroup, run_python_test, stderr, write_scenario};
+use common::{
+    chromium, dump_dom, python_with, refused, regroup, run_python_test, stderr, write_scenario,
+};
 
 /// The page's self-test output after seeking to `t`.
 fn seek(browser: &Path, page: &Path, profile: &Path, t: f64) -> serde_json::Value {
@@ -123,32 +125,30 @@ fn view_refuses_bad_input_with_its_name() {
     let (dir, path) = write_scenario("view.toml", SCENARIO);
     let path = path.to_str().unwrap();
     let page = dir.path().join("f.html");
-    let out = regroup(&[
-        "view",
-        path,
-        "--frame-rate",
-        "0",
-        "-o",
-        page.to_str().unwrap(),
-    ]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        stderr(&out).contains("--frame-rate must be"),
-        "{}",
-        stderr(&out)
+    refused(
+        &[
+            "view",
+            path,
+            "--frame-rate",
+            "0",
+            "-o",
+            page.to_str().unwrap(),
+        ],
+        &["--frame-rate must be"],
     );
     let bad = dir.path().join("bad.csv");
     std::fs::write(&bad, "a,b,c\n1,2,3\n").unwrap();
-    let out = regroup(&[
-        "view",
-        path,
-        "--trace",
-        bad.to_str().unwrap(),
-        "-o",
-        page.to_str().unwrap(),
-    ]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(stderr(&out).contains("bad.csv, line 1"), "{}", stderr(&out));
+    refused(
+        &[
+            "view",
+            path,
+            "--trace",
+            bad.to_str().unwrap(),
+            "-o",
+            page.to_str().unwrap(),
+        ],
+        &["bad.csv, line 1"],
+    );
     assert!(!page.exists(), "no partial file");
 }
 

@@ -1,6 +1,7 @@
 //! `--placement translate` and `--placement free` on the paper's twelve cases and on generated
-//! formations: for capt and min-total, the formation where it is, translated, free (moved and
-//! turned) and free with `--scale-range 0.8,1.25`, for min-max too; D_T (D_M for min-max) and
+//! formations: for capt, min-total and min-energy, the formation where it is, translated, free
+//! (moved and turned) and free with `--scale-range 0.8,1.25`, for min-max too; D_T (D_M for
+//! min-max) and
 //! E flown (step reference, the nonlinear model and the LQR-I) of each; the
 //! tables of docs/PLACEMENT.md.
 //!
@@ -76,7 +77,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     println!("| --- | --- | ---: | ---: | --- |");
     for scenario in &scenarios {
-        for kind in [PlannerKind::Capt, PlannerKind::MinTotal] {
+        for kind in [
+            PlannerKind::Capt,
+            PlannerKind::MinTotal,
+            PlannerKind::MinEnergy,
+        ] {
             let (mut distances, mut energies, mut last) = (Vec::new(), Vec::new(), None);
             for chosen in placements {
                 let (plan, similarity, energy) = fly(scenario, kind, chosen)?;

@@ -12,10 +12,14 @@
 //! settling, which moves each drone's E a little): so its flown E can exceed another plan's
 //! flown E by about that fraction of the two plans' E (docs/ENERGY.md: flown, it did not).
 //!
-//! What it does not do yet: moves out of the horizontal plane (the table's elevation axis; some
-//! steep climbs of 19 m diverge in the model itself), the synchronized reference (whose E also
-//! depends on the common duration), and the sparse solver: formations must lie in one
-//! horizontal plane, and the size is that of the dense solver. The sparse solver's certificate
+//! Under the synchronized reference a move's E also depends on the common duration: see
+//! [`MinEnergy`]'s `solve` (the duration is fixed first, at the least any plan can have).
+//!
+//! What it does not do yet: moves out of the horizontal plane and the sparse solver:
+//! formations must lie in one horizontal plane, and the size is that of the dense solver. Out
+//! of the plane, under the step reference long steep climbs saturate the rotors and E jumps
+//! with the elevation (no grid interpolates it), and under the synchronized reference slow
+//! descents have E below 0, which the table's ln E cannot hold (docs/ENERGY.md, "Not yet"). The sparse solver's certificate
 //! rules far pairs out by a cost that grows with distance, but E stops growing past the
 //! tracking error's clamp (docs/ENERGY.md: at the optimal prices of a 2,700-survivor grid a
 //! distance bound leaves 178 pairs per row, and some optimal slots are a drone's farthest), so
@@ -232,8 +236,8 @@ fn check(problem: &Problem<'_>) -> Result<(), PlanError> {
             parameter: "min-energy",
             reason: format!(
                 "the survivors and slots span {:.3} m in height; min-energy plans formations \
-                 in one horizontal plane only (its energy table has no climbs yet): use \
-                 capt, min-total or min-max",
+                 in one horizontal plane only (its energy table has no climbs: docs/ENERGY.md, \
+                 \"Not yet\", says why): use capt, min-total or min-max",
                 high - low
             ),
         });
@@ -260,7 +264,7 @@ pub fn can_plan(scenario: &regroup_core::Scenario, fill: crate::FillPolicy) -> b
 
 /// The longest move any pair of `problem` can ask for, m (the diagonal of the box around the
 /// survivors and slots): the table must reach it.
-fn longest_move(problem: &Problem<'_>) -> f64 {
+pub(crate) fn longest_move(problem: &Problem<'_>) -> f64 {
     let mut low = [f64::INFINITY; 3];
     let mut high = [f64::NEG_INFINITY; 3];
     for p in problem.starts.iter().chain(&problem.targets) {

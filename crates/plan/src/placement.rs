@@ -30,7 +30,14 @@
 //! - min-max with `free`: **local**. Per assignment, Lawson's iteration (reweighted Procrustes
 //!   fits whose weights grow with the residuals) for the turn and scale and the smallest ball
 //!   for the translation; the compass search then moves the turn and scale too.
-//! - min-energy and the paper's planners: not yet; refused with a reason.
+//! - min-energy (its E under the paper's step reference) with `translate` and `free`: **local**.
+//!   For a fixed assignment the placement of least table E (a sum of [`EnergyTable::energy`]
+//!   lookups, smooth in the placement) by a compass search, alternated with min-energy's exact
+//!   assignment. Not under the synchronized reference, whose table depends on the plan's
+//!   longest move (each trial placement would fly a table of its own).
+//! - The paper's planners: refused with a reason.
+//!
+//! [`EnergyTable::energy`]: regroup_sim::energy::EnergyTable::energy
 //!
 //! A translation or a rotation keeps every spacing and a scale multiplies them all by λ, which
 //! is bounded below so that the slots stay more than 2 r_d apart: the placed scenario satisfies
@@ -191,6 +198,7 @@ pub fn place(
     let objective = |plan: &crate::Plan| match planner {
         PlannerKind::Capt => plan.sum_squared_distance,
         PlannerKind::MinMax => plan.max_distance,
+        PlannerKind::MinEnergy => plan.energy().map_or(f64::INFINITY, |e| e.planned_energy_j),
         _ => plan.total_distance,
     };
     let free = placement == Placement::Free;
@@ -207,12 +215,13 @@ pub fn place(
     }
     if !matches!(
         planner,
-        PlannerKind::Capt | PlannerKind::MinTotal | PlannerKind::MinMax
+        PlannerKind::Capt | PlannerKind::MinTotal | PlannerKind::MinMax | PlannerKind::MinEnergy
     ) {
         return Err(PlanError::InvalidParameter {
             parameter: "--placement",
             reason: format!(
-                "{} is implemented for capt, min-total and min-max, not yet for {planner}",
+                "{} is implemented for capt, min-total, min-max and min-energy, not for \
+                 {planner}",
                 placement.name()
             ),
         });
@@ -305,10 +314,20 @@ pub fn place(
         }
     }
     let mut best = (identity, objective_fixed);
+    // min-energy's fits look E up in the table its fixed plan used (cached; moves beyond its
+    // longest are extrapolated there, and every placement's E is then planned exactly).
+    let energy = match &chosen {
+        crate::PlannerChoice::MinEnergy(m) => Some(crate::min_energy::table_for(
+            &m.sim,
+            crate::min_energy::longest_move(&problem),
+        )?),
+        _ => None,
+    };
     let fit = Fit {
         planner,
         free,
         bounds,
+        energy,
     };
     let mut ends: Vec<(Similarity, f64)> = Vec::new();
     for start in starts {
@@ -332,7 +351,25 @@ pub fn place(
             if end.1 == 0.0 {
                 continue;
             }
-            let searched = compass(scenario, &chosen, fill, *end, &fit, &objective)?;
+            let rim = scenario
+                .formation()
+                .slots()
+                .iter()
+                .map(|s| (s - end.0.pivot).norm())
+                .fold(0.0, f64::max);
+            let points = scenario
+                .positions()
+                .iter()
+                .chain(scenario.formation().slots())
+                .copied();
+            let searched = compass(
+                *end,
+                &directions(points, rim, end.0.scale, &fit),
+                &|value| value,
+                fit.bounds,
+                MAX_COMPASS_PLANS,
+                &mut |s| Ok(objective(&chosen.plan(&s.place(scenario), fill)?)),
+            )?;
             if searched.1 < end.1 * (1.0 - 1e-12) {
                 let again = alternate(scenario, &chosen, fill, searched.0, &fit, &objective)?;
                 *end = if again.1 < searched.1 {
@@ -429,6 +466,8 @@ struct Fit {
     free: bool,
     /// The scale's range.
     bounds: [f64; 2],
+    /// min-energy's table.
+    energy: Option<std::sync::Arc<regroup_sim::energy::EnergyTable>>,
 }
 
 impl Fit {
@@ -437,6 +476,39 @@ impl Fit {
     fn best_for(&self, pairs: &[(Point, Point)], current: Similarity) -> Similarity {
         match self.planner {
             PlannerKind::Capt => return self.procrustes(pairs, None, current),
+            PlannerKind::MinEnergy => {
+                let Some(table) = &self.energy else {
+                    return current;
+                };
+                let energy = |s: &Similarity| -> f64 {
+                    pairs
+                        .iter()
+                        .map(|(p, q)| table.energy(s.apply(q) - p))
+                        .sum()
+                };
+                // Steps in metres from a quarter of the longest move down to 1e-5 of it.
+                let longest = pairs
+                    .iter()
+                    .map(|(p, q)| (current.apply(q) - p).norm())
+                    .fold(0.0, f64::max);
+                if longest == 0.0 {
+                    return current;
+                }
+                let points = pairs.iter().flat_map(|(p, q)| [*p, *q]);
+                let rim = pairs
+                    .iter()
+                    .map(|(_, q)| (q - current.pivot).norm())
+                    .fold(0.0, f64::max);
+                let searched = compass(
+                    (current, energy(&current)),
+                    &directions(points, rim, current.scale, self),
+                    &|_| longest,
+                    self.bounds,
+                    MAX_FIT_EVALUATIONS,
+                    &mut |s| Ok(energy(s)),
+                );
+                return searched.map_or(current, |(s, _)| s);
+            }
             PlannerKind::MinMax => {
                 let linear = if self.free {
                     self.lawson(pairs, current)
@@ -584,29 +656,24 @@ const COMPASS_STARTS: usize = 3;
 /// Compass-search plans at most, per start.
 const MAX_COMPASS_PLANS: usize = 400;
 
-/// A compass search on the placement from `(at, value)`: steps of the translation along the
-/// horizontal axes and diagonals (and vertically when the survivors and slots are not in one
-/// plane), and with `free` of the rotation and the scale by as much at the formation's rim,
-/// from a quarter of the objective down to 1e-5 of it, halving when no step improves; every
-/// point is planned exactly. Returns the best placement found and its objective.
-fn compass(
-    scenario: &Scenario,
-    chosen: &crate::PlannerChoice,
-    fill: FillPolicy,
-    (mut at, mut value): (Similarity, f64),
+/// Most evaluations of the fixed-assignment E per fit of min-energy's placement (each a sum of
+/// table lookups over the survivors).
+const MAX_FIT_EVALUATIONS: usize = 2_000;
+
+/// A compass search's unit steps, (translation, rotation, scale): the translation along the
+/// horizontal axes and diagonals (and vertically when `points` are not in one plane), and with
+/// `free` the rotation and the scale by as much at the formation's rim (`rim` m from the pivot,
+/// at the current `scale`).
+fn directions(
+    points: impl Iterator<Item = Point>,
+    rim: f64,
+    scale: f64,
     fit: &Fit,
-    objective: &dyn Fn(&crate::Plan) -> f64,
-) -> Result<(Similarity, f64), PlanError> {
-    let heights = scenario
-        .positions()
-        .iter()
-        .chain(scenario.formation().slots())
-        .map(|p| p.z);
-    let (low, high) = heights.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), z| {
-        (l.min(z), h.max(z))
+) -> Vec<(Point, f64, f64)> {
+    let (low, high) = points.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| {
+        (l.min(p.z), h.max(p.z))
     });
     let d = std::f64::consts::FRAC_1_SQRT_2;
-    // (translation, rotation, scale) per unit step.
     let mut directions: Vec<(Point, f64, f64)> = [
         (1.0, 0.0),
         (-1.0, 0.0),
@@ -626,40 +693,46 @@ fn compass(
             (Point::new(0.0, 0.0, -1.0), 0.0, 0.0),
         ]);
     }
-    if fit.free {
+    if fit.free && rim > 0.0 {
         // A turn or a rescale that moves the formation's farthest slot by one step.
-        let rim = scenario
-            .formation()
-            .slots()
-            .iter()
-            .map(|s| (s - at.pivot).norm())
-            .fold(0.0, f64::max);
-        if rim > 0.0 {
-            for sign in [1.0, -1.0] {
-                directions.push((Point::zeros(), sign / rim, 0.0));
-                if fit.bounds[0] < fit.bounds[1] {
-                    directions.push((Point::zeros(), 0.0, sign / (rim * at.scale)));
-                }
+        for sign in [1.0, -1.0] {
+            directions.push((Point::zeros(), sign / rim, 0.0));
+            if fit.bounds[0] < fit.bounds[1] {
+                directions.push((Point::zeros(), 0.0, sign / (rim * scale)));
             }
         }
     }
-    let mut step = 0.25 * value;
-    let mut plans = 0;
-    while step > 1e-5 * value && plans < MAX_COMPASS_PLANS {
+    directions
+}
+
+/// A compass search on the placement from `(at, value)` along `directions`: steps from a
+/// quarter of `length(value)` metres down to 1e-5 of it, halving when no step improves, the
+/// scale kept within `bounds`; `evaluate` gives each point's objective, at most
+/// `max_evaluations` times. Returns the best placement found and its objective.
+fn compass(
+    (mut at, mut value): (Similarity, f64),
+    directions: &[(Point, f64, f64)],
+    length: &dyn Fn(f64) -> f64,
+    bounds: [f64; 2],
+    max_evaluations: usize,
+    evaluate: &mut dyn FnMut(&Similarity) -> Result<f64, PlanError>,
+) -> Result<(Similarity, f64), PlanError> {
+    let mut step = 0.25 * length(value);
+    let mut evaluations = 0;
+    while step > 1e-5 * length(value) && evaluations < max_evaluations {
         let mut improved = false;
-        for (translation, rotation, scale) in &directions {
+        for (translation, rotation, scale) in directions {
             let candidate = Similarity {
                 translation: at.translation + translation * step,
                 rotation_rad: at.rotation_rad + rotation * step,
-                scale: (at.scale + scale * step * at.scale).clamp(fit.bounds[0], fit.bounds[1]),
+                scale: (at.scale + scale * step * at.scale).clamp(bounds[0], bounds[1]),
                 ..at
             };
             if candidate == at {
                 continue;
             }
-            let plan = chosen.plan(&candidate.place(scenario), fill)?;
-            plans += 1;
-            let v = objective(&plan);
+            let v = evaluate(&candidate)?;
+            evaluations += 1;
             if v < value * (1.0 - 1e-12) {
                 (at, value, improved) = (candidate, v, true);
                 break;
@@ -1095,10 +1168,113 @@ mod tests {
         }
     }
 
+    /// min-energy's placement against brute force over every assignment at every point of a
+    /// grid of placements, by the same table: `translate` on a 0.25 m grid of translations,
+    /// `free` on a grid of turns, scales and translations. No grid point has less E, and the
+    /// E it reports is the least over the assignments at its placement.
+    #[test]
+    fn min_energy_placement_is_no_worse_than_brute_force_over_a_grid() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(33);
+        let scales = ScaleRange {
+            low: 0.8,
+            high: 1.2,
+        };
+        for case in 0..4 {
+            let n = 4;
+            let slots = apart(&mut rng, n + 1, 10.0, 0.0);
+            let positions = apart(&mut rng, n + 1, 10.0, 3.0);
+            let s = scenario(&slots, &positions, vec![n as i64 + 1]);
+            let problem = Problem::new(&s, FillPolicy::First);
+            let rows = problem.rows();
+            let orders = permutations(rows);
+            let table = crate::min_energy::table_for(
+                &regroup_sim::SimParams::default(),
+                crate::min_energy::longest_move(&problem),
+            )
+            .unwrap();
+            // The least table E over every assignment with the slots placed by `similarity`.
+            let least = |similarity: &Similarity| -> f64 {
+                let targets: Vec<Point> = problem
+                    .targets
+                    .iter()
+                    .map(|q| similarity.apply(q))
+                    .collect();
+                orders
+                    .iter()
+                    .map(|order| {
+                        (0..rows)
+                            .map(|r| table.energy(targets[order[r]] - problem.starts[r]))
+                            .sum::<f64>()
+                    })
+                    .fold(f64::INFINITY, f64::min)
+            };
+            let fixed = least(&Similarity::identity(mean(&problem.targets)));
+            for placement in [Placement::Translate, Placement::Free] {
+                let range = if placement == Placement::Free {
+                    scales
+                } else {
+                    ScaleRange::default()
+                };
+                let placed = place(
+                    &s,
+                    PlannerKind::MinEnergy,
+                    FillPolicy::First,
+                    placement,
+                    range,
+                )
+                .unwrap();
+                let found = placed.objective_placed;
+                let claimed = least(&placed.similarity);
+                assert!(
+                    (claimed - found).abs() <= 1e-9 * claimed,
+                    "case {case} {placement:?}: {claimed} vs {found}"
+                );
+                assert!(found <= fixed * (1.0 + 1e-12), "case {case} {placement:?}");
+                let centred = mean(&problem.starts) - mean(&problem.targets[..rows]);
+                let mut grid_best = f64::INFINITY;
+                let turns: Vec<f64> = if placement == Placement::Free {
+                    (0..36).map(|k| f64::from(k * 10).to_radians()).collect()
+                } else {
+                    vec![0.0]
+                };
+                let sizes: Vec<f64> = if placement == Placement::Free {
+                    vec![0.8, 1.0, 1.2]
+                } else {
+                    vec![1.0]
+                };
+                let (half, step) = if placement == Placement::Free {
+                    (5, 1.0)
+                } else {
+                    (20, 0.25)
+                };
+                for &rotation_rad in &turns {
+                    for &scale in &sizes {
+                        for i in -half..=half {
+                            for j in -half..=half {
+                                let offset = Point::new(f64::from(i), f64::from(j), 0.0) * step;
+                                let at = Similarity {
+                                    translation: centred + offset,
+                                    rotation_rad,
+                                    scale,
+                                    ..Similarity::identity(mean(&problem.targets))
+                                };
+                                grid_best = grid_best.min(least(&at));
+                            }
+                        }
+                    }
+                }
+                assert!(
+                    found <= grid_best * (1.0 + 1e-6),
+                    "case {case} {placement:?}: placed E {found} J, the grid has {grid_best} J"
+                );
+            }
+        }
+    }
+
     #[test]
     fn other_planners_are_refused_with_a_reason() {
         let s = regroup_core::load("paper-s1-c1").unwrap();
-        for planner in [PlannerKind::MinEnergy, PlannerKind::Tps, PlannerKind::Doa] {
+        for planner in [PlannerKind::Tps, PlannerKind::Doa, PlannerKind::Toa] {
             for placement in [Placement::Translate, Placement::Free] {
                 let err = place(
                     &s,
@@ -1110,7 +1286,8 @@ mod tests {
                 .unwrap_err();
                 assert!(err.is_input_error());
                 assert!(
-                    err.to_string().contains("capt, min-total and min-max"),
+                    err.to_string()
+                        .contains("capt, min-total, min-max and min-energy"),
                     "{err}"
                 );
             }

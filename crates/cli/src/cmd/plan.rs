@@ -83,9 +83,9 @@ pub struct PlannerArgs {
     /// slots moved by the translation that, with the assignment, minimises the planner's
     /// objective: the joint optimum for capt with --fill first, a local one otherwise) or
     /// `free` (moved, turned about the vertical axis through the slots' centroid and scaled
-    /// within --scale-range: a local optimum from several starts). capt, min-total and min-max.
-    /// The drones stay where they are; the placement is printed on stderr and in --json's
-    /// `placement` (docs/PLACEMENT.md).
+    /// within --scale-range: a local optimum from several starts). capt, min-total, min-max and
+    /// min-energy (its E under the step reference). The drones stay where they are; the
+    /// placement is printed on stderr and in --json's `placement` (docs/PLACEMENT.md).
     #[arg(long, value_enum, default_value = "fixed")]
     pub placement: PlacementArg,
     /// With --placement free: the scales the formation may take, LOW,HIGH (0 < LOW <= HIGH;
@@ -99,6 +99,28 @@ pub struct PlannerArgs {
         allow_hyphen_values = true
     )]
     pub scale_range: Option<Vec<f64>>,
+}
+
+/// An error for min-energy with `--placement translate` or `free` under the synchronized
+/// reference: the placement minimises the step reference's E (a synchronized table depends on
+/// the plan's longest move, so each trial placement would fly one), which is not what that
+/// flight uses.
+pub fn refuse_synchronized_energy_placement(
+    args: &PlannerArgs,
+    synchronized: bool,
+) -> Result<(), UsageError> {
+    if synchronized
+        && args.planner == PlannerKind::MinEnergy
+        && args.placement != PlacementArg::Fixed
+    {
+        return Err(UsageError(
+            "--placement with min-energy minimises E under the step reference (--reference \
+             step); under the synchronized reference place with min-max, whose D_M sets the \
+             duration min-energy then plans for"
+                .into(),
+        ));
+    }
+    Ok(())
 }
 
 /// The scenario with its formation placed as `args.placement` asks (unchanged for `fixed`),
@@ -152,6 +174,7 @@ pub fn place(
     let (what, unit) = match args.planner {
         PlannerKind::Capt => ("sum of squares", "m^2"),
         PlannerKind::MinMax => ("D_M", "m"),
+        PlannerKind::MinEnergy => ("E (the step reference's table)", "J"),
         _ => ("D_T", "m"),
     };
     let turned = if placement == Placement::Free {

@@ -18,7 +18,7 @@ use regroup_metrics::json::MetricsJson;
 use regroup_plan::json::{RepairJson, SeparationJson, TargetJson};
 
 /// The reference, as a command-line value.
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Reference {
     /// The paper's: every reference jumps to its target slot at t = 0.
     Step,
@@ -149,9 +149,13 @@ struct ReplanJson<'a> {
 /// Plans, simulates and measures one scenario.
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let scenario = regroup_core::load(&args.scenario)?;
+    let reference = Reference::chosen(args.reference, args.planner.safe)?;
+    super::plan::refuse_synchronized_energy_placement(
+        &args.planner,
+        reference == Reference::Synchronized,
+    )?;
     let (scenario, _) = super::plan::place(scenario, &args.planner)?;
     let planner = choose(&args.planner)?;
-    let reference = Reference::chosen(args.reference, args.planner.safe)?;
     let trace_to_stdout = args
         .trace
         .as_ref()

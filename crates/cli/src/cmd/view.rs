@@ -63,6 +63,10 @@ pub struct Args {
 /// Runs `regroup view`.
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let scenario = regroup_core::load(&args.scenario)?;
+    super::plan::refuse_synchronized_energy_placement(
+        &args.planner,
+        Reference::chosen(args.reference, args.planner.safe)? == Reference::Synchronized,
+    )?;
     let (scenario, _) = super::plan::place(scenario, &args.planner)?;
     check_output_path(&args.output)?;
     let options = PlayerOptions {

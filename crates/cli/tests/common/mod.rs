@@ -34,6 +34,30 @@ pub fn stderr(output: &Output) -> String {
     String::from_utf8_lossy(&output.stderr).into_owned()
 }
 
+/// Runs `regroup` with `args`, which must refuse them as bad input: exit code 2, nothing on
+/// stdout, and a message on stderr containing each of `says`. Returns the message.
+pub fn refused(args: &[&str], says: &[&str]) -> String {
+    let output = regroup(args);
+    let message = stderr(&output);
+    assert_eq!(
+        output.status.code(),
+        Some(2),
+        "{args:?} was not refused as bad input; stderr:\n{message}"
+    );
+    assert!(
+        output.stdout.is_empty(),
+        "{args:?} was refused but printed on stdout:\n{}\nstderr:\n{message}",
+        stdout(&output)
+    );
+    for needle in says {
+        assert!(
+            message.contains(needle),
+            "{args:?}: {needle:?} is not in stderr:\n{message}"
+        );
+    }
+    message
+}
+
 /// A scenario file with `contents` in a fresh temporary folder; the folder lives as long as the
 /// returned guard.
 pub fn write_scenario(file_name: &str, contents: &str) -> (tempfile::TempDir, PathBuf) {
