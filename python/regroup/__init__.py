@@ -321,7 +321,9 @@ def place(scenario: Scenario, planner: str = "capt", placement: str = "free",
     ``regroup plan --json``'s ``placement``: ``kind``, ``translation`` (m), ``rotation_deg``,
     ``scale``, ``pivot`` (m), ``objective_fixed`` and ``objective_placed`` (capt: sum of squares,
     m^2; min-total: D_T, m; min-max: D_M, m; min-energy: E from its table, J) and ``global``
-    (whether it is the proven joint optimum).
+    (whether it is the proven joint optimum). min-energy's placement is the least E under the
+    step reference: fly it with ``simulate(..., reference="step")`` (the CLI refuses it under
+    the synchronized one).
 
     >>> import regroup
     >>> s = regroup.Scenario.builtin("paper-s6-c2")

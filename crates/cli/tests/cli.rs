@@ -1179,6 +1179,20 @@ fn placement_translate_moves_the_slots_centroid_onto_the_survivors() {
         ],
         &["--reference step"],
     );
+    // `--safe` flies the synchronized reference by default, and `view` refuses it as well.
+    let page = std::path::Path::new(file).with_extension("html");
+    for command in [
+        vec!["simulate", file, "--safe"],
+        vec!["view", file, "-o", page.to_str().unwrap()],
+    ] {
+        let mut args = command.clone();
+        args.extend(["--placement", "free", "--planner", "min-energy"]);
+        if command[0] == "view" {
+            args.extend(["--reference", "synchronized"]);
+        }
+        refused(&args, &["--reference step"]);
+    }
+    assert!(!page.exists(), "no page written");
     refused(
         &["plan", file, "--placement", "translate", "--planner", "tps"],
         &["capt, min-total, min-max and min-energy"],

@@ -1,9 +1,8 @@
 //! `--placement translate` and `--placement free` on the paper's twelve cases and on generated
 //! formations: for capt, min-total and min-energy, the formation where it is, translated, free
 //! (moved and turned) and free with `--scale-range 0.8,1.25`, for min-max too; D_T (D_M for
-//! min-max) and
-//! E flown (step reference, the nonlinear model and the LQR-I) of each; the
-//! tables of docs/PLACEMENT.md.
+//! min-max) and E flown (step reference, the nonlinear model and the LQR-I) of each; the tables
+//! of docs/PLACEMENT.md.
 //!
 //! Run: `cargo run --release -p regroup-metrics --example placement_study`
 

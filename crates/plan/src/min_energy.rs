@@ -19,8 +19,9 @@
 //! formations must lie in one horizontal plane, and the size is that of the dense solver. Out
 //! of the plane, under the step reference long steep climbs saturate the rotors and E jumps
 //! with the elevation (no grid interpolates it), and under the synchronized reference slow
-//! descents have E below 0, which the table's ln E cannot hold (docs/ENERGY.md, "Not yet"). The sparse solver's certificate
-//! rules far pairs out by a cost that grows with distance, but E stops growing past the
+//! descents have E below 0, which the table's ln E cannot hold (docs/ENERGY.md, "Not yet").
+//! The sparse solver's certificate rules far pairs out by a cost that grows with distance, but
+//! E stops growing past the
 //! tracking error's clamp (docs/ENERGY.md: at the optimal prices of a 2,700-survivor grid a
 //! distance bound leaves 178 pairs per row, and some optimal slots are a drone's farthest), so
 //! the problem is not local and a sparse graph holding the optimum would be nearly dense.

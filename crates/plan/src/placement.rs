@@ -32,9 +32,12 @@
 //!   for the translation; the compass search then moves the turn and scale too.
 //! - min-energy (its E under the paper's step reference) with `translate` and `free`: **local**.
 //!   For a fixed assignment the placement of least table E (a sum of [`EnergyTable::energy`]
-//!   lookups, smooth in the placement) by a compass search, alternated with min-energy's exact
-//!   assignment. Not under the synchronized reference, whose table depends on the plan's
-//!   longest move (each trial placement would fly a table of its own).
+//!   lookups: continuous in the placement, piecewise linear in ln L and the heading, no closed
+//!   form) by a compass search, alternated with min-energy's exact assignment. Each trial plan
+//!   uses the table that reaches its own longest possible move, so on formations wider than
+//!   the table's 48 m a placement that stretches that move past a length knot flies a table of
+//!   its own (1-3 s, cached). Not under the synchronized reference, whose table depends on the
+//!   plan's longest move (every trial placement would fly one).
 //! - The paper's planners: refused with a reason.
 //!
 //! [`EnergyTable::energy`]: regroup_sim::energy::EnergyTable::energy
@@ -126,7 +129,7 @@ pub struct Placed {
     /// What moved it (a pure translation for `translate`).
     pub similarity: Similarity,
     /// The planner's objective with the formation where it was (sum of squares in m^2 for
-    /// capt, D_T in m for min-total, D_M in m for min-max).
+    /// capt, D_T in m for min-total, D_M in m for min-max, the table's E in J for min-energy).
     pub objective_fixed: f64,
     /// ... and placed.
     pub objective_placed: f64,

@@ -114,9 +114,9 @@ pub fn refuse_synchronized_energy_placement(
         && args.placement != PlacementArg::Fixed
     {
         return Err(UsageError(
-            "--placement with min-energy minimises E under the step reference (--reference \
-             step); under the synchronized reference place with min-max, whose D_M sets the \
-             duration min-energy then plans for"
+            "--placement with min-energy minimises E under the step reference: add --reference \
+             step, or under the synchronized reference use --placement with min-max (whose D_M \
+             sets the duration min-energy plans for)"
                 .into(),
         ));
     }
@@ -160,6 +160,17 @@ pub fn place(
     };
     if placement == Placement::Fixed {
         return Ok((scenario, None));
+    }
+    // Each start of the alternation plans the scenario again, and min-energy's plans are dense
+    // (BENCHMARKS.md, "--placement": 900 survivors take 5 s with translate, 83 s with free).
+    let survivors = scenario.survivor_count();
+    if args.planner == PlannerKind::MinEnergy && survivors > 200 {
+        crate::note!(
+            "regroup: note: --placement {} with min-energy plans {survivors} survivors many times \
+             over (900 took {} s on 2 cores); capt's placement takes a fraction of that",
+            placement.name(),
+            if placement == Placement::Free { 83 } else { 5 }
+        );
     }
     let placed = regroup_plan::placement::place(
         &scenario,
