@@ -164,7 +164,7 @@ pub fn place(
     // Each start of the alternation plans the scenario again, and min-energy's plans are dense
     // (BENCHMARKS.md, "--placement": 900 survivors take 5 s with translate, 83 s with free).
     let survivors = scenario.survivor_count();
-    if args.planner == PlannerKind::MinEnergy && survivors > 200 {
+    if args.planner == PlannerKind::MinEnergy && survivors > 100 {
         crate::note!(
             "regroup: note: --placement {} with min-energy plans {survivors} survivors many times \
              over (900 took {} s on 2 cores); capt's placement takes a fraction of that",
