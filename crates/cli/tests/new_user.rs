@@ -3,9 +3,9 @@
 
 mod common;
 
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Output};
 
-use common::{refused, regroup, stderr, stdout, write_scenario};
+use common::{refused, regroup, regroup_with_stdin, stderr, stdout, write_scenario};
 
 /// Runs regroup through `sh` with a umask, the way a user's shell would.
 fn regroup_with_umask(umask: &str, args: &[&str]) -> Output {
@@ -16,25 +16,6 @@ fn regroup_with_umask(umask: &str, args: &[&str]) -> Output {
         .args(args)
         .output()
         .unwrap()
-}
-
-/// Runs regroup with `input` on its stdin.
-fn regroup_with_stdin(args: &[&str], input: &str) -> Output {
-    use std::io::Write;
-    let mut child = Command::new(env!("CARGO_BIN_EXE_regroup"))
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(input.as_bytes())
-        .unwrap();
-    child.wait_with_output().unwrap()
 }
 
 fn json(output: &Output) -> serde_json::Value {

@@ -11,7 +11,8 @@ use std::path::Path;
 
 mod common;
 use common::{
-    chromium, dump_dom, python_with, refused, regroup, run_python_test, stderr, write_scenario,
+    chromium, dump_dom, python_with, refused, regroup, regroup_with_stdin, run_python_test, stderr,
+    write_scenario,
 };
 
 /// The page's self-test output after seeking to `t`.
@@ -118,6 +119,54 @@ fn the_page_plays_the_flight_that_simulate_writes() {
         }
         assert!(state["dc"].as_f64().unwrap() > 1.0, "D_C so far is shown");
     }
+}
+
+/// `--trace -` reads the trace from standard input (`simulate --trace - | view --trace -`): the
+/// same page, byte for byte, as from the file; a bad trace there is named as such, and the
+/// scenario and the trace cannot both be `-`.
+#[test]
+fn a_trace_on_standard_input_gives_the_page_of_the_file() {
+    let (dir, path) = write_scenario("view.toml", SCENARIO);
+    let path = path.to_str().unwrap();
+    let piped = regroup(&["simulate", path, "--planner", "capt", "--trace", "-"]);
+    assert!(piped.status.success(), "{}", stderr(&piped));
+    let csv = dir.path().join("flight.csv");
+    std::fs::write(&csv, &piped.stdout).unwrap();
+    let (from_file, from_stdin) = (dir.path().join("file.html"), dir.path().join("stdin.html"));
+    let out = regroup(&[
+        "view",
+        path,
+        "--trace",
+        csv.to_str().unwrap(),
+        "-o",
+        from_file.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let trace = String::from_utf8(piped.stdout).unwrap();
+    let view = |to: &std::path::Path, input: &str| {
+        regroup_with_stdin(
+            &["view", path, "--trace", "-", "-o", to.to_str().unwrap()],
+            input,
+        )
+    };
+    let out = view(&from_stdin, &trace);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(
+        std::fs::read(&from_file).unwrap(),
+        std::fs::read(&from_stdin).unwrap()
+    );
+    let bad = dir.path().join("bad.html");
+    let out = view(&bad, "a,b,c\n1,2,3\n");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("the trace on standard input, line 1"),
+        "{}",
+        stderr(&out)
+    );
+    assert!(!bad.exists());
+    let both = regroup_with_stdin(&["view", "-", "--trace", "-", "-o", "x.html"], &trace);
+    assert_eq!(both.status.code(), Some(2));
+    assert!(stderr(&both).contains("cannot both"), "{}", stderr(&both));
 }
 
 #[test]

@@ -43,7 +43,8 @@ pub struct Args {
     time_limit: f64,
     /// Play a trace written by `regroup simulate --trace FILE.csv` instead of flying the
     /// scenario (the planner options are then not used; replans are marked where a drone's
-    /// slot changes).
+    /// slot changes). `-` reads it from standard input: `regroup simulate S --trace - |
+    /// regroup view S --trace - -o flight.html`.
     #[arg(long, value_name = "FILE.csv")]
     trace: Option<PathBuf>,
     /// Frames per second kept in the page, 1 to 100 (the page interpolates between them);
@@ -62,6 +63,18 @@ pub struct Args {
 
 /// Runs `regroup view`.
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    let trace_from_stdin = args
+        .trace
+        .as_ref()
+        .is_some_and(|p| p.as_os_str() == regroup_core::STDIN);
+    if trace_from_stdin && args.scenario == regroup_core::STDIN {
+        return Err(UsageError(
+            "the scenario and --trace cannot both be read from standard input (-); give one \
+             of them a file name"
+                .into(),
+        )
+        .into());
+    }
     let scenario = regroup_core::load(&args.scenario)?;
     super::plan::refuse_synchronized_energy_placement(
         &args.planner,
@@ -160,11 +173,17 @@ fn fly(
 /// A trace CSV of `regroup simulate --trace` (t,drone,slot,x,y,z,...; drones and slots 1-based)
 /// as frames.
 fn read_trace(path: &Path, scenario: &regroup_core::Scenario) -> anyhow::Result<FlightFrames> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| UsageError(format!("cannot read the trace {}: {e}", path.display())))?;
-    let bad = |line: usize, reason: String| {
-        UsageError(format!("{}, line {line}: {reason}", path.display()))
+    let (text, name) = if path.as_os_str() == regroup_core::STDIN {
+        let mut text = String::new();
+        std::io::Read::read_to_string(&mut std::io::stdin().lock(), &mut text)
+            .map_err(|e| UsageError(format!("cannot read the trace from standard input: {e}")))?;
+        (text, "the trace on standard input".to_owned())
+    } else {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| UsageError(format!("cannot read the trace {}: {e}", path.display())))?;
+        (text, path.display().to_string())
     };
+    let bad = |line: usize, reason: String| UsageError(format!("{name}, line {line}: {reason}"));
     let mut lines = text.lines().enumerate();
     match lines.next() {
         Some((_, header)) if header.starts_with("t,drone,slot,x,y,z") => {}
@@ -247,7 +266,7 @@ fn read_trace(path: &Path, scenario: &regroup_core::Scenario) -> anyhow::Result<
             return Err(UsageError(format!(
                 "{}: drone {} {} in {}; is this trace of {}? (`regroup simulate {} --trace \
                  FILE.csv` writes one that is)",
-                path.display(),
+                name,
                 d + 1,
                 if scenario.is_failed(d) {
                     "flies in the trace but has failed".to_owned()

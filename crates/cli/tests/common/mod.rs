@@ -34,6 +34,23 @@ pub fn stderr(output: &Output) -> String {
     String::from_utf8_lossy(&output.stderr).into_owned()
 }
 
+/// Runs regroup with `args` and `input` on its stdin.
+pub fn regroup_with_stdin(args: &[&str], input: &str) -> Output {
+    use std::io::Write;
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_regroup"))
+        .args(args)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // A command that refuses its arguments exits without reading its input: the pipe breaks.
+    if let Err(e) = child.stdin.take().unwrap().write_all(input.as_bytes()) {
+        assert_eq!(e.kind(), std::io::ErrorKind::BrokenPipe, "{e}");
+    }
+    child.wait_with_output().unwrap()
+}
+
 /// Runs `regroup` with `args`, which must refuse them as bad input: exit code 2, nothing on
 /// stdout, and a message on stderr containing each of `says`. Returns the message.
 pub fn refused(args: &[&str], says: &[&str]) -> String {
