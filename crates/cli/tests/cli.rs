@@ -1128,38 +1128,29 @@ fn placement_translate_moves_the_slots_centroid_onto_the_survivors() {
     );
     assert!(plan["sum_squared_distance"].as_f64().unwrap().abs() < 1e-9);
 
+    // The plan of `planner` with `--placement translate`, and what it said on stderr.
+    let translated = |planner: &str| {
+        let output = regroup(&[
+            "plan",
+            file,
+            "--placement",
+            "translate",
+            "--planner",
+            planner,
+            "--json",
+        ]);
+        assert!(output.status.success(), "{}", stderr(&output));
+        let plan: serde_json::Value = serde_json::from_str(&stdout(&output)).unwrap();
+        (plan, stderr(&output))
+    };
     // min-max's translation finds the same shift: nobody's move is longer than 0.
-    let output = regroup(&[
-        "plan",
-        file,
-        "--placement",
-        "translate",
-        "--planner",
-        "min-max",
-        "--json",
-    ]);
-    assert!(output.status.success(), "{}", stderr(&output));
-    let plan: serde_json::Value = serde_json::from_str(&stdout(&output)).unwrap();
+    let (plan, said) = translated("min-max");
     assert!(plan["max_distance"].as_f64().unwrap() < 1e-6, "{plan}");
-    assert!(
-        stderr(&output).contains("D_M 6.0000 -> 0.0000 m"),
-        "{}",
-        stderr(&output)
-    );
+    assert!(said.contains("D_M 6.0000 -> 0.0000 m"), "{said}");
 
     // min-energy's too (E 0: nobody moves), under the step reference; with the synchronized
     // reference it is refused, as are the paper's planners.
-    let output = regroup(&[
-        "plan",
-        file,
-        "--placement",
-        "translate",
-        "--planner",
-        "min-energy",
-        "--json",
-    ]);
-    assert!(output.status.success(), "{}", stderr(&output));
-    let plan: serde_json::Value = serde_json::from_str(&stdout(&output)).unwrap();
+    let (plan, _) = translated("min-energy");
     assert!(plan["max_distance"].as_f64().unwrap() < 1e-3, "{plan}");
     assert!(plan["placement"]["objective_placed"].as_f64().unwrap() < 1e-9);
     assert!(

@@ -791,16 +791,22 @@ mod tests {
     use crate::test_points::{apart, brute_force, planar_scenario as scenario};
     use rand::SeedableRng;
 
+    /// A small random case for the translation tests: 4 to 6 slots in a 12 m square, as many
+    /// drones in one shifted 5 m, the last of them failed.
+    fn shifted_case(rng: &mut rand::rngs::StdRng, case: usize) -> Scenario {
+        let n = 4 + case % 3;
+        let slots = apart(rng, n, 12.0, 0.0);
+        let positions = apart(rng, n, 12.0, 5.0);
+        scenario(&slots, &positions, vec![n as i64])
+    }
+
     /// Every assignment (brute force) at every translation of a grid, for the least sum of
     /// squares: no grid point beats the closed form, and the closed form is what it says.
     #[test]
     fn capt_translation_is_the_brute_force_optimum_over_a_grid() {
         let mut rng = rand::rngs::StdRng::seed_from_u64(11);
         for case in 0..12 {
-            let n = 4 + case % 3;
-            let slots = apart(&mut rng, n, 12.0, 0.0);
-            let positions = apart(&mut rng, n, 12.0, 5.0);
-            let s = scenario(&slots, &positions, vec![n as i64]);
+            let s = shifted_case(&mut rng, case);
             let placed = translate(&s, PlannerKind::Capt, FillPolicy::First).unwrap();
             assert!(placed.global);
             let problem = Problem::new(&s, FillPolicy::First);
@@ -1143,10 +1149,7 @@ mod tests {
     fn min_max_translation_is_no_worse_than_brute_force_over_a_grid() {
         let mut rng = rand::rngs::StdRng::seed_from_u64(31);
         for case in 0..10 {
-            let n = 4 + case % 3;
-            let slots = apart(&mut rng, n, 12.0, 0.0);
-            let positions = apart(&mut rng, n, 12.0, 5.0);
-            let s = scenario(&slots, &positions, vec![n as i64]);
+            let s = shifted_case(&mut rng, case);
             let placed = translate(&s, PlannerKind::MinMax, FillPolicy::First).unwrap();
             assert!(!placed.global);
             assert!(placed.objective_placed <= placed.objective_fixed + 1e-12);
