@@ -111,3 +111,87 @@ fn synchronized_min_energy_uses_no_more_energy_than_the_quickest_plans() {
     }
     assert!(compared >= 12, "{compared}");
 }
+
+/// Out of the horizontal plane (generated spheres and cubic lattices, 20 % failed), where
+/// min-energy flies every pair's move instead of looking it up: each plan flown whole, its E
+/// read from the trace. min-energy's E is at most every other planner's, to within each swarm's
+/// tail (a pair's move is charged until it settles, a swarm's until its slowest drone does:
+/// `TAIL`), and its planned E is within that tail of its own flight.
+#[test]
+fn out_of_the_plane_min_energy_uses_no_more_energy_than_any_planner() {
+    use regroup_core::generate::{GenerateOptions, Shape, generate_scenario};
+    let params = SimParams::default();
+    let mut compared = 0;
+    let mut worst_excess = f64::NEG_INFINITY;
+    let mut worst_tail = 0.0_f64;
+    let mut strictly_least = 0;
+    for (shape, drones) in [
+        (Shape::Sphere, 24),
+        (Shape::Sphere, 40),
+        (Shape::Lattice, 27),
+        (Shape::Lattice, 48),
+    ] {
+        for seed in 1..=3 {
+            let scenario = generate_scenario(&GenerateOptions {
+                shape,
+                drones,
+                spacing: 3.0,
+                fail_fraction: 0.2,
+                seed,
+            })
+            .unwrap();
+            let name = format!("{shape:?} {drones} seed {seed}");
+            let flown = |plan: &regroup_plan::Plan| {
+                let trace = simulate(&scenario, plan, &params).unwrap();
+                assert!(trace.settled, "{name}");
+                regroup_metrics::energy(&trace)
+            };
+            let plan = PlannerKind::MinEnergy
+                .with_defaults()
+                .plan(&scenario, FillPolicy::First)
+                .unwrap();
+            let energy = plan.energy().unwrap();
+            assert!(energy.flown_moves.is_some(), "{name}");
+            let least = flown(&plan);
+            worst_tail = worst_tail.max((least - energy.planned_energy_j).abs() / least);
+            // (The paper's searches, doa and toa, are left out: at 20 to 40 survivors they
+            // spend seconds on each formation, mostly to stop at their node budget.)
+            let others = [
+                PlannerKind::Capt,
+                PlannerKind::MinTotal,
+                PlannerKind::MinMax,
+                PlannerKind::Tps,
+            ];
+            for kind in others {
+                // (TPS's plans can leave a slot empty; a plan that is not valid is not flown.)
+                let Ok(other) = kind.with_defaults().plan(&scenario, FillPolicy::First) else {
+                    continue;
+                };
+                if !other.valid() {
+                    continue;
+                }
+                let e = flown(&other);
+                compared += 1;
+                worst_excess = worst_excess.max((least - e) / e);
+                assert!(
+                    least <= e + TAIL * (least + e),
+                    "{name}: min-energy flew {least} J, {kind} {e} J"
+                );
+                strictly_least += usize::from(least < e * (1.0 - 1e-9));
+            }
+        }
+    }
+    assert!(worst_tail <= TAIL, "planned and flown E {worst_tail} apart");
+    assert!(compared >= 40, "{compared}");
+    // What the flights show (measured 2026-12-18: 47 plans compared, min-energy's E above
+    // none by more than 1e-14 of it, strictly below 36 of them; tails up to 3.3 %).
+    eprintln!(
+        "compared {compared}, strictly least {strictly_least}, worst excess {worst_excess:e}, \
+         worst tail {worst_tail:e}"
+    );
+}
+
+/// How far a plan's planned E (each pair's move charged until it settles) and its flown E (each
+/// drone charged until the whole swarm settles) may be apart, a fraction: measured up to 3.3 %
+/// on the generated spheres and lattices of the test above.
+const TAIL: f64 = 0.05;

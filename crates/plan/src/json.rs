@@ -97,6 +97,10 @@ impl PlacementJson {
 pub struct EnergyJson {
     planned_energy_j: f64,
     table_relative_error: f64,
+    /// Out of the horizontal plane: the distinct moves flown (no table); else null.
+    flown_moves: Option<usize>,
+    /// Of those, the moves the model cannot fly (it diverges), not used.
+    unflyable_moves: usize,
 }
 
 /// What `--safe` changed, in JSON: `kind` (`capt`, `delays` or `layers`), the sentence, and for
@@ -348,6 +352,8 @@ impl<'a> PlanJson<'a> {
             energy: plan.energy().map(|e| EnergyJson {
                 planned_energy_j: e.planned_energy_j,
                 table_relative_error: e.table_relative_error,
+                flown_moves: e.flown_moves,
+                unflyable_moves: e.unflyable_moves,
             }),
             planning_time_s: seconds,
         }

@@ -15,11 +15,15 @@
 //! Under the synchronized reference a move's E also depends on the common duration: see
 //! [`MinEnergy`]'s `solve` (the duration is fixed first, at the least any plan can have).
 //!
-//! What it does not do yet: moves out of the horizontal plane and the sparse solver:
-//! formations must lie in one horizontal plane, and the size is that of the dense solver. Out
-//! of the plane, under the step reference long steep climbs saturate the rotors and E jumps
-//! with the elevation (no grid interpolates it), and under the synchronized reference slow
-//! descents have E below 0, which the table's ln E cannot hold (docs/ENERGY.md, "Not yet").
+//! Out of the horizontal plane there is no table: under the step reference long steep climbs
+//! saturate the rotors and E jumps with the elevation (no grid interpolates it), and under the
+//! synchronized reference slow descents have E below 0, which the table's ln E cannot hold
+//! (docs/ENERGY.md, "Not yet"). There every pair's move is flown with the model instead (up to
+//! [`MAX_FLOWN_PAIRS`] pairs; each distinct move once) and the assignment solved on those E:
+//! exact for the flown E, with no interpolation error at all.
+//!
+//! What it does not do yet: the sparse solver (the size is that of the dense solver), and
+//! formations out of the plane beyond [`MAX_FLOWN_PAIRS`].
 //! The sparse solver's certificate rules far pairs out by a cost that grows with distance, but
 //! E stops growing past the
 //! tracking error's clamp (docs/ENERGY.md: at the optimal prices of a 2,700-survivor grid a
@@ -90,6 +94,13 @@ pub struct EnergyDiagnostics {
     /// Under the synchronized reference: the common duration the plan was made for, s (the
     /// least any plan can have, set by min-max's bottleneck); `None` under the step.
     pub duration_s: Option<f64>,
+    /// For a formation out of the horizontal plane: how many distinct moves were flown (every
+    /// pair's, no table; `table_relative_error` is then 0); `None` when the table was used.
+    pub flown_moves: Option<usize>,
+    /// Of those, how many the model cannot fly (it diverges: under the step reference a steep
+    /// climb or descent of several metres asks more of the rotors than they give); their pairs
+    /// are not used. 0 with the table.
+    pub unflyable_moves: usize,
 }
 
 impl Planner for MinEnergy {
@@ -105,10 +116,21 @@ impl Planner for MinEnergy {
         // have: min-max's bottleneck D_M* gives T = 1.875 D_M* / max_speed. Then the plan of
         // least E among those that fit in it (no move longer than D_M*) is an assignment on the
         // table flown at T, with the longer pairs forbidden: exact for that table.
-        let (table, within) = match self.sim.reference {
-            regroup_sim::ReferenceKind::Step => {
-                (table_for(&self.sim, longest_move(problem))?, f64::INFINITY)
-            }
+        let planar = is_planar(problem);
+        if !planar && self.sim.reference != regroup_sim::ReferenceKind::Step {
+            return Err(PlanError::InvalidParameter {
+                parameter: "min-energy",
+                reason: "under the synchronized reference min-energy plans formations in one \
+                         horizontal plane only: out of it a slow move's E is mostly the height a \
+                         drone is still off when its flight counts as settled (on a 40-slot \
+                         sphere the same plans flew 0.52 J settled to 1 cm and 0.27 J to 0.1 mm: \
+                         docs/ENERGY.md), so no plan of least E can be told apart; use the step \
+                         reference, or min-max (the same duration)"
+                    .into(),
+            });
+        }
+        let (bottleneck, duration) = match self.sim.reference {
+            regroup_sim::ReferenceKind::Step => (f64::INFINITY, None),
             regroup_sim::ReferenceKind::Synchronized { max_speed } => {
                 let quickest = crate::MinMax.solve(problem)?;
                 let bottleneck = quickest
@@ -125,6 +147,8 @@ impl Planner for MinEnergy {
                             planned_energy_j: 0.0,
                             table_relative_error: 0.0,
                             duration_s: Some(0.0),
+                            flown_moves: None,
+                            unflyable_moves: 0,
                         }),
                     });
                 }
@@ -141,13 +165,18 @@ impl Planner for MinEnergy {
                         ),
                     });
                 }
-                // The same rounded distance as the one min-max measured passes; a hair more
-                // keeps its own plan feasible whatever the order of the sums.
-                (
-                    synchronized_table_for(&self.sim, bottleneck, duration)?,
-                    bottleneck * (1.0 + 1e-12),
-                )
+                (bottleneck, Some(duration))
             }
+        };
+        // The same rounded distance as the one min-max measured passes; a hair more keeps its
+        // own plan feasible whatever the order of the sums.
+        let within = bottleneck * (1.0 + 1e-12);
+        if !planar {
+            return solve_flown(&self.sim, problem, within, duration);
+        }
+        let table = match duration {
+            None => table_for(&self.sim, longest_move(problem))?,
+            Some(duration) => synchronized_table_for(&self.sim, bottleneck, duration)?,
         };
         let cost = |r: usize, c: usize| {
             let d = problem.targets[c] - problem.starts[r];
@@ -178,6 +207,8 @@ impl Planner for MinEnergy {
                 planned_energy_j,
                 table_relative_error: table.relative_error(),
                 duration_s: table.duration_s(),
+                flown_moves: None,
+                unflyable_moves: 0,
             }),
         })
     }
@@ -218,8 +249,8 @@ fn dense_solve(
     }
 }
 
-/// Whether min-energy can plan `problem`: survivors and slots in one horizontal plane, at most
-/// [`MAX_ROWS`] survivors; the error says why not.
+/// Whether min-energy can plan `problem`: at most [`MAX_ROWS`] survivors, and survivors and
+/// slots in one horizontal plane or at most [`MAX_FLOWN_PAIRS`] pairs; the error says why not.
 fn check(problem: &Problem<'_>) -> Result<(), PlanError> {
     let finite = |p: &regroup_core::Point| p.iter().all(|v| v.is_finite());
     if !(problem.starts.iter().all(finite) && problem.targets.iter().all(finite)) {
@@ -228,18 +259,19 @@ fn check(problem: &Problem<'_>) -> Result<(), PlanError> {
             reason: "a survivor or slot position is not a finite number".into(),
         });
     }
-    let heights = problem.starts.iter().chain(&problem.targets).map(|p| p.z);
-    let (low, high) = heights.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), z| {
-        (lo.min(z), hi.max(z))
-    });
-    if high - low > PLANAR_TOLERANCE_M {
+    let pairs = problem.rows().saturating_mul(problem.columns());
+    if !is_planar(problem) && pairs > MAX_FLOWN_PAIRS {
         return Err(PlanError::InvalidParameter {
             parameter: "min-energy",
             reason: format!(
-                "the survivors and slots span {:.3} m in height; min-energy plans formations \
-                 in one horizontal plane only (its energy table has no climbs: docs/ENERGY.md, \
-                 \"Not yet\", says why): use capt, min-total or min-max",
-                high - low
+                "the survivors and slots span {:.3} m in height, and out of one horizontal \
+                 plane min-energy flies every pair's move with the model (no energy table \
+                 holds climbs: docs/ENERGY.md, \"Not yet\", says why), up to \
+                 {MAX_FLOWN_PAIRS} pairs; here {} survivors x {} slots = {pairs}: use capt, \
+                 min-total or min-max",
+                height_span(problem),
+                problem.rows(),
+                problem.columns()
             ),
         });
     }
@@ -257,8 +289,107 @@ fn check(problem: &Problem<'_>) -> Result<(), PlanError> {
     Ok(())
 }
 
-/// Whether min-energy can plan `scenario` under `fill` (a formation in one horizontal plane, at
-/// most [`MAX_ROWS`] survivors): for callers choosing planners to compare.
+/// How far apart in height the survivors and slots are, m.
+fn height_span(problem: &Problem<'_>) -> f64 {
+    let heights = problem.starts.iter().chain(&problem.targets).map(|p| p.z);
+    let (low, high) = heights.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), z| {
+        (lo.min(z), hi.max(z))
+    });
+    (high - low).max(0.0)
+}
+
+/// Whether the survivors and slots lie in one horizontal plane (to [`PLANAR_TOLERANCE_M`]),
+/// where min-energy looks its moves up in the horizontal table.
+pub(crate) fn is_planar(problem: &Problem<'_>) -> bool {
+    height_span(problem) <= PLANAR_TOLERANCE_M
+}
+
+/// Whether min-energy plans `scenario` by flying every pair's move (its survivors and slots not
+/// in one horizontal plane) rather than with the table: for callers that say how long it takes.
+pub fn flies_every_pair(scenario: &regroup_core::Scenario) -> bool {
+    !is_planar(&Problem::new(scenario, crate::FillPolicy::Best))
+}
+
+/// Up to this many pairs (survivors x slots) min-energy plans formations out of the horizontal
+/// plane, by flying every pair's move (the module's docs); BENCHMARKS.md has the time a move
+/// takes.
+pub const MAX_FLOWN_PAIRS: usize = 40_000;
+
+/// min-energy out of the horizontal plane: no table, every pair's move within `within` m flown
+/// with the model ([`regroup_sim::energy::fly_displacements`]; over `duration` under the
+/// synchronized reference), and the dense assignment on those E. Exact for the flown E: the
+/// least sum of them over every assignment (what a swarm flies differs from the sum only by each
+/// drone's tail of E until its own flight settles, as for the table). Moves equal to the
+/// micrometre are flown once: the model does not depend on where a drone is, so on a lattice
+/// most pairs share their move with others.
+fn solve_flown(
+    sim: &SimParams,
+    problem: &Problem<'_>,
+    within: f64,
+    duration: Option<f64>,
+) -> Result<Solution, PlanError> {
+    let (rows, columns) = (problem.rows(), problem.columns());
+    let key = |d: &regroup_core::Point| [d.x, d.y, d.z].map(|v| (v * 1e6).round() as i64);
+    let mut index = std::collections::HashMap::new();
+    let mut moves: Vec<regroup_core::Point> = Vec::new();
+    let mut move_of = vec![usize::MAX; rows * columns];
+    for r in 0..rows {
+        for c in 0..columns {
+            let d = problem.targets[c] - problem.starts[r];
+            if d.norm() <= within {
+                move_of[r * columns + c] = *index.entry(key(&d)).or_insert_with(|| {
+                    moves.push(d);
+                    moves.len() - 1
+                });
+            }
+        }
+    }
+    let flown = regroup_sim::energy::fly_displacements(sim, &moves, duration).map_err(|e| {
+        PlanError::Numerical {
+            planner: "min-energy",
+            reason: format!("the moves could not be flown: {e}"),
+        }
+    })?;
+    // A move the model cannot fly (it diverged) has an E of infinity: forbidden, like a pair
+    // too long for the synchronized duration.
+    if let Some(bad) = flown
+        .iter()
+        .position(|e| e.is_nan() || *e == f64::NEG_INFINITY)
+    {
+        return Err(PlanError::Numerical {
+            planner: "min-energy",
+            reason: format!(
+                "the model's E of the move {:?} is {}",
+                moves[bad], flown[bad]
+            ),
+        });
+    }
+    let cost = |r: usize, c: usize| match move_of[r * columns + c] {
+        usize::MAX => f64::INFINITY,
+        k => flown[k],
+    };
+    let column_of = crate::lsap::solve(rows, columns, cost)
+        .map_err(|_| PlanError::Infeasible {
+            planner: "min-energy",
+        })?
+        .column_of;
+    let unflyable = flown.iter().filter(|e| e.is_infinite()).count();
+    let planned_energy_j = column_of.iter().enumerate().map(|(r, &c)| cost(r, c)).sum();
+    Ok(Solution {
+        column_of,
+        diagnostics: Diagnostics::Energy(EnergyDiagnostics {
+            planned_energy_j,
+            table_relative_error: 0.0,
+            duration_s: duration,
+            flown_moves: Some(moves.len()),
+            unflyable_moves: unflyable,
+        }),
+    })
+}
+
+/// Whether min-energy can plan `scenario` under `fill` (at most [`MAX_ROWS`] survivors; a
+/// formation in one horizontal plane, or at most [`MAX_FLOWN_PAIRS`] pairs out of it): for
+/// callers choosing planners to compare.
 pub fn can_plan(scenario: &regroup_core::Scenario, fill: crate::FillPolicy) -> bool {
     check(&Problem::new(scenario, fill)).is_ok()
 }
@@ -533,23 +664,135 @@ mod tests {
         }
     }
 
+    /// Out of the horizontal plane, brute force over every assignment on E flown move by move
+    /// (each pair's move alone, one simulation each: independent of the planner's grouping of
+    /// moves into batches and of its merging of equal moves), under the step reference (the
+    /// planner's plan) and the synchronized one (its flown solve, with the longer pairs than
+    /// the brute-force D_M* forbidden, and E may be below 0; the planner itself refuses): the
+    /// least E, and it says it flew its moves.
     #[test]
-    fn formations_out_of_one_plane_are_refused_with_a_reason() {
+    fn out_of_the_plane_min_energy_is_the_brute_force_optimum_of_flown_moves() {
+        // (Under the synchronized reference the solve is as exact, but the planner refuses
+        // such formations: see `solve`. Its flights are tested here all the same.)
+        let references = [
+            regroup_sim::ReferenceKind::Step,
+            regroup_sim::ReferenceKind::Synchronized { max_speed: 1.0 },
+        ];
+        for reference in references {
+            let sim = SimParams {
+                reference,
+                ..SimParams::default()
+            };
+            let synchronized = reference != regroup_sim::ReferenceKind::Step;
+            let planner = MinEnergy::for_model(sim);
+            for case in 0..4_u64 {
+                let slots = 5 + case as usize % 2;
+                let point = |p: &regroup_core::Point| vec![p.x, p.y, p.z];
+                // The first seeds whose points are all more than 2 r_d apart.
+                let scenario = (0..)
+                    .find_map(|attempt: u64| {
+                        let seed = 1_000 * case + 2 * attempt;
+                        let formation = crate::test_points::scatter(slots, 16.0, 12.0, seed);
+                        let positions = crate::test_points::scatter(slots, 16.0, 12.0, seed + 1);
+                        let spec = ScenarioSpec::from_slots(
+                            formation.iter().map(point).collect(),
+                            vec![2],
+                            Some(positions.iter().map(point).collect()),
+                        );
+                        Scenario::from_spec(spec, "test", "3d").ok()
+                    })
+                    .unwrap();
+                for fill in [FillPolicy::First, FillPolicy::Best] {
+                    let problem = Problem::new(&scenario, fill);
+                    let (rows, columns) = (problem.rows(), problem.columns());
+                    let length =
+                        |r: usize, c: usize| (problem.targets[c] - problem.starts[r]).norm();
+                    let within = if synchronized {
+                        let mut lengths: Vec<f64> = (0..rows)
+                            .flat_map(|r| (0..columns).map(move |c| (r, c)))
+                            .map(|(r, c)| length(r, c))
+                            .collect();
+                        lengths.sort_by(f64::total_cmp);
+                        let fits = |b: f64| {
+                            let allowed = |r: usize, c: usize| {
+                                if length(r, c) <= b {
+                                    0.0
+                                } else {
+                                    f64::INFINITY
+                                }
+                            };
+                            brute_force(rows, columns, &allowed).is_finite()
+                        };
+                        *lengths.iter().find(|&&b| fits(b)).unwrap()
+                    } else {
+                        f64::INFINITY
+                    };
+                    let duration = synchronized
+                        .then(|| regroup_sim::reference::MIN_JERK_PEAK_RATE * within / 1.0);
+                    let flown: Vec<f64> = (0..rows * columns)
+                        .map(|k| {
+                            let (r, c) = (k / columns, k % columns);
+                            if length(r, c) > within * (1.0 + 1e-12) {
+                                return f64::INFINITY;
+                            }
+                            let d = problem.targets[c] - problem.starts[r];
+                            regroup_sim::energy::fly_displacements(&sim, &[d], duration).unwrap()[0]
+                        })
+                        .collect();
+                    let best = brute_force(rows, columns, &|r, c| flown[r * columns + c]);
+                    if synchronized {
+                        let err = planner.plan(&scenario, fill).unwrap_err();
+                        assert!(err.to_string().contains("synchronized"), "{err}");
+                    }
+                    let problem = Problem::new(&scenario, fill);
+                    let solved = solve_flown(&sim, &problem, within * (1.0 + 1e-12), duration);
+                    let Diagnostics::Energy(energy) = solved.unwrap().diagnostics else {
+                        panic!("no energy diagnostics")
+                    };
+                    assert!(energy.flown_moves.is_some(), "{reference:?} case {case}");
+                    assert_eq!(energy.duration_s, duration, "{reference:?} case {case}");
+                    assert!(
+                        (energy.planned_energy_j - best).abs() <= 1e-9 * best.abs().max(1e-3),
+                        "{reference:?} case {case} {fill:?}: {} J, brute force {best} J",
+                        energy.planned_energy_j
+                    );
+                    if !synchronized {
+                        let plan = planner.plan(&scenario, fill).unwrap();
+                        let planned = plan.energy().unwrap().planned_energy_j;
+                        assert!((planned - best).abs() <= 1e-9 * best.abs().max(1e-3));
+                    }
+                }
+            }
+        }
+    }
+
+    /// Out of the plane beyond [`MAX_FLOWN_PAIRS`] pairs min-energy says why it does not plan.
+    #[test]
+    fn large_formations_out_of_one_plane_are_refused_with_a_reason() {
+        let slots = 201;
         let spec = ScenarioSpec::from_slots(
-            vec![
-                vec![0.0, 0.0, 10.0],
-                vec![3.0, 0.0, 12.0],
-                vec![6.0, 0.0, 10.0],
-            ],
+            (0..slots)
+                .map(|k| {
+                    vec![
+                        3.0 * (k % 15) as f64,
+                        3.0 * (k / 15) as f64,
+                        10.0 + (k % 2) as f64,
+                    ]
+                })
+                .collect(),
             vec![1],
             None,
         );
         let scenario = Scenario::from_spec(spec, "test", "3d").unwrap();
         let err = PlannerKind::MinEnergy
             .with_defaults()
-            .plan(&scenario, FillPolicy::First)
+            .plan(&scenario, FillPolicy::Best)
             .unwrap_err();
         assert!(err.is_input_error());
-        assert!(err.to_string().contains("horizontal plane"), "{err}");
+        let message = err.to_string();
+        assert!(
+            message.contains("horizontal") && message.contains("40000"),
+            "{message}"
+        );
     }
 }

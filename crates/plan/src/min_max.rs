@@ -20,6 +20,11 @@
 //! without a penalised pair that is optimal for the penalised cost is optimal among those within
 //! t* (they cost the same under both). Should the optimum still hold a penalised pair, the
 //! penalty grows and the solve is repeated. Small problems solve stage 2 densely.
+//!
+//! Large fill-first problems first try the lower bound itself as the bottleneck (see
+//! `solve_with`), with a relative slack of 1e-12 for rounding: there the plan's longest move
+//! is the least to that precision (pair distances that exact arithmetic makes equal, such as two
+//! chords of a ring of the same span, differ by about 1e-15 of themselves in floating point).
 
 use rayon::prelude::*;
 use regroup_core::spatial::{CellGrid, NearestTree};
@@ -423,11 +428,21 @@ impl Default for Tuning {
 /// against 12 s).
 const BOUND_FIRST_PAIRS_PER_ROW: f64 = 256.0;
 
+/// How far above the lower bound, relatively, the bound-first attempt of [`solve_with`] lets
+/// moves reach: distances computed in floating point differ by rounding where exact arithmetic
+/// would make them equal (on a ring of 30,000 slots the bound was 5,975.356422382558 m and the
+/// bottleneck 5,975.356422382573 m, two chords of the same span), and a bound-first solve held
+/// to the bound to the last bit failed twice there (11 s) before stage 1 found that 1.5e-11 m
+/// more. With the slack the plan's longest move is the least to 1e-12 of itself, about the
+/// certificates' own tolerance, and its sum of squares no more than the least among the moves
+/// within the exact bottleneck.
+const BOUND_SLACK: f64 = 1e-12;
+
 /// Both stages. Large problems whose lower bound holds many pairs first try the bound itself:
 /// after failures it is often the bottleneck (the survivor farthest from every slot, or the
-/// slot farthest from every survivor, sets both), and a stage 2 solve at the bound that keeps
-/// every move within it proves it: no assignment does better than the bound, and this one
-/// reaches it. Only if it does not is stage 1 run.
+/// slot farthest from every survivor, sets both), and a stage 2 solve at the bound (with
+/// [`BOUND_SLACK`]) that keeps every move within it proves it: no assignment does better than
+/// the bound, and this one reaches it. Only if it does not is stage 1 run.
 fn solve_with(problem: &Problem<'_>, tuning: &Tuning) -> Result<Solution, PlanError> {
     if problem.rows() == 0 {
         return Ok(Solution::default());
@@ -438,7 +453,7 @@ fn solve_with(problem: &Problem<'_>, tuning: &Tuning) -> Result<Solution, PlanEr
     // Only when every slot must be filled: there the slot side of the bound is what closing
     // ranks makes tight; with spare slots (fill best) the bound is rarely the bottleneck.
     if large && problem.fill == FillPolicy::First {
-        let bound = exact_lower_bound(problem);
+        let bound = slackened_bound(problem);
         if pairs_per_row(problem, bound) > tuning.bound_first_pairs_per_row {
             if let Some(column_of) =
                 penalised_squares(problem, bound, &PENALTIES[..BOUND_FIRST_PENALTIES])
@@ -539,6 +554,12 @@ fn exact_lower_bound(problem: &Problem<'_>) -> f64 {
         );
     }
     bound
+}
+
+/// The bound the bound-first attempt of [`solve_with`] tries: [`exact_lower_bound`] with
+/// [`BOUND_SLACK`].
+fn slackened_bound(problem: &Problem<'_>) -> f64 {
+    exact_lower_bound(problem) * (1.0 + BOUND_SLACK)
 }
 
 /// About how many columns lie within `radius` of a row, on average: counted for up to 64 rows
@@ -798,6 +819,51 @@ mod tests {
                 "{fill:?}: {got} vs {squares}"
             );
         }
+    }
+
+    /// Rounding twins: on a ring of 600 slots (10 % failed, fill-first) the lower bound and the
+    /// bottleneck are two chords of the same span that differ in the last bits (119.50767429026975
+    /// and ...996 m). Held to the bound exactly, no assignment exists; with [`BOUND_SLACK`] the
+    /// bound-first solve finds one, within 1e-12 of the bottleneck and with no larger a sum of
+    /// squares than the least within the bottleneck itself.
+    #[test]
+    fn the_bound_first_solve_takes_rounding_twins() {
+        let scenario = generate_scenario(&GenerateOptions {
+            shape: Shape::Ring,
+            drones: 600,
+            spacing: 4.0,
+            fail_fraction: 0.1,
+            seed: 0,
+        })
+        .unwrap();
+        let problem = Problem::new(&scenario, FillPolicy::First);
+        assert!(problem.rows() >= crate::sparse::SPARSE_FROM_ROWS);
+        let (t, squares) = dense_reference(&problem);
+        let bound = exact_lower_bound(&problem);
+        assert!(bound < t && t <= bound * (1.0 + BOUND_SLACK), "{bound} {t}");
+        assert!(penalised_squares(&problem, bound, &PENALTIES).is_none());
+        let first = &PENALTIES[..BOUND_FIRST_PENALTIES];
+        assert!(penalised_squares(&problem, slackened_bound(&problem), first).is_some());
+
+        let forced = Tuning {
+            bound_first_pairs_per_row: -1.0,
+            ..Tuning::default()
+        };
+        let column_of = solve_with(&problem, &forced).unwrap().column_of;
+        let (longest, got) = longest_and_squares(&problem, &column_of);
+        let allowed = slackened_bound(&problem);
+        assert!(t <= longest && longest <= allowed, "{longest} vs {t}");
+        assert!(got <= squares * (1.0 + 1e-9), "{got} vs {squares}");
+        // And it is the least sum of squares within the slackened bound (the dense reference).
+        let within = lsap::solve(problem.rows(), problem.columns(), |r, c| {
+            if problem.distance(r, c) <= allowed {
+                problem.squared_distance(r, c)
+            } else {
+                f64::INFINITY
+            }
+        })
+        .unwrap();
+        assert!((got - within.total).abs() <= 1e-9 * within.total);
     }
 
     /// The same plan with one thread as with two (stage 1's pairs and matchings, the

@@ -229,6 +229,19 @@ pub fn place(
             ),
         });
     }
+    if planner == PlannerKind::MinEnergy
+        && !crate::min_energy::is_planar(&crate::Problem::new(scenario, fill))
+    {
+        return Err(PlanError::InvalidParameter {
+            parameter: "--placement",
+            reason: format!(
+                "{} with min-energy needs a formation in one horizontal plane: out of it \
+                 min-energy flies every pair's move (it has no table there), and each trial \
+                 placement would fly them all again; use capt, min-total or min-max",
+                placement.name()
+            ),
+        });
+    }
     let bounds = if free {
         scale_bounds(scenario, scales)?
     } else {

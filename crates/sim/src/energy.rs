@@ -184,7 +184,7 @@ impl EnergyTable {
                 }
             }
         }
-        let flown = fly_moves(&params, &knots, duration_s)?;
+        let flown = fly_moves(&params, &displacements(&knots), duration_s, Until::End)?;
         let mut log_energy = Vec::with_capacity(flown.len());
         for (m, &e) in knots.iter().zip(&flown) {
             // A slow, short move's E is a few picojoules and its rounding may leave it a hair
@@ -219,7 +219,12 @@ impl EnergyTable {
             duration_s,
         };
         let validation = table.validation_moves();
-        let flown = fly_moves(&table.params, &validation, duration_s)?;
+        let flown = fly_moves(
+            &table.params,
+            &displacements(&validation),
+            duration_s,
+            Until::End,
+        )?;
         for (m, &e) in validation.iter().zip(&flown) {
             let e = e.max(E_FLOOR_J);
             let error = (table.energy(m.displacement()) - e).abs() / e;
@@ -429,10 +434,107 @@ fn check_grid(grid: &EnergyGrid) -> Result<(), SimError> {
 /// flight for all: a short move's E is only complete once its integrators have converged, long
 /// after the move itself has settled (flown in bands by length, each band stopping when its own
 /// moves settle, the short ones came out 13 % low).
+fn displacements(moves: &[Move]) -> Vec<Point> {
+    moves.iter().map(Move::displacement).collect()
+}
+
+/// Moves flown in one simulation by [`fly_displacements`] at most: each simulation runs (and
+/// holds every drone's samples) until its slowest move settles, and a move that saturates the
+/// rotors can wander for minutes before it settles or diverges. Measured on 32,239 moves of a
+/// 200-slot sphere (2 cores): 1,024 a simulation took 62.8 s and 736 MB, 256 30.6 s and 33 MB,
+/// 64 27.8 s and 14 MB.
+pub const FLOWN_PER_SIMULATION: usize = 64;
+
+/// The model's own E of each move, J (`displacements[k]`: from hover to hover, m), with no table:
+/// each flown from hover with the nonlinear model and the LQR-I of `params` under the step
+/// reference, or, with `duration_s`, over that common duration under the synchronized one (its
+/// E can then be below 0: a slow descent gives back some of its height). Moves are flown side
+/// by side, [`FLOWN_PER_SIMULATION`] at a time, and each move's E is taken at the sample from
+/// which it stays settled (within the settling distance and speed of its slot), so that it does
+/// not depend on the moves flown beside it. A move the model cannot fly (it diverges) gets an E
+/// of infinity. (A swarm's E runs on until its slowest drone
+/// settles: a few tenths of a per cent more, measured in BENCHMARKS.md.)
+pub fn fly_displacements(
+    params: &SimParams,
+    displacements: &[Point],
+    duration_s: Option<f64>,
+) -> Result<Vec<f64>, SimError> {
+    if let Some(d) = duration_s
+        && !(d.is_finite() && d > 0.0)
+    {
+        return Err(SimError::InvalidParameter {
+            parameter: "flown moves' duration",
+            reason: format!("must be a positive number of seconds, not {d}"),
+        });
+    }
+    if let Some(bad) = displacements
+        .iter()
+        .find(|d| !d.iter().all(|v| v.is_finite()))
+    {
+        return Err(SimError::InvalidParameter {
+            parameter: "flown moves",
+            reason: format!("a move is not a finite vector: {bad:?}"),
+        });
+    }
+    let longest = displacements.iter().map(|d| d.norm()).fold(0.0, f64::max);
+    let params = SimParams {
+        reference: ReferenceKind::Step,
+        sample_rate_hz: 10.0,
+        time_limit_s: params
+            .time_limit_s
+            .max(600.0 + longest + duration_s.unwrap_or(0.0)),
+        ..*params
+    };
+    let mut energy = Vec::with_capacity(displacements.len());
+    for batch in displacements.chunks(FLOWN_PER_SIMULATION) {
+        // A batch whose moves are all 0 has nothing to fly (and no duration to set).
+        if batch.iter().all(|d| d.norm() == 0.0) {
+            energy.extend(std::iter::repeat_n(0.0, batch.len()));
+            continue;
+        }
+        // A move the model cannot fly (it diverges: a steep climb's step asks for more than
+        // the rotors give) costs nothing finite: it is taken out, given an E of infinity, and
+        // the others flown again (each move's E is its own, whatever is flown beside it).
+        let mut flyable: Vec<usize> = (0..batch.len()).collect();
+        let mut batch_energy = vec![f64::INFINITY; batch.len()];
+        loop {
+            let moves: Vec<Point> = flyable.iter().map(|&k| batch[k]).collect();
+            match fly_moves(&params, &moves, duration_s, Until::OwnSettling) {
+                Ok(flown) => {
+                    for (&k, e) in flyable.iter().zip(flown) {
+                        batch_energy[k] = e;
+                    }
+                    break;
+                }
+                Err(SimError::Diverged { drone, .. }) if (1..=moves.len()).contains(&drone) => {
+                    flyable.remove(drone - 1);
+                    if flyable.is_empty() {
+                        break;
+                    }
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        energy.extend(batch_energy);
+    }
+    Ok(energy)
+}
+
+/// Until when a flown move's E is integrated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Until {
+    /// The end of the simulation (the slowest move of the batch settled): the tables'.
+    End,
+    /// The sample from which the drone stays settled (within the settling distance and speed
+    /// of its slot): the same whatever else is flown beside it.
+    OwnSettling,
+}
+
 fn fly_moves(
     params: &SimParams,
-    moves: &[Move],
+    moves: &[Point],
     duration_s: Option<f64>,
+    until: Until,
 ) -> Result<Vec<f64>, SimError> {
     // A synchronized reference's duration is set by the longest move flown with it
     // (`Timing::new`): the peak speed that makes it `duration_s` for this batch.
@@ -441,7 +543,7 @@ fn fly_moves(
         Some(duration) => SimParams {
             reference: ReferenceKind::Synchronized {
                 max_speed: crate::reference::MIN_JERK_PEAK_RATE
-                    * moves.iter().map(|m| m.length).fold(0.0, f64::max)
+                    * moves.iter().map(|m| m.norm()).fold(0.0, f64::max)
                     / duration,
             },
             ..*params
@@ -461,7 +563,7 @@ fn fly_moves(
                 drone: k,
                 slot: k,
                 from,
-                to: from + m.displacement(),
+                to: from + m,
             }
         })
         .collect();
@@ -473,14 +575,29 @@ fn fly_moves(
                 "a move of the energy table did not settle within {} s (the table covers moves \
                  up to {:.0} m: as far as the survivors and slots are spread)",
                 params.time_limit_s,
-                moves.iter().map(|m| m.length).fold(0.0, f64::max)
+                moves.iter().map(|m| m.norm()).fold(0.0, f64::max)
             ),
         });
     }
     Ok(trace
         .drones
         .iter()
-        .map(|d| d.energy.last().copied().unwrap_or(0.0))
+        .map(|d| {
+            let at = match until {
+                Until::End => d.energy.len().saturating_sub(1),
+                Until::OwnSettling => {
+                    let settled = |k: usize| {
+                        (d.position[k] - d.target).norm() <= params.settle_distance_m
+                            && d.velocity[k].norm() <= params.settle_speed_m_s
+                    };
+                    let samples = d.energy.len();
+                    (0..samples)
+                        .rposition(|k| !settled(k))
+                        .map_or(0, |k| (k + 1).min(samples.saturating_sub(1)))
+                }
+            };
+            d.energy.get(at).copied().unwrap_or(0.0)
+        })
         .collect())
 }
 

@@ -322,7 +322,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let started = Instant::now();
     // The reference does not matter for planning alone.
     let supervisor = supervisor(planner, &args.planner, regroup_sim::ReferenceKind::Step);
-    note_if_slow(args.planner.planner, scenario.survivor_count());
+    note_if_slow(args.planner.planner, &scenario);
     let spinner = crate::progress::spinner(format!(
         "planning {} survivors with {}",
         scenario.survivor_count(),
@@ -370,7 +370,8 @@ pub fn warn_if_margin_unmeasured(max_speed: f64) {
 /// dense spline over all survivors (measured on 2 cores: 0.3 s at 45 survivors, 1.8 s at 90,
 /// 8.6 s at 180, so about n^2.4, and minutes from some 500), and doa and toa search
 /// exponentially many chains (a 2,700-survivor grid exhausts the 10^7-node budget after 142 s).
-pub fn note_if_slow(kind: PlannerKind, survivors: usize) {
+pub fn note_if_slow(kind: PlannerKind, scenario: &regroup_core::Scenario) {
+    let survivors = scenario.survivor_count();
     let slow = match kind {
         PlannerKind::Tps => survivors > 300,
         PlannerKind::Doa | PlannerKind::Toa => survivors > 50,
@@ -386,6 +387,18 @@ pub fn note_if_slow(kind: PlannerKind, survivors: usize) {
             } else {
                 "exponentially"
             }
+        );
+    }
+    let slots = scenario.formation().slots().len();
+    if kind == PlannerKind::MinEnergy
+        && survivors * slots > 5_000
+        && regroup_plan::min_energy::flies_every_pair(scenario)
+    {
+        crate::note!(
+            "regroup: note: out of one horizontal plane min-energy flies every pair's move with \
+             the model, here up to {survivors} x {slots} (moves equal to the micrometre once): \
+             about 1 ms a move on 2 cores, so up to {:.0} s",
+            (survivors * slots) as f64 * 1e-3
         );
     }
     if kind == PlannerKind::MinEnergy && survivors > 5_000 {
@@ -524,12 +537,24 @@ fn to_text(plan: &Plan, scenario: &regroup_core::Scenario, seconds: f64) -> Stri
         out.push_str(&format!("search nodes          {n}\n"));
     }
     if let Some(e) = plan.energy() {
-        out.push_str(&format!(
-            "energy E (table)      {:.4} J, step reference (the table is within {:.2} % of the \
-             model; `regroup simulate` flies it)\n",
-            e.planned_energy_j,
-            100.0 * e.table_relative_error
-        ));
+        out.push_str(&match e.flown_moves {
+            None => format!(
+                "energy E (table)      {:.4} J, step reference (the table is within {:.2} % of \
+                 the model; `regroup simulate` flies it)\n",
+                e.planned_energy_j,
+                100.0 * e.table_relative_error
+            ),
+            Some(moves) => format!(
+                "energy E (flown)      {:.4} J, step reference (out of the horizontal plane \
+                 every pair's move is flown with the model: {moves} distinct moves{})\n",
+                e.planned_energy_j,
+                match e.unflyable_moves {
+                    0 => String::new(),
+                    1 => ", 1 of them diverges in the model and is not used".to_string(),
+                    n => format!(", {n} of them diverge in the model and are not used"),
+                }
+            ),
+        });
     }
     out.push_str(&format!(
         "valid                 {}\nplanning time         {:.3} ms\n",

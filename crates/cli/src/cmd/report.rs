@@ -64,14 +64,16 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                 scenario.survivor_count()
             );
         }
-        // min-energy plans formations in one horizontal plane, densely: left out of the default
-        // comparison elsewhere (named with --planners it says why it cannot plan).
+        // min-energy plans densely, and out of one horizontal plane flies every pair: left out
+        // of the default comparison beyond (named with --planners it says why it cannot plan).
         let energy = scenario.survivor_count() <= MIN_ENERGY_UP_TO
             && regroup_plan::min_energy::can_plan(&scenario, regroup_plan::FillPolicy::First);
         if !energy {
             crate::note!(
-                "regroup: leaving min-energy out (it plans formations in one horizontal plane of \
-                 at most {MIN_ENERGY_UP_TO} survivors by default: docs/ENERGY.md)"
+                "regroup: leaving min-energy out (by default it is compared on at most \
+                 {MIN_ENERGY_UP_TO} survivors, and out of one horizontal plane on at most \
+                 {} pairs: docs/ENERGY.md)",
+                regroup_plan::min_energy::MAX_FLOWN_PAIRS
             );
         }
         PlannerKind::ALL
@@ -90,7 +92,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         seen
     };
     for &k in &planners {
-        super::plan::note_if_slow(k, scenario.survivor_count());
+        super::plan::note_if_slow(k, &scenario);
     }
     let out = args.out.clone().unwrap_or_else(|| {
         PathBuf::from(format!(
