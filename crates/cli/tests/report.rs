@@ -191,3 +191,66 @@ fn report_safe_repairs_each_plan_flies_the_stages_and_says_which_or_refuses() {
     let repair = results["methods"][0]["repair"].as_str().unwrap();
     assert!(repair.starts_with("refused: no certified plan"), "{repair}");
 }
+
+/// Under `--reference synchronized` the report's min-energy plans for the reference it is
+/// flown with, as `simulate` has it: the least E of the quickest plans, so its D_M is min-max's
+/// and its E no more than min-max's (within the table's 2 % and the settling's 1 %). On this
+/// ring the step reference's min-energy plan moves one drone much farther (D_M 3x min-max's).
+#[test]
+fn report_min_energy_follows_the_synchronized_reference() {
+    let dir = tempfile::tempdir().unwrap();
+    let ring = dir.path().join("ring40.toml");
+    let generated = regroup(&[
+        "generate",
+        "ring",
+        "--n",
+        "40",
+        "--spacing",
+        "3",
+        "--fail-fraction",
+        "0.2",
+        "-o",
+        ring.to_str().unwrap(),
+    ]);
+    assert!(generated.status.success(), "{}", stderr(&generated));
+    let step = regroup(&[
+        "plan",
+        ring.to_str().unwrap(),
+        "--planner",
+        "min-energy",
+        "--json",
+    ]);
+    let step: serde_json::Value = serde_json::from_slice(&step.stdout).unwrap();
+    let out = dir.path().join("report");
+    let run = regroup(&[
+        "report",
+        ring.to_str().unwrap(),
+        "--planners",
+        "min-energy,min-max",
+        "--reference",
+        "synchronized",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    let methods = results["methods"].as_array().unwrap();
+    let (energy, quickest) = (&methods[0], &methods[1]);
+    assert_eq!(energy["planner"], "min-energy");
+    let d_m = |m: &serde_json::Value| m["max_distance"].as_f64().unwrap();
+    let (mine, least) = (d_m(energy), d_m(quickest));
+    assert!(
+        (mine - least).abs() <= 1e-9,
+        "D_M {mine} m vs min-max's {least} m"
+    );
+    let stepped = step["max_distance"].as_f64().unwrap();
+    assert!(stepped > 2.0 * least, "step D_M {stepped} m vs {least} m");
+    let e = |m: &serde_json::Value| m["energy"].as_f64().unwrap();
+    assert!(
+        e(energy) <= e(quickest) * 1.03,
+        "{} J vs {} J",
+        e(energy),
+        e(quickest)
+    );
+}

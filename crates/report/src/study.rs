@@ -470,8 +470,15 @@ fn measure(
         case: name.to_owned(),
         source,
     };
-    let plan = kind
-        .with_defaults()
+    // min-energy minimises the E of the reference the drones will fly, as the mission's
+    // supervisor has it do for `simulate` and `live`.
+    let planner = match kind.with_defaults() {
+        regroup_plan::PlannerChoice::MinEnergy(_) => {
+            regroup_plan::PlannerChoice::MinEnergy(regroup_plan::MinEnergy::for_model(*sim))
+        }
+        other => other,
+    };
+    let plan = planner
         .plan(scenario, FillPolicy::First)
         .map_err(plan_error)?;
     // `--safe` as `regroup plan --safe` does it; when no certified plan exists the planner's

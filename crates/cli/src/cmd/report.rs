@@ -55,6 +55,7 @@ pub struct Args {
 /// Runs `regroup report`.
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let scenario = regroup_core::load(&args.scenario)?;
+    let reference = Reference::chosen(args.reference, args.safe)?.kind(args.max_speed);
     let planners: Vec<PlannerKind> = if args.planners.is_empty() {
         let large = scenario.survivor_count() > PAPER_PLANNERS_UP_TO;
         if large {
@@ -66,13 +67,15 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         }
         // min-energy plans densely, and out of one horizontal plane flies every pair: left out
         // of the default comparison beyond (named with --planners it says why it cannot plan).
+        let flown = regroup_plan::min_energy::flies_every_pair(&scenario);
         let energy = scenario.survivor_count() <= MIN_ENERGY_UP_TO
-            && regroup_plan::min_energy::can_plan(&scenario, regroup_plan::FillPolicy::First);
+            && regroup_plan::min_energy::can_plan(&scenario, regroup_plan::FillPolicy::First)
+            && !(flown && reference != regroup_sim::ReferenceKind::Step);
         if !energy {
             crate::note!(
                 "regroup: leaving min-energy out (by default it is compared on at most \
                  {MIN_ENERGY_UP_TO} survivors, and out of one horizontal plane on at most \
-                 {} pairs: docs/ENERGY.md)",
+                 {} pairs under the step reference: docs/ENERGY.md)",
                 regroup_plan::min_energy::MAX_FLOWN_PAIRS
             );
         }
@@ -109,7 +112,6 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         ))
     });
     check_report_folder(&out)?;
-    let reference = Reference::chosen(args.reference, args.safe)?.kind(args.max_speed);
     let sim = SimParams {
         reference,
         ..SimParams::default()
