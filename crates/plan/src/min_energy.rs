@@ -488,6 +488,30 @@ mod tests {
     use rand::SeedableRng;
     use regroup_core::{Scenario, ScenarioSpec};
 
+    /// D_M* by brute force: the least over assignments of the longest move (the max as a "sum"
+    /// is not `brute_force`'s, so: the least threshold admitting a complete assignment, over the
+    /// distinct pair lengths).
+    fn brute_force_bottleneck(problem: &Problem<'_>) -> f64 {
+        let (rows, columns) = (problem.rows(), problem.columns());
+        let length = |r: usize, c: usize| (problem.targets[c] - problem.starts[r]).norm();
+        let mut lengths: Vec<f64> = (0..rows)
+            .flat_map(|r| (0..columns).map(move |c| (r, c)))
+            .map(|(r, c)| length(r, c))
+            .collect();
+        lengths.sort_by(f64::total_cmp);
+        let fits = |b: f64| {
+            let allowed = |r: usize, c: usize| {
+                if length(r, c) <= b {
+                    0.0
+                } else {
+                    f64::INFINITY
+                }
+            };
+            brute_force(rows, columns, &allowed).is_finite()
+        };
+        *lengths.iter().find(|&&b| fits(b)).unwrap()
+    }
+
     /// Under the synchronized reference, brute force over every assignment: the least possible
     /// longest move D_M* (found by brute force too), the duration it sets, and among the
     /// assignments with no move longer than D_M* the least E of the table flown at that
@@ -508,26 +532,8 @@ mod tests {
             let scenario = planar_scenario(&formation, &positions, vec![2]);
             let problem = Problem::new(&scenario, FillPolicy::First);
             let length = |r: usize, c: usize| (problem.targets[c] - problem.starts[r]).norm();
-            // D_M* by brute force: the least over assignments of the longest move (the max
-            // as a "sum" is not brute_force's, so: the least threshold admitting a complete
-            // assignment, over the distinct pair lengths).
             let (rows, columns) = (problem.rows(), problem.columns());
-            let mut lengths: Vec<f64> = (0..rows)
-                .flat_map(|r| (0..columns).map(move |c| (r, c)))
-                .map(|(r, c)| length(r, c))
-                .collect();
-            lengths.sort_by(f64::total_cmp);
-            let fits = |b: f64| {
-                brute_force(rows, columns, &|r, c| {
-                    if length(r, c) <= b {
-                        0.0
-                    } else {
-                        f64::INFINITY
-                    }
-                })
-                .is_finite()
-            };
-            let bottleneck = *lengths.iter().find(|&&b| fits(b)).unwrap();
+            let bottleneck = brute_force_bottleneck(&problem);
             let duration = regroup_sim::reference::MIN_JERK_PEAK_RATE * bottleneck;
             let table = synchronized_table_for(&sim, bottleneck, duration).unwrap();
             let cost = |r: usize, c: usize| {
@@ -708,22 +714,7 @@ mod tests {
                     let length =
                         |r: usize, c: usize| (problem.targets[c] - problem.starts[r]).norm();
                     let within = if synchronized {
-                        let mut lengths: Vec<f64> = (0..rows)
-                            .flat_map(|r| (0..columns).map(move |c| (r, c)))
-                            .map(|(r, c)| length(r, c))
-                            .collect();
-                        lengths.sort_by(f64::total_cmp);
-                        let fits = |b: f64| {
-                            let allowed = |r: usize, c: usize| {
-                                if length(r, c) <= b {
-                                    0.0
-                                } else {
-                                    f64::INFINITY
-                                }
-                            };
-                            brute_force(rows, columns, &allowed).is_finite()
-                        };
-                        *lengths.iter().find(|&&b| fits(b)).unwrap()
+                        brute_force_bottleneck(&problem)
                     } else {
                         f64::INFINITY
                     };

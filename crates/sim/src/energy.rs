@@ -162,16 +162,7 @@ impl EnergyTable {
         duration_s: Option<f64>,
     ) -> Result<EnergyTable, SimError> {
         check_grid(&grid)?;
-        let longest = grid.lengths[grid.lengths.len() - 1];
-        let params = SimParams {
-            reference: ReferenceKind::Step,
-            // A tenth of a second between samples: only the energy at the end is kept.
-            sample_rate_hz: 10.0,
-            time_limit_s: params
-                .time_limit_s
-                .max(600.0 + longest + duration_s.unwrap_or(0.0)),
-            ..*params
-        };
+        let params = flight_params(params, grid.lengths[grid.lengths.len() - 1], duration_s);
         let mut knots = Vec::new();
         for &l in &grid.lengths {
             for &a in &grid.azimuths {
@@ -434,6 +425,21 @@ fn check_grid(grid: &EnergyGrid) -> Result<(), SimError> {
 /// flight for all: a short move's E is only complete once its integrators have converged, long
 /// after the move itself has settled (flown in bands by length, each band stopping when its own
 /// moves settle, the short ones came out 13 % low).
+/// The simulation moves are flown with to measure their E: the step reference (a synchronized
+/// duration is set per batch by `fly_moves`), a tenth of a second between samples (only the
+/// energy is kept), and a time limit the longest move (`longest` m) settles within (600 s, plus
+/// 1 s per metre, plus the duration).
+fn flight_params(params: &SimParams, longest: f64, duration_s: Option<f64>) -> SimParams {
+    SimParams {
+        reference: ReferenceKind::Step,
+        sample_rate_hz: 10.0,
+        time_limit_s: params
+            .time_limit_s
+            .max(600.0 + longest + duration_s.unwrap_or(0.0)),
+        ..*params
+    }
+}
+
 fn displacements(moves: &[Move]) -> Vec<Point> {
     moves.iter().map(Move::displacement).collect()
 }
@@ -477,14 +483,7 @@ pub fn fly_displacements(
         });
     }
     let longest = displacements.iter().map(|d| d.norm()).fold(0.0, f64::max);
-    let params = SimParams {
-        reference: ReferenceKind::Step,
-        sample_rate_hz: 10.0,
-        time_limit_s: params
-            .time_limit_s
-            .max(600.0 + longest + duration_s.unwrap_or(0.0)),
-        ..*params
-    };
+    let params = flight_params(params, longest, duration_s);
     let mut energy = Vec::with_capacity(displacements.len());
     for batch in displacements.chunks(FLOWN_PER_SIMULATION) {
         // A batch whose moves are all 0 has nothing to fly (and no duration to set).
