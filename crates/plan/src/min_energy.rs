@@ -23,7 +23,10 @@
 //! exact for the flown E, with no interpolation error at all.
 //!
 //! What it does not do yet: the sparse solver (the size is that of the dense solver), and
-//! formations out of the plane beyond [`MAX_FLOWN_PAIRS`].
+//! formations out of the plane beyond [`MAX_FLOWN_PAIRS`] or under the synchronized reference
+//! (there a slow move's E is mostly what the settling tolerance leaves: docs/ENERGY.md). A
+//! replan in mid-flight out of the plane flies every pair again (each of its moves from hover:
+//! least E only approximately, as with the table).
 //! The sparse solver's certificate rules far pairs out by a cost that grows with distance, but
 //! E stops growing past the
 //! tracking error's clamp (docs/ENERGY.md: at the optimal prices of a 2,700-survivor grid a
