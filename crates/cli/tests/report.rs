@@ -254,3 +254,71 @@ fn report_min_energy_follows_the_synchronized_reference() {
         e(quickest)
     );
 }
+
+/// A slot line 0.3 m apart: every chain of moves passes within doa's and toa's 0.5 m
+/// line-of-sight clearance of another drone, so both searches find nothing (at once). The
+/// default comparison leaves them out and says why (stderr, results.json, the page) instead of
+/// failing the report; named with `--planners` their failure fails it, the reason said once.
+#[test]
+fn the_default_report_leaves_out_a_planner_that_cannot_plan_and_says_why() {
+    const LINE: &str = "name = \"tight-line\"\n[formation]\n\
+        slots = [[0, 0], [0.3, 0], [0.6, 0], [0.9, 0], [1.2, 0], [1.5, 0]]\n\
+        [failure]\nfailed = [1]\n[safety]\ndrone_radius = 0.1\n";
+    let (dir, path) = write_scenario("line.toml", LINE);
+    let path = path.to_str().unwrap();
+    let out = dir.path().join("report");
+    let run = regroup(&["report", path, "--out", out.to_str().unwrap()]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    let planned: Vec<&str> = results["methods"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["planner"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        planned,
+        ["tps", "min-total", "min-max", "capt", "min-energy"]
+    );
+    let left: Vec<(&str, &str)> = results["not_planned"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| {
+            (
+                m["planner"].as_str().unwrap(),
+                m["reason"].as_str().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(left.len(), 2, "{left:?}");
+    for ((planner, reason), expected) in left.iter().zip(["doa", "toa"]) {
+        assert_eq!(*planner, expected);
+        assert!(reason.contains("blocked by line of sight"), "{reason}");
+        assert!(
+            stderr(&run).contains(&format!("{expected} left out of the report: {reason}")),
+            "{}",
+            stderr(&run)
+        );
+    }
+    let page = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert_eq!(page.matches("is left out of the comparison").count(), 2);
+
+    let named = regroup(&[
+        "report",
+        path,
+        "--planners",
+        "capt,doa",
+        "--out",
+        dir.path().join("named").to_str().unwrap(),
+    ]);
+    assert!(!named.status.success());
+    assert!(!dir.path().join("named").exists(), "no partial report");
+    let said = stderr(&named);
+    assert_eq!(
+        said.matches("blocked by line of sight").count(),
+        1,
+        "{said}"
+    );
+}

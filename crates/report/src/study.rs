@@ -19,21 +19,23 @@ pub enum StudyError {
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
     /// A planner failed.
-    #[error("{case}: {source}")]
+    #[error("{case}")]
     Plan {
         /// The case.
         case: String,
         /// What the planner said.
+        #[source]
         source: PlanError,
     },
     /// A simulation failed.
-    #[error("{case}, {planner}: {source}")]
+    #[error("{case}, {planner}")]
     Simulation {
         /// The case.
         case: String,
         /// The planner.
         planner: PlannerKind,
         /// What the simulator (or the plan check before it) said.
+        #[source]
         source: MissionError,
     },
     /// A case name that is not one of the paper's (`paper-sS-cC`).
@@ -556,20 +558,39 @@ pub struct ScenarioStudy {
     pub pairs_within: Option<f64>,
     /// The planners, in the order asked for.
     pub methods: Vec<MethodStudy>,
+    /// The planners left out because they could not plan this scenario (with `skip_unplannable`),
+    /// each with its reason.
+    pub not_planned: Vec<NotPlanned>,
     /// The scenario, for the figures and the players.
     #[serde(skip)]
     pub scenario: Scenario,
+}
+
+/// A planner a scenario report left out, and why.
+#[derive(Debug, Clone, Serialize)]
+pub struct NotPlanned {
+    /// The planner (serialised by its name).
+    #[serde(serialize_with = "planner_name")]
+    pub planner: PlannerKind,
+    /// What it said.
+    pub reason: String,
 }
 
 /// Plans `scenario` with each of `planners` (made safe as `regroup plan --safe` does when `safe`;
 /// `sim` must then use the synchronized reference), flies each plan with `sim` and measures it
 /// (planners in parallel; the result does not depend on the thread count). `on_progress` is
 /// called with each planner's name when it is done.
+///
+/// A planner that cannot plan the scenario (its search budget, a refusal) fails the study, unless
+/// `skip_unplannable`: then it is listed in [`ScenarioStudy::not_planned`] with its reason (the
+/// CLI's default comparison, where the user did not ask for that planner). If every planner is
+/// left out the study fails with the first one's error.
 pub fn scenario_study(
     scenario: &Scenario,
     planners: &[PlannerKind],
     sim: &regroup_sim::SimParams,
     safe: bool,
+    skip_unplannable: bool,
     command: String,
     on_progress: &(dyn Fn(&str) + Sync),
 ) -> Result<ScenarioStudy, StudyError> {
@@ -577,14 +598,35 @@ pub fn scenario_study(
     let name = scenario.name();
     // Every pair of a large swarm would be n^2 / 2 rows: list those that came within 10 m.
     let pairs_within = (scenario.survivor_count() > 200).then_some(10.0);
-    let methods = planners
+    let measured: Vec<_> = planners
         .par_iter()
         .map(|&kind| {
             let measured = measure(scenario, name, kind, sim, pairs_within, safe, None);
             on_progress(kind.name());
-            measured.map(|(m, _)| m)
+            (kind, measured.map(|(m, _)| m))
         })
-        .collect::<Result<Vec<_>, _>>()?;
+        .collect();
+    let mut methods = Vec::new();
+    let mut not_planned = Vec::new();
+    let mut first_error = None;
+    for (kind, result) in measured {
+        match result {
+            Ok(m) => methods.push(m),
+            Err(StudyError::Plan { source, case }) if skip_unplannable => {
+                not_planned.push(NotPlanned {
+                    planner: kind,
+                    reason: source.to_string(),
+                });
+                first_error.get_or_insert(StudyError::Plan { case, source });
+            }
+            Err(e) => return Err(e),
+        }
+    }
+    if methods.is_empty()
+        && let Some(e) = first_error
+    {
+        return Err(e);
+    }
     Ok(ScenarioStudy {
         version: env!("CARGO_PKG_VERSION"),
         command,
@@ -601,6 +643,7 @@ pub fn scenario_study(
             .collect(),
         pairs_within,
         methods,
+        not_planned,
         scenario: scenario.clone(),
     })
 }

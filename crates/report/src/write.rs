@@ -16,11 +16,12 @@ use crate::summary::{D_T_TOLERANCE, Finding, Summary, findings, format_lambda, s
 #[non_exhaustive]
 pub enum ReportError {
     /// A file could not be written.
-    #[error("{}: {source}", path.display())]
+    #[error("{}", path.display())]
     Io {
         /// The file or folder.
         path: PathBuf,
         /// What the system said.
+        #[source]
         source: std::io::Error,
     },
     /// A figure failed.

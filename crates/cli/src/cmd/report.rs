@@ -25,8 +25,9 @@ pub struct Args {
     /// A built-in scenario name, a .toml or .json file, or `-` for standard input.
     #[arg(value_name = "SCENARIO")]
     scenario: String,
-    /// The planners to compare, comma-separated [default: all six, or min-total, min-max and
-    /// capt above 50 survivors, where the paper's take minutes].
+    /// The planners to compare, comma-separated [default: all seven, or min-total, min-max,
+    /// capt (and min-energy) above 50 survivors, where the paper's take minutes; a default
+    /// planner that cannot plan the scenario is left out, with its reason].
     #[arg(long, value_delimiter = ',', value_parser = parse_planner, value_name = "NAMES")]
     planners: Vec<PlannerKind>,
     /// The report's folder [default: regroup-report-NAME, NAME the scenario's].
@@ -60,8 +61,8 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         let large = scenario.survivor_count() > PAPER_PLANNERS_UP_TO;
         if large {
             crate::note!(
-                "regroup: {} survivors: comparing min-total, min-max and capt (the paper's tps, \
-                 doa and toa take minutes on this many; name them with --planners to include them)",
+                "regroup: {} survivors: comparing the exact planners only (the paper's tps, doa \
+                 and toa take minutes on this many; name them with --planners to include them)",
                 scenario.survivor_count()
             );
         }
@@ -133,11 +134,23 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         &planners,
         &sim,
         args.safe,
+        // The default comparison leaves out a planner that cannot plan this scenario (doa's
+        // search on a 3D formation, say) instead of failing the whole report; one named with
+        // --planners still fails it.
+        args.planners.is_empty(),
         command,
         &|_| bar.inc(1),
     );
     bar.finish_and_clear();
     let study = study?;
+    for left in &study.not_planned {
+        eprintln!(
+            "regroup: {} left out of the report: {} (name it with --planners to make its failure \
+             an error)",
+            left.planner.name(),
+            left.reason
+        );
+    }
     regroup_report::write::write_scenario_report(&study, &out)?;
     for m in &study.methods {
         println!(
