@@ -17,6 +17,7 @@ Units: metres, seconds, joules.
 from __future__ import annotations
 
 import json
+import os
 from typing import Any, Iterable, Optional, Sequence, Tuple
 
 import numpy as np
@@ -35,6 +36,8 @@ __all__ = [
     "sweep",
     "generate",
     "random_trial",
+    "set_cache_dir",
+    "cache_dir",
     "PLANNERS",
 ]
 
@@ -439,6 +442,27 @@ def random_trial(seed: int) -> Scenario:
             or not 0 <= seed < 2**64):
         raise ValueError(f"seed must be an integer in [0, 2**64), not {seed!r}")
     return Scenario._wrap(_regroup.random_trial(int(seed)))
+
+
+def set_cache_dir(path: Optional[str]) -> None:
+    """Keep min-energy's energy tables in the directory ``path`` (created when first written),
+    or nowhere on disk with ``None``. A table takes 1-3 s to fly and is the same for every plan
+    of the same model, so kept there it is flown once for all processes (Dask workers, the CLI)
+    instead of once in each. The default is the CLI's: ``$REGROUP_CACHE_DIR`` (``off``: none),
+    else ``regroup/energy-tables`` in the user's cache directory. A table read back is the one
+    flown, to the bit, and only ever used for the very model that flew it."""
+    if path is None:
+        _regroup.set_cache_dir(None)
+        return
+    if not isinstance(path, (str, bytes, os.PathLike)):
+        raise ValueError(f"path must be a directory's path or None, not {path!r}")
+    _regroup.set_cache_dir(os.fsdecode(os.fspath(path)))
+
+
+def cache_dir() -> Optional[str]:
+    """The directory min-energy's energy tables are kept in, or ``None`` (:func:`set_cache_dir`)."""
+    d = _regroup.cache_dir()
+    return None if d is None else str(d)
 
 
 from ._sweep import sweep  # noqa: E402  (uses the names above)

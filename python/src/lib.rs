@@ -202,6 +202,19 @@ fn random_trial(seed: u64) -> PyResult<PyScenario> {
     Ok(PyScenario { inner })
 }
 
+/// Keeps min-energy's energy tables in `dir` (`None`: nowhere on disk).
+#[pyfunction]
+#[pyo3(signature = (dir))]
+fn set_cache_dir(dir: Option<std::path::PathBuf>) {
+    regroup_plan::table_cache::set_table_cache_dir(dir);
+}
+
+/// Where min-energy's energy tables are kept, if anywhere.
+#[pyfunction]
+fn cache_dir() -> Option<std::path::PathBuf> {
+    regroup_plan::table_cache::table_cache_dir()
+}
+
 /// A plan: which surviving drone takes which slot.
 #[pyclass(name = "_Plan", module = "regroup._regroup", frozen)]
 pub struct PyPlan {
@@ -825,5 +838,12 @@ fn _regroup(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(assign, m)?)?;
     m.add_function(wrap_pyfunction!(linear_sum_assignment, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(set_cache_dir, m)?)?;
+    m.add_function(wrap_pyfunction!(cache_dir, m)?)?;
+    // As the CLI: min-energy's tables on disk, where REGROUP_CACHE_DIR or the user's cache
+    // directory says (regroup_plan::table_cache).
+    regroup_plan::table_cache::set_table_cache_dir(
+        regroup_plan::table_cache::default_table_cache_dir(),
+    );
     Ok(())
 }

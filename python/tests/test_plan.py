@@ -496,3 +496,26 @@ def test_docstring_examples_run():
     import doctest
     failures, tried = doctest.testmod(regroup, verbose=False)
     assert tried >= 2 and failures == 0
+
+
+def test_min_energy_keeps_its_tables_where_set_cache_dir_says(tmp_path):
+    # A grid 13.7 m apart (its longest move, 58 m, gets a table no other test flies: a table
+    # already in this process's memory would not be written again).
+    s = regroup.generate("grid", 16, spacing=13.7, fail_fraction=0.25)
+    before = regroup.cache_dir()
+    tables = tmp_path / "tables"
+    try:
+        regroup.set_cache_dir(tables)
+        assert regroup.cache_dir() == str(tables)
+        first = regroup.plan(s, planner="min-energy")
+        kept = [p.name for p in tables.iterdir()]
+        assert len(kept) == 1 and kept[0].startswith("energy-table-"), kept
+        regroup.set_cache_dir(None)
+        assert regroup.cache_dir() is None
+        again = regroup.plan(s, planner="min-energy")
+        assert again.to_dict()["energy"] == first.to_dict()["energy"]
+        assert list(again.slots) == list(first.slots)
+        with pytest.raises(ValueError, match="directory's path or None"):
+            regroup.set_cache_dir(3)
+    finally:
+        regroup.set_cache_dir(before)

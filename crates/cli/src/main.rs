@@ -32,7 +32,12 @@ Exit codes:
   3  ran, but the result is invalid or unsafe: an invalid plan, a collision in flight, no plan
      within the search budget, no certified plan under --safe (the result, if any, is printed)
   1  internal error
-Results go to stdout, messages to stderr; --quiet hides progress bars and notes.";
+Results go to stdout, messages to stderr; --quiet hides progress bars and notes.
+
+Environment:
+  REGROUP_CACHE_DIR  where min-energy keeps the energy tables it flies (1-3 s each), to read
+                     them back in later runs; `off` for nowhere [default: regroup/energy-tables
+                     in the user's cache directory, ~/.cache on Linux]";
 
 /// Exit code 3: the run finished, but its result is not one to use (see `EXIT_CODES`).
 pub const EXIT_UNACCEPTABLE: u8 = 3;
@@ -186,6 +191,10 @@ fn main() -> ExitCode {
     });
     let cli = Cli::from_arg_matches(&command.get_matches()).unwrap_or_else(|e| e.exit());
     QUIET.store(cli.quiet, std::sync::atomic::Ordering::Relaxed);
+    // min-energy's energy tables, flown once and kept for the next runs (REGROUP_CACHE_DIR).
+    regroup_plan::table_cache::set_table_cache_dir(
+        regroup_plan::table_cache::default_table_cache_dir(),
+    );
     match run(cli) {
         Ok(code) => code,
         // `regroup ... | head`: the reader left, which is no failure of ours.

@@ -1266,3 +1266,74 @@ fn placement_free_turns_and_scales_the_formation_onto_the_survivors() {
         refused(&all, &[says]);
     }
 }
+
+/// min-energy's energy table is flown once and kept in `$REGROUP_CACHE_DIR`: the second run
+/// reads it (shown by editing the kept table: every ln E raised by 1 multiplies every move's
+/// E by e, so the same plan's planned E is e times the first; the plan itself is the same),
+/// a kept table of another model is flown again, and `off` keeps nothing.
+#[test]
+fn min_energy_keeps_its_table_in_the_cache_directory_and_reads_it_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let cache = dir.path().join("tables");
+    let plan = |cache: &std::path::Path| {
+        let run = Command::new(env!("CARGO_BIN_EXE_regroup"))
+            .args(["plan", "paper-s1-c1", "--planner", "min-energy", "--json"])
+            .env("REGROUP_CACHE_DIR", cache)
+            .output()
+            .unwrap();
+        assert!(run.status.success(), "{}", stderr(&run));
+        serde_json::from_slice::<serde_json::Value>(&run.stdout).unwrap()
+    };
+    let planned = |p: &serde_json::Value| p["energy"]["planned_energy_j"].as_f64().unwrap();
+    let first = plan(&cache);
+    let files: Vec<_> = std::fs::read_dir(&cache)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(files.len(), 1, "{files:?}");
+    let kept = std::fs::read_to_string(&files[0]).unwrap();
+    let again = plan(&cache);
+    assert!(!first["moves"].as_array().unwrap().is_empty());
+    assert_eq!(planned(&again).to_bits(), planned(&first).to_bits());
+    assert_eq!(again["moves"], first["moves"]);
+
+    let mut record: serde_json::Value = serde_json::from_str(&kept).unwrap();
+    for e in record["log_energy"].as_array_mut().unwrap() {
+        *e = (f64::from_bits(e.as_u64().unwrap()) + 1.0).to_bits().into();
+    }
+    std::fs::write(&files[0], record.to_string()).unwrap();
+    let edited = plan(&cache);
+    let ratio = planned(&edited) / planned(&first);
+    assert!(
+        (ratio - std::f64::consts::E).abs() < 1e-9,
+        "planned E {} J, first {} J",
+        planned(&edited),
+        planned(&first)
+    );
+    assert_eq!(edited["moves"], first["moves"]);
+
+    // The same file under another model's key (as after a change to the model): flown again.
+    let key = record["key"]
+        .as_str()
+        .unwrap()
+        .replace("regroup ", "regroup 0.0.0-other ");
+    record["key"] = key.into();
+    std::fs::write(&files[0], record.to_string()).unwrap();
+    assert_eq!(planned(&plan(&cache)).to_bits(), planned(&first).to_bits());
+    assert_eq!(
+        std::fs::read_to_string(&files[0]).unwrap(),
+        kept,
+        "rewritten as flown"
+    );
+
+    let nowhere = dir.path().join("off");
+    std::fs::create_dir(&nowhere).unwrap();
+    let off = Command::new(env!("CARGO_BIN_EXE_regroup"))
+        .args(["plan", "paper-s1-c1", "--planner", "min-energy", "--json"])
+        .env("REGROUP_CACHE_DIR", "off")
+        .current_dir(&nowhere)
+        .output()
+        .unwrap();
+    assert!(off.status.success(), "{}", stderr(&off));
+    assert_eq!(std::fs::read_dir(&nowhere).unwrap().count(), 0);
+}

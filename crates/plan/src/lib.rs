@@ -47,6 +47,7 @@ pub mod problem;
 pub mod safe;
 pub mod sparse;
 pub mod stages;
+pub mod table_cache;
 #[cfg(test)]
 mod test_points;
 pub mod tps;

@@ -5,7 +5,8 @@
 //! own, and under the paper's step reference each drone's E depends only on its own move
 //! ([`regroup_sim::energy`]). So the plan of least E is a linear sum assignment on the cost
 //! e(start -> slot), looked up in an [`EnergyTable`] flown with the nonlinear model and the LQR-I
-//! (built once per model and cached for the process), and solved exactly by the dense solver.
+//! (built once per model and cached for the process, and on disk where a cache directory is
+//! set: [`crate::table_cache`]), and solved exactly by the dense solver.
 //! Exact for the table: the plan it returns has the least table energy of all assignments. The
 //! table's largest error observed on its validation moves is [`EnergyTable::relative_error`]
 //! (an observation on a sample of moves, not a proven bound; and a plan's flight ends at its own
@@ -467,14 +468,29 @@ fn cached_table(
     if let Some(t) = tables.iter().find(|t| same_model(t) && t.grid() == &grid) {
         return Ok(Arc::clone(t));
     }
-    let flown = match duration_s {
-        None => EnergyTable::fly(&step, grid),
-        Some(duration) => EnergyTable::fly_synchronized(&step, grid, duration),
+    // Then the disk, where a table flown by an earlier run of this very model is kept
+    // (`table_cache`: read back to the bit, so a plan does not depend on which run flew it).
+    let on_disk = crate::table_cache::CachedTable::find(&step, &grid, duration_s);
+    let kept = on_disk
+        .as_ref()
+        .and_then(|entry| entry.read(&step, &grid, duration_s));
+    let table = match kept {
+        Some(table) => table,
+        None => {
+            let flown = match duration_s {
+                None => EnergyTable::fly(&step, grid),
+                Some(duration) => EnergyTable::fly_synchronized(&step, grid, duration),
+            };
+            let table = flown.map_err(|e| PlanError::Numerical {
+                planner: "min-energy",
+                reason: format!("the energy table could not be flown: {e}"),
+            })?;
+            if let Some(entry) = &on_disk {
+                entry.write(&table);
+            }
+            table
+        }
     };
-    let table = flown.map_err(|e| PlanError::Numerical {
-        planner: "min-energy",
-        reason: format!("the energy table could not be flown: {e}"),
-    })?;
     let table = Arc::new(table);
     if tables.len() >= CACHED_TABLES {
         tables.remove(0);

@@ -227,6 +227,60 @@ impl EnergyTable {
         Ok(table)
     }
 
+    /// ln E of each of the grid's moves, J, by length, then azimuth, then elevation: what
+    /// [`EnergyTable::from_flown`] takes back (a table kept on disk).
+    pub fn log_energies(&self) -> &[f64] {
+        &self.log_energy
+    }
+
+    /// The table [`EnergyTable::fly`] (`duration_s` `None`) or [`EnergyTable::fly_synchronized`]
+    /// flew for `params` and `grid`, rebuilt from what it measured: its
+    /// [`EnergyTable::log_energies`], [`EnergyTable::relative_error`] and
+    /// [`EnergyTable::worst_move`]. Nothing is flown: the caller vouches that these came from
+    /// that flight (the min-energy planner's disk cache keys them by the model). The values are
+    /// checked for shape and finiteness only.
+    pub fn from_flown(
+        params: &SimParams,
+        grid: EnergyGrid,
+        duration_s: Option<f64>,
+        log_energy: Vec<f64>,
+        relative_error: f64,
+        worst_move: Point,
+    ) -> Result<EnergyTable, SimError> {
+        check_grid(&grid)?;
+        let knots = grid.lengths.len() * grid.azimuths.len() * grid.elevations.len();
+        if log_energy.len() != knots || !log_energy.iter().all(|e| e.is_finite()) {
+            return Err(SimError::InvalidParameter {
+                parameter: "energy table",
+                reason: format!(
+                    "needs {knots} finite values of ln E for its grid, not {} ({} finite)",
+                    log_energy.len(),
+                    log_energy.iter().filter(|e| e.is_finite()).count()
+                ),
+            });
+        }
+        let finite_move = worst_move.iter().all(|v| v.is_finite());
+        if !(relative_error.is_finite() && relative_error >= 0.0 && finite_move) {
+            return Err(SimError::InvalidParameter {
+                parameter: "energy table",
+                reason: format!(
+                    "its error ({relative_error}) and worst move ({worst_move:?}) must be finite"
+                ),
+            });
+        }
+        let params = flight_params(params, grid.lengths[grid.lengths.len() - 1], duration_s);
+        let ln_lengths = grid.lengths.iter().map(|l| l.ln()).collect();
+        Ok(EnergyTable {
+            params,
+            grid,
+            log_energy,
+            ln_lengths,
+            relative_error,
+            worst_move,
+            duration_s,
+        })
+    }
+
     /// The simulation parameters the table was flown with (the step reference).
     pub fn params(&self) -> &SimParams {
         &self.params
