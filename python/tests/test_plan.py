@@ -4,7 +4,12 @@ from __future__ import annotations
 
 import io
 import json
+import math
+import os
 import pickle
+import struct
+import subprocess
+import sys
 
 import numpy as np
 import pandas as pd
@@ -508,14 +513,29 @@ def test_min_energy_keeps_its_tables_where_set_cache_dir_says(tmp_path):
         regroup.set_cache_dir(tables)
         assert regroup.cache_dir() == str(tables)
         first = regroup.plan(s, planner="min-energy")
-        kept = [p.name for p in tables.iterdir()]
-        assert len(kept) == 1 and kept[0].startswith("energy-table-"), kept
+        kept = list(tables.iterdir())
+        assert len(kept) == 1 and kept[0].name.startswith("energy-table-"), kept
         regroup.set_cache_dir(None)
         assert regroup.cache_dir() is None
-        again = regroup.plan(s, planner="min-energy")
-        assert again.to_dict()["energy"] == first.to_dict()["energy"]
-        assert list(again.slots) == list(first.slots)
         with pytest.raises(ValueError, match="directory's path or None"):
             regroup.set_cache_dir(3)
     finally:
         regroup.set_cache_dir(before)
+    # Another process reads it back (REGROUP_CACHE_DIR, read at import): shown by editing the
+    # kept table, every ln E raised by 1, which multiplies the same plan's E by e.
+    record = json.loads(kept[0].read_text())
+    record["log_energy"] = [struct.unpack("<Q", struct.pack("<d", struct.unpack(
+        "<d", struct.pack("<Q", bits))[0] + 1.0))[0] for bits in record["log_energy"]]
+    kept[0].write_text(json.dumps(record))
+    script = ("import json, regroup\n"
+              "s = regroup.generate('grid', 16, spacing=13.7, fail_fraction=0.25)\n"
+              "p = regroup.plan(s, planner='min-energy')\n"
+              "print(json.dumps([regroup.cache_dir(), p.to_dict()['energy'], p.slots.tolist()]))")
+    env = dict(os.environ, REGROUP_CACHE_DIR=str(tables))
+    out = subprocess.run([sys.executable, "-c", script], env=env, check=True,
+                         capture_output=True, text=True).stdout
+    where, energy, slots = json.loads(out)
+    assert where == str(tables)
+    assert slots == [int(k) for k in first.slots]
+    planned = first.to_dict()["energy"]["planned_energy_j"]
+    assert energy["planned_energy_j"] == pytest.approx(math.e * planned, rel=1e-12)

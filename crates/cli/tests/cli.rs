@@ -1326,14 +1326,29 @@ fn min_energy_keeps_its_table_in_the_cache_directory_and_reads_it_back() {
         "rewritten as flown"
     );
 
+    // `off`: nothing written, here or in the user's cache directory (HOME and XDG_CACHE_HOME
+    // pointed at an empty folder, where the default would go).
     let nowhere = dir.path().join("off");
     std::fs::create_dir(&nowhere).unwrap();
     let off = Command::new(env!("CARGO_BIN_EXE_regroup"))
         .args(["plan", "paper-s1-c1", "--planner", "min-energy", "--json"])
         .env("REGROUP_CACHE_DIR", "off")
+        .env("HOME", &nowhere)
+        .env("XDG_CACHE_HOME", nowhere.join(".cache"))
         .current_dir(&nowhere)
         .output()
         .unwrap();
     assert!(off.status.success(), "{}", stderr(&off));
     assert_eq!(std::fs::read_dir(&nowhere).unwrap().count(), 0);
+    // And with the variable unset the default is that cache directory's regroup folder.
+    let default = Command::new(env!("CARGO_BIN_EXE_regroup"))
+        .args(["plan", "paper-s1-c1", "--planner", "min-energy", "--json"])
+        .env_remove("REGROUP_CACHE_DIR")
+        .env("HOME", &nowhere)
+        .env("XDG_CACHE_HOME", nowhere.join(".cache"))
+        .output()
+        .unwrap();
+    assert!(default.status.success(), "{}", stderr(&default));
+    let tables = nowhere.join(".cache/regroup/energy-tables");
+    assert_eq!(std::fs::read_dir(&tables).unwrap().count(), 1, "{tables:?}");
 }

@@ -2,7 +2,7 @@
 //! input gets an error that names the key it is about (or, for text that is not TOML or JSON
 //! at all, the line and column).
 //!
-//! Runs for a bounded time: `REGROUP_FUZZ_SECONDS` (default 10; CI's `.ci/run` sets 60), and
+//! Runs for a bounded time: `REGROUP_FUZZ_SECONDS` (default 10; CI's `.ci/run` sets 30), and
 //! longer by the documented command
 //! `REGROUP_FUZZ_SECONDS=3600 cargo test --release -p regroup-core --test fuzz -- --nocapture`.
 //! Every input comes from a numbered seed, so a failure names the seed that reproduces it

@@ -180,7 +180,7 @@ pub enum LiveError {
     #[error("stopped before every vehicle was heard from")]
     Stopped,
     /// A socket failed.
-    #[error("network: {0}")]
+    #[error("network")]
     Io(#[from] io::Error),
 }
 

@@ -204,7 +204,7 @@ impl Supervisor {
                     log.decisions.push(first);
                 }
                 Err(error) if self.holds_on(&error) => {
-                    self.hold(world, &slots, &error.to_string(), &mut log)?;
+                    self.hold(world, &slots, &with_causes(&error), &mut log)?;
                 }
                 Err(error) => return Err(error),
             }
@@ -319,7 +319,7 @@ impl Supervisor {
         let now = scenario.mid_flight(failed_so_far, positions);
         let decision = match self.decide(&now, time_s, detected) {
             Ok(decision) => decision,
-            Err(error) if self.holds_on(&error) => return Ok(Replanned::Hold(error.to_string())),
+            Err(error) if self.holds_on(&error) => return Ok(Replanned::Hold(with_causes(&error))),
             Err(error) => return Err(error),
         };
         world.decided(&decision);
@@ -447,6 +447,19 @@ fn note_slots(slots: &mut [usize], plan: &Plan) {
             *s = t.slot;
         }
     }
+}
+
+/// An error's message with its causes' (`replanning after the failure at t = 2 s failed: no plan
+/// passed ...`): a hold's reason says why, not only what failed.
+fn with_causes(error: &MissionError) -> String {
+    let mut text = error.to_string();
+    let mut source = std::error::Error::source(error);
+    while let Some(cause) = source {
+        text.push_str(": ");
+        text.push_str(&cause.to_string());
+        source = cause.source();
+    }
+    text
 }
 
 #[cfg(test)]

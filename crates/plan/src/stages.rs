@@ -730,9 +730,16 @@ mod tests {
         for count in 1..=n {
             let mut waves = vec![0usize; n];
             loop {
-                let stages = wave_stages(moves, &waves);
-                let (c, _) = certify_stages(&stages, threshold, FlightMargin::constant(0.0));
-                if c.certified && waves.iter().copied().max().unwrap_or(0) + 1 == count {
+                // Only the assignments that use all `count` waves are certified (the others
+                // were at a smaller count).
+                let uses_all = waves.iter().copied().max().unwrap_or(0) + 1 == count;
+                let certified = uses_all && {
+                    let stages = wave_stages(moves, &waves);
+                    certify_stages(&stages, threshold, FlightMargin::constant(0.0))
+                        .0
+                        .certified
+                };
+                if certified {
                     let score = (
                         count,
                         waves.iter().filter(|&&w| w > 0).count(),

@@ -9,10 +9,12 @@
 //! A table read back is the one flown, to the bit (each f64 is stored as its bits), and it is
 //! used only for the very model that flew it: the file holds its key, which names regroup's
 //! version, [`TABLE_FORMAT`], every simulation parameter the flights depend on, the grid, the
-//! synchronized duration, and the model's *fingerprint*: the bits of E of one 5 m move flown
-//! now with those parameters. A change to the model, the controller's design or the integrator
-//! changes that E, so a table flown by other code is not used even when the version is the same
-//! (a build from a working tree). Reading or writing the cache never fails a plan: a file that
+//! synchronized duration, and the model's *fingerprint*: the bits of E of two moves flown now
+//! with those parameters, one of 5 m and one of 30 m (past the tracking error's clamp). A change
+//! to the model, the controller's design or the integrator that changes either E changes the
+//! key, so such a table is flown again even when the version is the same (a build from a
+//! working tree); a change that leaves both E the same to the bit is not seen (say, one that
+//! acts only on moves longer than 30 m). Reading or writing the cache never fails a plan: a file that
 //! cannot be read, parsed or matched is flown again and replaced, and a directory that cannot
 //! be written is left alone.
 
@@ -31,7 +33,7 @@ use serde::{Deserialize, Serialize};
 /// see (the moves flown side by side, the validation moves, where each E is read).
 pub const TABLE_FORMAT: u32 = 1;
 
-/// The most tables kept in the directory; the least recently written go first. Synchronized
+/// The most tables kept in the directory; the least recently used (written or read) go first. Synchronized
 /// tables are flown per common duration, so a sweep would otherwise leave one per case (each
 /// file is a few kilobytes).
 pub const KEPT_TABLES: usize = 256;
@@ -60,7 +62,8 @@ pub fn table_cache_dir() -> Option<PathBuf> {
 pub fn default_table_cache_dir() -> Option<PathBuf> {
     match std::env::var_os(CACHE_DIR_VARIABLE) {
         Some(dir) if dir.is_empty() || dir == "off" => None,
-        Some(dir) => Some(PathBuf::from(dir)),
+        // Absolute: every command of a script then uses the same folder, wherever it runs.
+        Some(dir) => Some(std::path::absolute(&dir).unwrap_or_else(|_| PathBuf::from(dir))),
         None => dirs::cache_dir().map(|d| d.join("regroup").join("energy-tables")),
     }
 }
@@ -83,12 +86,21 @@ struct Record {
 /// cannot be flown (the table then cannot either).
 fn key(step: &SimParams, grid: &EnergyGrid, duration_s: Option<f64>) -> Option<String> {
     // Debug prints each f64 so that it parses back to the same bits: the key names the values
-    // exactly. The fields are those the in-process cache compares (`min_energy::cached_table`).
-    let fingerprint = fly_displacements(step, &[Point::new(3.0, 4.0, 0.0)], duration_s).ok()?[0];
+    // exactly. The fields are those the in-process cache compares (`min_energy::cached_table`);
+    // the time limit is not among them, since the table's flights raise it to 600 s and more
+    // (`flight_params`), past which no move the table holds is still unsettled. The
+    // fingerprint's moves: a short one, and one past the tracking error's clamp (12 m by
+    // default), where the controller's saturation decides E.
+    let fingerprint = fly_displacements(
+        step,
+        &[Point::new(3.0, 4.0, 0.0), Point::new(0.0, 30.0, 0.0)],
+        duration_s,
+    )
+    .ok()?;
     Some(format!(
         "regroup {} energy table format {TABLE_FORMAT}\nquadcopter {:?}\nweights {:?}\n\
          dt {:?} tracking clamp {:?} settling {:?} m {:?} m/s\ngrid {grid:?}\nduration {:?}\n\
-         fingerprint {:016x}",
+         fingerprint {:016x} {:016x}",
         env!("CARGO_PKG_VERSION"),
         step.quad,
         step.weights,
@@ -97,7 +109,8 @@ fn key(step: &SimParams, grid: &EnergyGrid, duration_s: Option<f64>) -> Option<S
         step.settle_distance_m,
         step.settle_speed_m_s,
         duration_s,
-        fingerprint.to_bits()
+        fingerprint[0].to_bits(),
+        fingerprint[1].to_bits()
     ))
 }
 
@@ -152,6 +165,11 @@ impl CachedTable {
         if record.key != self.key {
             return None;
         }
+        // Used now: the eviction goes by the time a table was last used (written or read), so
+        // that a sweep of synchronized tables does not push out the step table every plan reads.
+        if let Ok(file) = std::fs::File::options().write(true).open(&self.file) {
+            let _ = file.set_modified(std::time::SystemTime::now());
+        }
         EnergyTable::from_flown(
             step,
             grid.clone(),
@@ -163,8 +181,9 @@ impl CachedTable {
         .ok()
     }
 
-    /// Keeps `table` there (written whole or not at all: a temporary file renamed into place),
-    /// then removes the oldest files beyond [`KEPT_TABLES`]. Errors are ignored: the cache is
+    /// Keeps `table` there (written whole or not at all: a temporary file renamed into place,
+    /// removed if writing fails), then removes the least recently used tables beyond
+    /// [`KEPT_TABLES`]. Errors are ignored: the cache is
     /// only a shortcut.
     pub(crate) fn write(&self, table: &EnergyTable) {
         let record = Record {
@@ -178,7 +197,9 @@ impl CachedTable {
         };
         let written = (|| -> std::io::Result<()> {
             std::fs::create_dir_all(dir)?;
-            let mut file = tempfile::NamedTempFile::new_in(dir)?;
+            let mut file = tempfile::Builder::new()
+                .prefix(PARTIAL_PREFIX)
+                .tempfile_in(dir)?;
             file.write_all(serde_json::to_string(&record)?.as_bytes())?;
             file.persist(&self.file)?;
             Ok(())
@@ -189,20 +210,30 @@ impl CachedTable {
     }
 }
 
-/// Removes the least recently written tables of `dir` beyond [`KEPT_TABLES`].
+/// The start of a table file's name while it is being written.
+const PARTIAL_PREFIX: &str = ".energy-table-partial-";
+
+/// Removes the least recently used tables of `dir` beyond [`KEPT_TABLES`] (by modification time,
+/// which [`CachedTable::read`] sets).
 fn evict(dir: &Path) {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
     };
-    let mut tables: Vec<(std::time::SystemTime, PathBuf)> = entries
-        .filter_map(Result::ok)
-        .filter(|e| {
-            let name = e.file_name();
-            let name = name.to_string_lossy();
-            name.starts_with("energy-table-") && name.ends_with(".json")
-        })
-        .filter_map(|e| Some((e.metadata().ok()?.modified().ok()?, e.path())))
-        .collect();
+    let an_hour_ago = std::time::SystemTime::now() - std::time::Duration::from_secs(3600);
+    let mut tables: Vec<(std::time::SystemTime, PathBuf)> = Vec::new();
+    for entry in entries.filter_map(Result::ok) {
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        let Some(modified) = entry.metadata().and_then(|m| m.modified()).ok() else {
+            continue;
+        };
+        if name.starts_with("energy-table-") && name.ends_with(".json") {
+            tables.push((modified, entry.path()));
+        } else if name.starts_with(PARTIAL_PREFIX) && modified < an_hour_ago {
+            // Left by a process stopped while it wrote (Ctrl-C): no writer takes an hour.
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
     if tables.len() <= KEPT_TABLES {
         return;
     }
@@ -304,41 +335,57 @@ mod tests {
     }
 
     #[test]
-    fn the_directory_keeps_the_most_recent_tables_only() {
+    fn the_directory_keeps_the_most_recently_used_tables_only() {
         let dir = tempfile::tempdir().unwrap();
         let old = std::time::SystemTime::now() - std::time::Duration::from_secs(3600);
-        for k in 0..KEPT_TABLES + 3 {
-            let path = dir.path().join(format!("energy-table-{k:016x}.json"));
-            std::fs::write(&path, "{}").unwrap();
+        let set_modified = |path: &Path, at: std::time::SystemTime| {
             std::fs::File::options()
                 .write(true)
-                .open(&path)
+                .open(path)
                 .unwrap()
-                .set_modified(old + std::time::Duration::from_secs(k as u64))
+                .set_modified(at)
                 .unwrap();
+        };
+        // A table written long ago but read just now: used, so kept.
+        let flown = EnergyTable::fly(&step(), small_grid()).unwrap();
+        let read = CachedTable::find_in(dir.path(), &step(), &small_grid(), None).unwrap();
+        read.write(&flown);
+        set_modified(&read.file, old - std::time::Duration::from_secs(60));
+        assert!(read.read(&step(), &small_grid(), None).is_some());
+        for k in 0..KEPT_TABLES + 2 {
+            let path = dir.path().join(format!("energy-table-{k:016x}.json"));
+            std::fs::write(&path, "{}").unwrap();
+            set_modified(&path, old + std::time::Duration::from_secs(k as u64));
         }
         // Not a table: never removed.
         std::fs::write(dir.path().join("notes.txt"), "mine").unwrap();
-        let flown = EnergyTable::fly(&step(), small_grid()).unwrap();
-        let entry = CachedTable::find_in(dir.path(), &step(), &small_grid(), None).unwrap();
-        entry.write(&flown);
+        // Files left half-written: removed once an hour old.
+        let stale = dir.path().join(format!("{PARTIAL_PREFIX}stale"));
+        std::fs::write(&stale, "{").unwrap();
+        set_modified(&stale, old);
+        std::fs::write(dir.path().join(format!("{PARTIAL_PREFIX}fresh")), "{").unwrap();
+        let mut wider = small_grid();
+        wider.lengths.push(16.0);
+        let table = EnergyTable::fly(&step(), wider.clone()).unwrap();
+        let newest = CachedTable::find_in(dir.path(), &step(), &wider, None).unwrap();
+        newest.write(&table);
         let names: Vec<String> = std::fs::read_dir(dir.path())
             .unwrap()
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
             .collect();
         assert_eq!(
             names.len(),
-            KEPT_TABLES + 1,
-            "the tables kept and notes.txt"
+            KEPT_TABLES + 2,
+            "the tables kept, notes.txt and the fresh partial file: {names:?}"
         );
         assert!(names.contains(&"notes.txt".to_owned()));
-        assert!(entry.file.exists(), "the newest");
-        // The four oldest went (KEPT_TABLES + 3 old ones and the new one).
+        assert!(names.contains(&format!("{PARTIAL_PREFIX}fresh")));
+        assert!(!stale.exists());
+        assert!(newest.file.exists() && read.file.exists(), "used last");
+        // KEPT_TABLES + 4 tables: the four least recently used went.
         for k in 0..4 {
-            assert!(
-                !names.contains(&format!("energy-table-{k:016x}.json")),
-                "{k}"
-            );
+            let name = format!("energy-table-{k:016x}.json");
+            assert!(!names.contains(&name), "{name}");
         }
         assert!(names.contains(&format!("energy-table-{:016x}.json", 4)));
     }

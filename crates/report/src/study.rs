@@ -581,8 +581,8 @@ pub struct NotPlanned {
 /// (planners in parallel; the result does not depend on the thread count). `on_progress` is
 /// called with each planner's name when it is done.
 ///
-/// A planner that cannot plan the scenario (its search budget, a refusal) fails the study, unless
-/// `skip_unplannable`: then it is listed in [`ScenarioStudy::not_planned`] with its reason (the
+/// A planner that cannot plan the scenario (its search budget, a blocked chain, a refusal of the
+/// scenario or its parameters) fails the study, unless `skip_unplannable`: then it is listed in [`ScenarioStudy::not_planned`] with its reason (the
 /// CLI's default comparison, where the user did not ask for that planner). If every planner is
 /// left out the study fails with the first one's error.
 pub fn scenario_study(
@@ -612,7 +612,13 @@ pub fn scenario_study(
     for (kind, result) in measured {
         match result {
             Ok(m) => methods.push(m),
-            Err(StudyError::Plan { source, case }) if skip_unplannable => {
+            // Only a planner that cannot plan this scenario as asked (its search budget, a
+            // blocked chain, a refusal of the scenario); a fault (no assignment found where
+            // one exists, a numerical failure) still fails the study.
+            Err(StudyError::Plan { source, case })
+                if skip_unplannable
+                    && (source.is_no_acceptable_result() || source.is_input_error()) =>
+            {
                 not_planned.push(NotPlanned {
                     planner: kind,
                     reason: source.to_string(),

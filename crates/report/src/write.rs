@@ -28,10 +28,10 @@ pub enum ReportError {
     #[error(transparent)]
     Figure(#[from] FigureError),
     /// The template failed.
-    #[error("the HTML template failed: {0}")]
+    #[error("the HTML template failed")]
     Template(#[from] minijinja::Error),
     /// A CSV writer failed.
-    #[error("writing a CSV table failed: {0}")]
+    #[error("writing a CSV table failed")]
     Csv(#[from] csv::Error),
     /// A number to be written is not finite.
     #[error("{0} is not a finite number; nothing was written")]

@@ -91,7 +91,7 @@ pub enum SimError {
         reason: String,
     },
     /// The controller design failed.
-    #[error("the LQR design failed: {0}")]
+    #[error("the LQR design failed")]
     Control(#[from] CareError),
     /// A drone to remove is not flying.
     #[error("drone {drone} is not flying")]

@@ -16,9 +16,22 @@ pub const PLANNERS: [&str; 7] = [
     "min-energy",
 ];
 
+/// The `regroup` binary, keeping min-energy's energy tables in the build folder (unless
+/// `REGROUP_CACHE_DIR` says where: scripts/test does) rather than the user's cache.
+pub fn regroup_command() -> Command {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_regroup"));
+    if std::env::var_os("REGROUP_CACHE_DIR").is_none() {
+        command.env(
+            "REGROUP_CACHE_DIR",
+            PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("energy-tables"),
+        );
+    }
+    command
+}
+
 /// Runs the `regroup` binary with `args`.
 pub fn regroup(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_regroup"))
+    regroup_command()
         .args(args)
         .output()
         .expect("the regroup binary runs")
@@ -37,7 +50,7 @@ pub fn stderr(output: &Output) -> String {
 /// Runs regroup with `args` and `input` on its stdin.
 pub fn regroup_with_stdin(args: &[&str], input: &str) -> Output {
     use std::io::Write;
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_regroup"))
+    let mut child = regroup_command()
         .args(args)
         .stdin(std::process::Stdio::piped())
         .stdout(std::process::Stdio::piped())
