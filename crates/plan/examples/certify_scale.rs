@@ -4,7 +4,9 @@
 //! (short: each drone to a nearby slot), and drone k sent to slot k (long moves criss-crossing
 //! the whole square, the grid's bad case). Median of 3 runs of `certify`.
 //!
-//! Run: `cargo run --release -p regroup-plan --example certify_scale`
+//! Run: `cargo run --release -p regroup-plan --example certify_scale`, or with scenario files
+//! (`-- ring.toml sphere.toml`, e.g. from `regroup generate ring --n 100000`) to time the
+//! certificate of each one's capt plan (fill-first) instead.
 
 use regroup_plan::{FLIGHT_MARGIN, FillPolicy, Planner, PlannerKind, certify};
 use std::time::Instant;
@@ -21,7 +23,41 @@ fn median_seconds(mut f: impl FnMut()) -> f64 {
     times[1]
 }
 
+fn time_scenario_files(paths: &[String]) {
+    for path in paths {
+        let scenario = regroup_core::load_file(std::path::Path::new(path)).expect("scenario");
+        let required = 2.0 * scenario.drone_radius();
+        let plan = PlannerKind::Capt
+            .with_defaults()
+            .plan(&scenario, FillPolicy::First)
+            .expect("plan");
+        let drones: Vec<usize> = plan.assignment.iter().map(|t| t.drone).collect();
+        let starts: Vec<_> = drones.iter().map(|&d| scenario.positions()[d]).collect();
+        let targets: Vec<_> = plan
+            .assignment
+            .iter()
+            .map(|t| scenario.formation().slots()[t.slot])
+            .collect();
+        let mut verdict = None;
+        let t = median_seconds(|| {
+            verdict = Some(certify(&drones, &starts, &targets, required, FLIGHT_MARGIN));
+        });
+        let v = verdict.expect("ran");
+        println!(
+            "{path}: {} drones, capt plan: {t:.3} s, certified {}, closest {:.4} m",
+            drones.len(),
+            v.certified,
+            v.worst.map_or(f64::NAN, |w| w.distance)
+        );
+    }
+}
+
 fn main() {
+    let paths: Vec<String> = std::env::args().skip(1).collect();
+    if !paths.is_empty() {
+        time_scenario_files(&paths);
+        return;
+    }
     for n in [1_000, 10_000, 100_000] {
         let scenario = regroup_core::generate::random_pairing(n, 1).expect("instance");
         let required = 2.0 * scenario.drone_radius();

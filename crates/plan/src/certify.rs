@@ -194,7 +194,18 @@ fn least_clearance(
         .fold((from[0], from[0]), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
     let diameter = (hi - lo).norm();
     let largest = margin.largest();
-    let mut radius = (required + largest).max(1e-9);
+    // Within `required + largest` lie all the pairs that decide the verdict; the exact worst pair
+    // lies within its clearance + largest, and any pair's clearance bounds that from above. So
+    // the first search goes out to `clearance_bound + largest` at once: on a certified plan of
+    // drones 4 m apart that is one search instead of two or three, each of which walks every
+    // slice (the ring of 100,000 closing ranks spent 9 s in them).
+    let longest = from
+        .iter()
+        .zip(to)
+        .map(|(a, b)| (b - a).norm())
+        .fold(0.0, f64::max);
+    let bound = clearance_bound(from, to, margin, longest);
+    let mut radius = (required + largest).max(bound + largest).max(1e-9);
     loop {
         let found = search(drones, from, to, radius, margin);
         if let Some(found) = found
@@ -208,6 +219,39 @@ fn least_clearance(
         }
         radius *= 4.0;
     }
+}
+
+/// An upper bound on the least clearance of any pair, metres: the least clearance of the
+/// 6 (n - 1) pairs likely to be close, those next to each other in three sorted orders of the
+/// starts and of the ends (x then y then z, y then z then x, z then x then y). O(n log n); tight
+/// on grids, rings and shells, whose closest pairs share a row somewhere.
+fn clearance_bound(from: &[Point], to: &[Point], margin: &FlightMargin, longest: f64) -> f64 {
+    use rayon::prelude::*;
+    let n = from.len();
+    let orders: [[usize; 3]; 3] = [[0, 1, 2], [1, 2, 0], [2, 0, 1]];
+    [from, to]
+        .into_par_iter()
+        .flat_map(|points| orders.into_par_iter().map(move |axes| (points, axes)))
+        .map(|(points, axes)| {
+            let mut order: Vec<usize> = (0..n).collect();
+            order.sort_unstable_by(|&a, &b| {
+                let key = |k: usize| axes.map(|d| points[k][d]);
+                key(a)
+                    .partial_cmp(&key(b))
+                    .unwrap_or(std::cmp::Ordering::Equal)
+                    .then(a.cmp(&b))
+            });
+            order
+                .windows(2)
+                .map(|w| {
+                    let (a, b) = (w[0], w[1]);
+                    let approach = closest_approach(&from[a], &to[a], &from[b], &to[b]);
+                    let relative = ((to[a] - from[a]) - (to[b] - from[b])).norm();
+                    approach.distance - margin.of_pair(relative, longest)
+                })
+                .fold(f64::INFINITY, f64::min)
+        })
+        .reduce(|| f64::INFINITY, f64::min)
 }
 
 /// The pair of least clearance among those that may come within `radius` of each other (every
@@ -293,6 +337,8 @@ fn search(
             })
             .reduce_with(|x, y| if better(&y, &x) { y } else { x });
     }
+    let displacements: Vec<nalgebra::Vector3<f64>> =
+        moving.iter().map(|&k| to[k] - from[k]).collect();
     let hover_points: Vec<Point> = hovering.iter().map(|&k| from[k]).collect();
     // Wide enough that one cell's neighbours hold every hovering drone within `radius` of
     // another, and within `radius + slack` of a moving drone's middle.
@@ -328,8 +374,18 @@ fn search(
             for (j, &b) in moving.iter().enumerate() {
                 grid.for_each_earlier_neighbour(j, |i| {
                     let a = moving[i];
-                    let reach = radius + slack[a] + slack[b];
-                    if (middles[i] - middles[j]).norm() <= reach
+                    // In the slice the pair's relative position moves by at most half a
+                    // slice times its relative displacement, which for neighbours moving
+                    // alike (a ring closing ranks) is far below `slack[a] + slack[b]`: only
+                    // pairs that may truly come within `radius` get their approach computed.
+                    // The looser bound first, which needs no square root.
+                    let apart = (middles[i] - middles[j]).norm_squared();
+                    let loose = radius + slack[a] + slack[b];
+                    if apart > loose * loose {
+                        return;
+                    }
+                    let reach = radius + half_slice * (displacements[i] - displacements[j]).norm();
+                    if apart <= reach * reach
                         && let Some(pair) = measure_in(a, b, s)
                     {
                         keep_better(&mut best, pair);
