@@ -36,7 +36,8 @@ Results go to stdout, messages to stderr; --quiet hides progress bars and notes.
 
 Environment:
   REGROUP_CACHE_DIR  where min-energy keeps the energy tables it flies (1-3 s each), to read
-                     them back in later runs; `off` for nowhere [default: regroup/energy-tables
+                     them back in later runs; `off` or empty for nowhere (warned of when a
+                     table cannot be written there) [default: regroup/energy-tables
                      in the user's cache directory, ~/.cache on Linux]";
 
 /// Exit code 3: the run finished, but its result is not one to use (see `EXIT_CODES`).
@@ -125,7 +126,9 @@ enum Command {
     View(cmd::view::Args),
     /// The paper report's machinery for any scenario: the chosen planners side by side, planned,
     /// flown and measured (D_T, D_M, the certificate, D_C, KE, E, settling), a before/after
-    /// figure and a player per flight, as HTML with results.json and CSVs.
+    /// figure and a player per flight, as HTML with results.json and CSVs. A collision in
+    /// flight is one of the results it compares (shown, and warned of on stderr), not a failure:
+    /// the exit code is 0 unless the report cannot be made, or --safe refuses a plan (3).
     #[command(
         allow_negative_numbers = true,
         after_help = "Examples:\n  regroup report my-swarm.toml\n  \
@@ -195,7 +198,16 @@ fn main() -> ExitCode {
     regroup_plan::table_cache::set_table_cache_dir(
         regroup_plan::table_cache::default_table_cache_dir(),
     );
-    match run(cli) {
+    let result = run(cli);
+    // A table flown but not kept is flown again by every run (1-3 s): worth a warning, once.
+    if let Some(reason) = regroup_plan::table_cache::take_write_error() {
+        eprintln!(
+            "regroup: warning: min-energy's energy table could not be kept for later runs \
+             ({reason}); each run flies it again: set REGROUP_CACHE_DIR to a writable folder, \
+             or to `off`"
+        );
+    }
+    match result {
         Ok(code) => code,
         // `regroup ... | head`: the reader left, which is no failure of ours.
         Err(error) if is_broken_pipe(&error) => ExitCode::SUCCESS,

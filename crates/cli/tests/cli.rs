@@ -1351,4 +1351,36 @@ fn min_energy_keeps_its_table_in_the_cache_directory_and_reads_it_back() {
     assert!(default.status.success(), "{}", stderr(&default));
     let tables = nowhere.join(".cache/regroup/energy-tables");
     assert_eq!(std::fs::read_dir(&tables).unwrap().count(), 1, "{tables:?}");
+
+    // A cache "directory" that is a file cannot be written: the plan still comes out, and the
+    // user is told why every run will fly the table again (a silent 1-3 s otherwise); a run that
+    // wrote its table says nothing.
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "not a folder").unwrap();
+    let unwritable = Command::new(env!("CARGO_BIN_EXE_regroup"))
+        .args(["plan", "paper-s1-c1", "--planner", "min-energy", "--json"])
+        .env("REGROUP_CACHE_DIR", &file)
+        .output()
+        .unwrap();
+    assert!(unwritable.status.success(), "{}", stderr(&unwritable));
+    assert_eq!(
+        serde_json::from_slice::<serde_json::Value>(&unwritable.stdout).unwrap()["moves"],
+        first["moves"]
+    );
+    let said = stderr(&unwritable);
+    assert!(
+        said.contains("warning: min-energy's energy table could not be kept")
+            && said.contains(file.to_str().unwrap()),
+        "{said}"
+    );
+    let fresh = Command::new(env!("CARGO_BIN_EXE_regroup"))
+        .args(["plan", "paper-s1-c1", "--planner", "min-energy", "--json"])
+        .env("REGROUP_CACHE_DIR", dir.path().join("fresh"))
+        .output()
+        .unwrap();
+    assert!(
+        !stderr(&fresh).contains("could not be kept"),
+        "{}",
+        stderr(&fresh)
+    );
 }

@@ -322,3 +322,74 @@ fn the_default_report_leaves_out_a_planner_that_cannot_plan_and_says_why() {
         "{said}"
     );
 }
+
+/// A report folder whose parent folder is missing is the user's path to mend: refused as bad
+/// input (exit 2) before anything is planned, not an internal error once the work is done.
+#[test]
+fn a_report_into_a_missing_folder_is_refused_as_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("no-such-folder").join("report");
+    refused(
+        &[
+            "report",
+            "paper-s1-c1",
+            "--planners",
+            "capt",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &["--out", "no-such-folder", "does not exist"],
+    );
+    assert!(!dir.path().join("no-such-folder").exists());
+}
+
+/// min-energy left out of a default report is said like any planner that could not plan: on
+/// stderr, in results.json's `not_planned` and on the page, with the reason that applies (here:
+/// a 3D formation under the synchronized reference, where min-energy refuses to plan).
+#[test]
+fn min_energy_left_out_of_a_default_report_is_recorded_with_its_reason() {
+    const STACKED: &str = "name = \"two-levels\"\n[formation]\n\
+        slots = [[0, 0, 0], [4, 0, 0], [0, 4, 0], [4, 4, 3], [0, 0, 3], [8, 0, 0]]\n\
+        [failure]\nfailed = [2]\n";
+    let (dir, path) = write_scenario("stacked.toml", STACKED);
+    let out = dir.path().join("report");
+    let run = regroup(&[
+        "report",
+        path.to_str().unwrap(),
+        "--reference",
+        "synchronized",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert!(
+        results["methods"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|m| m["planner"] != "min-energy")
+    );
+    let left = results["not_planned"].as_array().unwrap();
+    let energy = left
+        .iter()
+        .find(|m| m["planner"] == "min-energy")
+        .unwrap_or_else(|| panic!("{left:?}"));
+    let reason = energy["reason"].as_str().unwrap();
+    assert!(
+        reason.contains("synchronized reference") && reason.contains("horizontal plane"),
+        "{reason}"
+    );
+    assert!(
+        stderr(&run).contains(&format!("min-energy left out of the report: {reason}")),
+        "{}",
+        stderr(&run)
+    );
+    let page = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(page.contains("min-energy"));
+    assert_eq!(
+        page.matches("is left out of the comparison").count(),
+        left.len()
+    );
+}

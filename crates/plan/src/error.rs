@@ -17,7 +17,8 @@ pub enum PlanError {
     #[error(
         "the {planner} search explored more than {budget} nodes without finishing; it grows \
          exponentially with the swarm: use an exact polynomial planner (min-total, min-max, or \
-         capt, whose plans also come with a separation certificate), or raise the search budget"
+         capt, whose plans also come with a separation certificate), or raise the search budget \
+         (`--budget` of plan and simulate)"
     )]
     SearchBudgetExceeded {
         /// The planner's name.

@@ -395,7 +395,13 @@ fn solve_flown(
 /// formation in one horizontal plane, or at most [`MAX_FLOWN_PAIRS`] pairs out of it): for
 /// callers choosing planners to compare.
 pub fn can_plan(scenario: &regroup_core::Scenario, fill: crate::FillPolicy) -> bool {
-    check(&Problem::new(scenario, fill)).is_ok()
+    why_not(scenario, fill).is_none()
+}
+
+/// Why min-energy cannot plan `scenario` under `fill` (the error planning would return), or
+/// `None` when it can.
+pub fn why_not(scenario: &regroup_core::Scenario, fill: crate::FillPolicy) -> Option<PlanError> {
+    check(&Problem::new(scenario, fill)).err()
 }
 
 /// The longest move any pair of `problem` can ask for, m (the diagonal of the box around the

@@ -760,7 +760,11 @@ fn auction_start(adjacency: &[Vec<(usize, f64)>], warm: Warm, columns: usize) ->
     let (mut column_of, _, mut v) = warm;
     let rows = adjacency.len();
     let mut row_of = rows_of(&column_of, columns);
-    let (mut epsilon, last) = auction_epsilons(adjacency);
+    let AuctionEpsilons {
+        first: mut epsilon,
+        last,
+        factor,
+    } = auction_epsilons(adjacency);
     let mut budget = AUCTION_BIDS_PER_ROW * rows;
     loop {
         // Rows whose pair is within epsilon of their best keep it (epsilon-complementary
@@ -817,7 +821,7 @@ fn auction_start(adjacency: &[Vec<(usize, f64)>], warm: Warm, columns: usize) ->
         if budget == 0 || epsilon <= last {
             break;
         }
-        epsilon = (epsilon * AUCTION_EPSILON_FACTOR).max(last);
+        epsilon = (epsilon * factor).max(last);
     }
     // Only pairs at their row's least reduced cost are kept (complementary slackness, exactly);
     // the rest are freed, offered to the augmenting row reduction, and then augmented.
@@ -835,11 +839,23 @@ fn auction_start(adjacency: &[Vec<(usize, f64)>], warm: Warm, columns: usize) ->
     augmenting_row_reduction(adjacency, column_of, v, columns)
 }
 
-/// [`auction_start`]'s first and last epsilon for the graph `adjacency`: the first a tenth of
-/// the mean least cost of the rows ([`AUCTION_FIRST_EPSILON`]), but at most
-/// [`AUCTION_FIRST_GAPS`] mean gaps between a row's least and second least cost; the last
-/// [`AUCTION_LAST_EPSILON`] of the mean least cost (and the first never below it).
-fn auction_epsilons(adjacency: &[Vec<(usize, f64)>]) -> (f64, f64) {
+/// [`auction_start`]'s epsilon scaling for one graph.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct AuctionEpsilons {
+    /// The first phase's epsilon (the costs' unit).
+    first: f64,
+    /// The last phase's.
+    last: f64,
+    /// What epsilon is multiplied by from one phase to the next.
+    factor: f64,
+}
+
+/// [`auction_start`]'s epsilons for the graph `adjacency`: the first a tenth of the mean least
+/// cost of the rows ([`AUCTION_FIRST_EPSILON`]), but at most [`AUCTION_FIRST_GAPS`] mean gaps
+/// between a row's least and second least cost; the last [`AUCTION_LAST_EPSILON`] of the mean
+/// least cost (and the first never below it); the factor between phases
+/// [`AUCTION_EPSILON_FACTOR`], or [`AUCTION_GAP_BOUND_FACTOR`] when the gaps bound the first.
+fn auction_epsilons(adjacency: &[Vec<(usize, f64)>]) -> AuctionEpsilons {
     // The scale of the costs: the mean of each row's least cost; and the mean gap between each
     // row's least and second least cost (rows with two candidates or more).
     let (mut least_sum, mut gap_sum, mut gap_rows) = (0.0, 0.0, 0_usize);
@@ -869,13 +885,17 @@ fn auction_epsilons(adjacency: &[Vec<(usize, f64)>]) -> (f64, f64) {
     // is many times what separates a row's columns, and its first phases only undo the coarse
     // prices (see `AUCTION_FIRST_GAPS`).
     let by_gap = AUCTION_FIRST_GAPS * mean_gap;
-    let first = if by_gap > 0.0 {
-        (AUCTION_FIRST_EPSILON * scale).min(by_gap)
+    let gap_bound = by_gap > 0.0 && by_gap < AUCTION_FIRST_EPSILON * scale;
+    let (first, factor) = if gap_bound {
+        (by_gap, AUCTION_GAP_BOUND_FACTOR)
     } else {
-        AUCTION_FIRST_EPSILON * scale
+        (AUCTION_FIRST_EPSILON * scale, AUCTION_EPSILON_FACTOR)
+    };
+    AuctionEpsilons {
+        first: first.max(last),
+        last,
+        factor,
     }
-    .max(last);
-    (first, last)
 }
 
 /// `row_of[column]` for the matching `column_of[row]` (`NONE` where free).
@@ -923,6 +943,16 @@ const AUCTION_LAST_EPSILON: f64 = 1e-4;
 
 /// What [`auction_start`] multiplies epsilon by from one phase to the next.
 const AUCTION_EPSILON_FACTOR: f64 = 0.25;
+
+/// The same where the mean gaps bound the first epsilon ([`AUCTION_FIRST_GAPS`]: moves long
+/// beside the spacing, the first epsilon within some 50 times the last): halving costs a few
+/// more phases and saves bids where each quartering made a phase re-bid along the whole chain.
+/// capt on the fill-first ring of 100,000 (2 cores, `plan --json`'s planning time, two runs
+/// each): 12.5 / 12.6 s at 0.25, 9.8 / 10.7 s at 0.4, 8.0 / 8.5 s at 0.5, 10.9 s at 0.7; its fine
+/// auction 23.3 million bids and 4.7 s at 0.25, 7.7 million and 1.7 s at 0.5. Where the gaps do
+/// not bound it (grids, spheres, clustered failures: first epsilon a thousand times the last)
+/// 0.5 made min-max on the fill-first grid slower (10.5 / 11.4 s against 8.5 / 8.5 s).
+const AUCTION_GAP_BOUND_FACTOR: f64 = 0.5;
 
 /// [`auction_start`]'s budget: bids per row, over all its phases.
 const AUCTION_BIDS_PER_ROW: usize = 1_000;
@@ -1367,8 +1397,13 @@ mod tests {
     fn the_first_epsilon_is_bounded_by_the_gaps() {
         // Short moves: least costs 16 and 48 (mean 32), gaps 20 and 4 (mean 12): 3.2 < 96.
         let short = vec![vec![(0, 16.0), (1, 36.0)], vec![(1, 48.0), (0, 52.0)]];
-        let (first, last) = auction_epsilons(&short);
+        let AuctionEpsilons {
+            first,
+            last,
+            factor,
+        } = auction_epsilons(&short);
         assert!((first - 3.2).abs() < 1e-12 && (last - 32.0e-4).abs() < 1e-15);
+        assert_eq!(factor, AUCTION_EPSILON_FACTOR);
         // Long moves: least costs 1e6 and 3e6 (mean 2e6), gaps 1,000 and 3,000 (mean 2,000):
         // 16,000 < 200,000. A row of one candidate counts for the mean least cost only.
         let long = vec![
@@ -1376,12 +1411,19 @@ mod tests {
             vec![(1, 3.0e6), (0, 3.003e6)],
             vec![(2, 2.0e6)],
         ];
-        let (first, last) = auction_epsilons(&long);
+        let AuctionEpsilons {
+            first,
+            last,
+            factor,
+        } = auction_epsilons(&long);
         assert!((first - 16_000.0).abs() < 1e-6, "{first}");
         assert!((last - 200.0).abs() < 1e-9, "{last}");
+        // Bounded by the gaps: halved from phase to phase.
+        assert_eq!(factor, AUCTION_GAP_BOUND_FACTOR);
         // All ties (no gap): the tenth of the mean least cost.
         let ties = vec![vec![(0, 9.0), (1, 9.0)], vec![(0, 9.0), (1, 9.0)]];
-        assert!((auction_epsilons(&ties).0 - 0.9).abs() < 1e-12);
+        let ties = auction_epsilons(&ties);
+        assert!((ties.first - 0.9).abs() < 1e-12 && ties.factor == AUCTION_EPSILON_FACTOR);
     }
 
     /// The coarse start (auction included) gives the same plan on one thread and on two.

@@ -44,6 +44,16 @@ pub const CACHE_DIR_VARIABLE: &str = "REGROUP_CACHE_DIR";
 
 static DIR: RwLock<Option<PathBuf>> = RwLock::new(None);
 
+/// Why the last table could not be kept, until [`take_write_error`] asks.
+static WRITE_ERROR: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
+
+/// Why the process could not keep a table it flew in the cache directory (the directory and the
+/// system's reason), if it could not since the last call: planning goes on without the cache,
+/// so a caller that wants the user told (the CLI warns once a run ends) asks here.
+pub fn take_write_error() -> Option<String> {
+    WRITE_ERROR.lock().unwrap_or_else(|p| p.into_inner()).take()
+}
+
 /// Keeps min-energy's energy tables in `dir` from now on (created when first written), or on
 /// no disk at all with `None` (the default of the library: a process-wide setting, which the
 /// CLI and the Python package set to [`default_table_cache_dir`]).
@@ -183,8 +193,8 @@ impl CachedTable {
 
     /// Keeps `table` there (written whole or not at all: a temporary file renamed into place,
     /// removed if writing fails), then removes the least recently used tables beyond
-    /// [`KEPT_TABLES`]. Errors are ignored: the cache is
-    /// only a shortcut.
+    /// [`KEPT_TABLES`]. Errors do not stop planning (the cache is
+    /// only a shortcut); the last is kept for [`take_write_error`].
     pub(crate) fn write(&self, table: &EnergyTable) {
         let record = Record {
             key: self.key.clone(),
@@ -204,8 +214,12 @@ impl CachedTable {
             file.persist(&self.file)?;
             Ok(())
         })();
-        if written.is_ok() {
-            evict(dir);
+        match written {
+            Ok(()) => evict(dir),
+            Err(error) => {
+                *WRITE_ERROR.lock().unwrap_or_else(|p| p.into_inner()) =
+                    Some(format!("{}: {error}", dir.display()));
+            }
         }
     }
 }

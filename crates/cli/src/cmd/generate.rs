@@ -115,9 +115,10 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     };
     write_atomically(&args.output, |out| Ok(out.write_all(text.as_bytes())?))?;
     crate::note!(
-        "regroup: wrote {} ({} drones, {} failed) to {}",
+        "regroup: wrote {} ({} drone{}, {} failed) to {}",
         scenario.name(),
         scenario.drone_count(),
+        if scenario.drone_count() == 1 { "" } else { "s" },
         scenario.failed().len(),
         if to_stdout {
             "stdout".into()

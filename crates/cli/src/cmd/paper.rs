@@ -131,6 +131,18 @@ pub fn check_report_folder(out: &std::path::Path) -> anyhow::Result<()> {
         );
     }
     if !out.exists() {
+        // The folder is made at the end, from a sibling temporary one: a parent that is missing
+        // or unwritable is the user's path to mend (exit 2), found before the work is done.
+        let parent = match out.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => std::path::Path::new("."),
+        };
+        if !parent.is_dir() {
+            return refuse(&format!("its folder {} does not exist", parent.display()));
+        }
+        if let Err(error) = tempfile::tempdir_in(parent) {
+            return refuse(&format!("cannot write in {}: {error}", parent.display()));
+        }
         return Ok(());
     }
     if !out.is_dir() {

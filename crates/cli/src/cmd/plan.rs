@@ -322,7 +322,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let started = Instant::now();
     // The reference does not matter for planning alone.
     let supervisor = supervisor(planner, &args.planner, regroup_sim::ReferenceKind::Step);
-    note_if_slow(args.planner.planner, &scenario);
+    note_if_slow(args.planner.planner, &scenario, args.planner.fill.into());
     let spinner = crate::progress::spinner(format!(
         "planning {} survivors with {}",
         scenario.survivor_count(),
@@ -370,7 +370,11 @@ pub fn warn_if_margin_unmeasured(max_speed: f64) {
 /// dense spline over all survivors (measured on 2 cores: 0.3 s at 45 survivors, 1.8 s at 90,
 /// 8.6 s at 180, so about n^2.4, and minutes from some 500), and doa and toa search
 /// exponentially many chains (a 2,700-survivor grid exhausts the 10^7-node budget after 142 s).
-pub fn note_if_slow(kind: PlannerKind, scenario: &regroup_core::Scenario) {
+pub fn note_if_slow(
+    kind: PlannerKind,
+    scenario: &regroup_core::Scenario,
+    fill: regroup_plan::FillPolicy,
+) {
     let survivors = scenario.survivor_count();
     let slow = match kind {
         PlannerKind::Tps => survivors > 300,
@@ -389,9 +393,15 @@ pub fn note_if_slow(kind: PlannerKind, scenario: &regroup_core::Scenario) {
             }
         );
     }
-    let slots = scenario.formation().slots().len();
+    // The slots the plan chooses among, and only when min-energy will plan them (past
+    // `MAX_FLOWN_PAIRS` it refuses at once, and says why).
+    let slots = match fill {
+        regroup_plan::FillPolicy::First => scenario.slots_to_fill(),
+        regroup_plan::FillPolicy::Best => scenario.formation().slots().len(),
+    };
     if kind == PlannerKind::MinEnergy
         && survivors * slots > 5_000
+        && regroup_plan::min_energy::can_plan(scenario, fill)
         && regroup_plan::min_energy::flies_every_pair(scenario)
     {
         crate::note!(
@@ -401,7 +411,10 @@ pub fn note_if_slow(kind: PlannerKind, scenario: &regroup_core::Scenario) {
             (survivors * slots) as f64 * 1e-3
         );
     }
-    if kind == PlannerKind::MinEnergy && survivors > 5_000 {
+    if kind == PlannerKind::MinEnergy
+        && survivors > 5_000
+        && regroup_plan::min_energy::can_plan(scenario, fill)
+    {
         crate::note!(
             "regroup: note: min-energy on {survivors} survivors can take minutes (its dense \
              solver grows as n^3); capt plans this in seconds, and its plans flew within 8.1 % of \
@@ -493,10 +506,17 @@ fn to_text(plan: &Plan, scenario: &regroup_core::Scenario, seconds: f64) -> Stri
     ));
     if let Some(c) = plan.capt() {
         out.push_str(&match c.separation_bound {
+            // Delta: the least start-start and slot-slot distance (Turpin et al., Theorem 4).
+            Some(bound) if c.holds => format!(
+                "CAPT certificate      holds: with synchronized straight moves no two drones come \
+                 closer than Delta / sqrt 2 = {bound:.4} m > 2 r_d = {} m (Delta: the least \
+                 distance between two starts or two slots)\n",
+                c.required
+            ),
             Some(bound) => format!(
-                "CAPT certificate      {}: with synchronized straight moves no two drones come \
-                 closer than Delta/sqrt2 = {bound:.4} m (2 r_d = {} m)\n",
-                if c.holds { "holds" } else { "does NOT hold" },
+                "CAPT certificate      proves nothing here: its bound Delta / sqrt 2 = {bound:.4} \
+                 m is not above 2 r_d = {} m (Delta: the least distance between two starts or \
+                 two slots); the separation check decides\n",
                 c.required
             ),
             None => "CAPT certificate      holds: a single drone cannot collide\n".to_owned(),

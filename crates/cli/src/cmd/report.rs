@@ -57,6 +57,9 @@ pub struct Args {
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let scenario = regroup_core::load(&args.scenario)?;
     let reference = Reference::chosen(args.reference, args.safe)?.kind(args.max_speed);
+    // Why the default comparison leaves min-energy out, if it does (then said like any planner
+    // that could not plan: on stderr and in the report).
+    let mut energy_left_out = None;
     let planners: Vec<PlannerKind> = if args.planners.is_empty() {
         let large = scenario.survivor_count() > PAPER_PLANNERS_UP_TO;
         if large {
@@ -68,23 +71,12 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         }
         // min-energy plans densely, and out of one horizontal plane flies every pair: left out
         // of the default comparison beyond (named with --planners it says why it cannot plan).
-        let flown = regroup_plan::min_energy::flies_every_pair(&scenario);
-        let energy = scenario.survivor_count() <= MIN_ENERGY_UP_TO
-            && regroup_plan::min_energy::can_plan(&scenario, regroup_plan::FillPolicy::First)
-            && !(flown && reference != regroup_sim::ReferenceKind::Step);
-        if !energy {
-            crate::note!(
-                "regroup: leaving min-energy out (by default it is compared on at most \
-                 {MIN_ENERGY_UP_TO} survivors, and out of one horizontal plane on at most \
-                 {} pairs under the step reference: docs/ENERGY.md)",
-                regroup_plan::min_energy::MAX_FLOWN_PAIRS
-            );
-        }
+        energy_left_out = min_energy_left_out(&scenario, reference);
         PlannerKind::ALL
             .iter()
             .copied()
             .filter(|k| !(large && k.is_from_paper()))
-            .filter(|&k| energy || k != PlannerKind::MinEnergy)
+            .filter(|&k| energy_left_out.is_none() || k != PlannerKind::MinEnergy)
             .collect()
     } else {
         let mut seen = Vec::new();
@@ -96,7 +88,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         seen
     };
     for &k in &planners {
-        super::plan::note_if_slow(k, &scenario);
+        super::plan::note_if_slow(k, &scenario, regroup_plan::FillPolicy::First);
     }
     let out = args.out.clone().unwrap_or_else(|| {
         PathBuf::from(format!(
@@ -142,7 +134,13 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         &|_| bar.inc(1),
     );
     bar.finish_and_clear();
-    let study = study?;
+    let mut study = study?;
+    if let Some(reason) = energy_left_out {
+        study.not_planned.push(regroup_report::study::NotPlanned {
+            planner: PlannerKind::MinEnergy,
+            reason,
+        });
+    }
     for left in &study.not_planned {
         eprintln!(
             "regroup: {} left out of the report: {} (name it with --planners to make its failure \
@@ -197,4 +195,34 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::SUCCESS
     })
+}
+
+/// Why the default comparison leaves min-energy out of `scenario`'s report, or `None` when it
+/// compares it: beyond [`MIN_ENERGY_UP_TO`] survivors (its dense solver), where it cannot plan
+/// the scenario at all (its own reason), or out of one horizontal plane under another reference
+/// than the step (where it refuses to plan).
+fn min_energy_left_out(
+    scenario: &regroup_core::Scenario,
+    reference: regroup_sim::ReferenceKind,
+) -> Option<String> {
+    let survivors = scenario.survivor_count();
+    if survivors > MIN_ENERGY_UP_TO {
+        return Some(format!(
+            "{survivors} survivors; by default the report compares min-energy on at most \
+             {MIN_ENERGY_UP_TO} (its dense solver grows as n^3: docs/ENERGY.md)"
+        ));
+    }
+    if let Some(error) =
+        regroup_plan::min_energy::why_not(scenario, regroup_plan::FillPolicy::First)
+    {
+        return Some(error.to_string());
+    }
+    (regroup_plan::min_energy::flies_every_pair(scenario)
+        && reference != regroup_sim::ReferenceKind::Step)
+        .then(|| {
+            "under the synchronized reference min-energy plans formations in one horizontal \
+             plane only (a slow climb's E is mostly the height still off when it counts as \
+             settled: docs/ENERGY.md); --reference step compares it"
+                .to_owned()
+        })
 }

@@ -216,7 +216,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let supervisor = supervisor(planner, &args.planner, params.reference);
     // A progress bar in simulated seconds, for long flights. Its length is a guess of 20 s
     // that is stretched if the flight runs longer.
-    note_if_slow(args.planner.planner, &scenario);
+    note_if_slow(args.planner.planner, &scenario, args.planner.fill.into());
     let bar = crate::progress::bar(200, "{elapsed_precise} [{bar:40}] {msg}");
     // Until the flight starts, the planner runs: the bar's clock keeps ticking meanwhile.
     bar.set_message(format!(

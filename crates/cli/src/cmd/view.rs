@@ -137,7 +137,7 @@ fn fly(
     params.validate().map_err(|e| UsageError(e.to_string()))?;
     let controller = regroup_sim::Controller::design(&params.quad, &params.weights)
         .map_err(|e| crate::InputOr::classify(regroup_sim::SimError::from(e)))?;
-    note_if_slow(args.planner.planner, scenario);
+    note_if_slow(args.planner.planner, scenario, args.planner.fill.into());
     let spinner = crate::progress::spinner(format!(
         "planning and flying {} survivors with {}",
         scenario.survivor_count(),
