@@ -1384,3 +1384,44 @@ fn min_energy_keeps_its_table_in_the_cache_directory_and_reads_it_back() {
         stderr(&fresh)
     );
 }
+
+/// The CAPT line says what its bound is and, where the bound is not above 2 r_d, that it proves
+/// nothing (it once read "does NOT hold: no two drones come closer than ...", like a guarantee).
+/// Slots 4 m apart (paper-s1-c1): Delta / sqrt 2 = 2 m > 1 m. A generated grid 1.2 m apart:
+/// Delta / sqrt 2 = 1.2 / sqrt 2 = 0.8485 m, below 2 r_d = 1 m.
+#[test]
+fn the_capt_line_holds_or_says_it_proves_nothing() {
+    let capt_line = |args: &[&str]| {
+        let run = regroup(args);
+        stdout(&run)
+            .lines()
+            .find(|l| l.starts_with("CAPT certificate"))
+            .unwrap_or_else(|| panic!("no CAPT line: {}", stdout(&run)))
+            .to_owned()
+    };
+    let holds = capt_line(&["plan", "paper-s1-c1", "--planner", "capt"]);
+    assert!(
+        holds.contains("holds") && holds.contains("Delta / sqrt 2 = 2.0000 m > 2 r_d = 1 m"),
+        "{holds}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let tight = dir.path().join("tight.toml");
+    let generated = regroup(&[
+        "generate",
+        "grid",
+        "--n",
+        "25",
+        "--spacing",
+        "1.2",
+        "-o",
+        tight.to_str().unwrap(),
+    ]);
+    assert!(generated.status.success(), "{}", stderr(&generated));
+    let nothing = capt_line(&["plan", tight.to_str().unwrap(), "--planner", "capt"]);
+    assert!(
+        nothing.contains("proves nothing here")
+            && nothing.contains(&format!("{:.4} m", 1.2 / 2f64.sqrt()))
+            && !nothing.contains("holds"),
+        "{nothing}"
+    );
+}

@@ -323,12 +323,15 @@ fn the_default_report_leaves_out_a_planner_that_cannot_plan_and_says_why() {
     );
 }
 
-/// A report folder whose parent folder is missing is the user's path to mend: refused as bad
-/// input (exit 2) before anything is planned, not an internal error once the work is done.
+/// A report folder under a file is the user's path to mend: refused as bad input (exit 2)
+/// before anything is planned, not an internal error once the work is done; missing folders on
+/// the way are made.
 #[test]
-fn a_report_into_a_missing_folder_is_refused_as_bad_input() {
+fn a_report_under_a_file_is_refused_and_missing_folders_are_made() {
     let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("no-such-folder").join("report");
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "not a folder").unwrap();
+    let under_file = file.join("sub").join("report");
     refused(
         &[
             "report",
@@ -336,11 +339,21 @@ fn a_report_into_a_missing_folder_is_refused_as_bad_input() {
             "--planners",
             "capt",
             "--out",
-            out.to_str().unwrap(),
+            under_file.to_str().unwrap(),
         ],
-        &["--out", "no-such-folder", "does not exist"],
+        &["--out", "a-file is a file, not a folder"],
     );
-    assert!(!dir.path().join("no-such-folder").exists());
+    let nested = dir.path().join("new").join("sub").join("report");
+    let run = regroup(&[
+        "report",
+        "paper-s1-c1",
+        "--planners",
+        "capt",
+        "--out",
+        nested.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    assert!(nested.join("index.html").is_file());
 }
 
 /// min-energy left out of a default report is said like any planner that could not plan: on

@@ -9,7 +9,8 @@
 //! pairs without looking at all n^2 / 2 of them: the move is cut into slices short enough that
 //! a drone stays near its position at the slice's middle, and in each slice the middles are hashed
 //! into a grid so that only neighbours are measured (see `search`). The search radius R starts at
-//! 2 r_d + the largest margin and grows until the pair of least slack is found within it.
+//! an upper bound on the least slack plus the largest margin (at least 2 r_d + the largest
+//! margin), and grows only if the pair of least slack is not found within it.
 //!
 //! A plan is certified when every pair stays more than 2 r_d + its flight margin apart
 //! ([`FLIGHT_MARGIN`]). The margin is for the flown paths: the LQR-I lags its reference by up to
@@ -174,8 +175,9 @@ pub fn certify(
     }
 }
 
-/// The exact pair of least clearance, searched within `required` + the largest margin first and
-/// then within growing radii: a pair found within radius R with clearance c is the least when
+/// The exact pair of least clearance, searched within an upper bound on it + the largest margin
+/// (at least `required` + the largest margin) and, should rounding leave it short, within
+/// growing radii: a pair found within radius R with clearance c is the least when
 /// c <= R - largest margin, since every pair farther than R has clearance above that.
 fn least_clearance(
     drones: &[usize],
@@ -205,7 +207,11 @@ fn least_clearance(
         .map(|(a, b)| (b - a).norm())
         .fold(0.0, f64::max);
     let bound = clearance_bound(from, to, margin, longest);
-    let mut radius = (required + largest).max(bound + largest).max(1e-9);
+    // A hair wider than the bound: the pair that gives it lies on the radius otherwise, where
+    // rounding could leave it (or a tie of lower drone numbers) out of the search.
+    let mut radius = (required + largest)
+        .max((bound + largest) * (1.0 + 1e-9))
+        .max(1e-9);
     loop {
         let found = search(drones, from, to, radius, margin);
         if let Some(found) = found
@@ -236,8 +242,10 @@ fn clearance_bound(from: &[Point], to: &[Point], margin: &FlightMargin, longest:
             let mut order: Vec<usize> = (0..n).collect();
             order.sort_unstable_by(|&a, &b| {
                 let key = |k: usize| axes.map(|d| points[k][d]);
-                key(a)
-                    .partial_cmp(&key(b))
+                let (ka, kb) = (key(a), key(b));
+                (0..3)
+                    .map(|d| ka[d].total_cmp(&kb[d]))
+                    .find(|o| o.is_ne())
                     .unwrap_or(std::cmp::Ordering::Equal)
                     .then(a.cmp(&b))
             });

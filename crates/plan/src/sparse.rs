@@ -1403,7 +1403,7 @@ mod tests {
             factor,
         } = auction_epsilons(&short);
         assert!((first - 3.2).abs() < 1e-12 && (last - 32.0e-4).abs() < 1e-15);
-        assert_eq!(factor, AUCTION_EPSILON_FACTOR);
+        assert_eq!(factor.to_bits(), AUCTION_EPSILON_FACTOR.to_bits());
         // Long moves: least costs 1e6 and 3e6 (mean 2e6), gaps 1,000 and 3,000 (mean 2,000):
         // 16,000 < 200,000. A row of one candidate counts for the mean least cost only.
         let long = vec![
@@ -1419,11 +1419,14 @@ mod tests {
         assert!((first - 16_000.0).abs() < 1e-6, "{first}");
         assert!((last - 200.0).abs() < 1e-9, "{last}");
         // Bounded by the gaps: halved from phase to phase.
-        assert_eq!(factor, AUCTION_GAP_BOUND_FACTOR);
+        assert_eq!(factor.to_bits(), AUCTION_GAP_BOUND_FACTOR.to_bits());
         // All ties (no gap): the tenth of the mean least cost.
         let ties = vec![vec![(0, 9.0), (1, 9.0)], vec![(0, 9.0), (1, 9.0)]];
         let ties = auction_epsilons(&ties);
-        assert!((ties.first - 0.9).abs() < 1e-12 && ties.factor == AUCTION_EPSILON_FACTOR);
+        assert!(
+            (ties.first - 0.9).abs() < 1e-12
+                && ties.factor.to_bits() == AUCTION_EPSILON_FACTOR.to_bits()
+        );
     }
 
     /// The coarse start (auction included) gives the same plan on one thread and on two.

@@ -131,17 +131,25 @@ pub fn check_report_folder(out: &std::path::Path) -> anyhow::Result<()> {
         );
     }
     if !out.exists() {
-        // The folder is made at the end, from a sibling temporary one: a parent that is missing
-        // or unwritable is the user's path to mend (exit 2), found before the work is done.
-        let parent = match out.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p,
+        // The folder is made at the end (missing parents too), from a sibling temporary one: a
+        // path under a file, or under a folder that cannot be written, is the user's to mend
+        // (exit 2), found before the work is done.
+        let mut ancestor = out.parent();
+        while let Some(a) = ancestor
+            && !a.as_os_str().is_empty()
+            && !a.exists()
+        {
+            ancestor = a.parent();
+        }
+        let existing = match ancestor {
+            Some(a) if !a.as_os_str().is_empty() => a,
             _ => std::path::Path::new("."),
         };
-        if !parent.is_dir() {
-            return refuse(&format!("its folder {} does not exist", parent.display()));
+        if !existing.is_dir() {
+            return refuse(&format!("{} is a file, not a folder", existing.display()));
         }
-        if let Err(error) = tempfile::tempdir_in(parent) {
-            return refuse(&format!("cannot write in {}: {error}", parent.display()));
+        if let Err(error) = tempfile::tempdir_in(existing) {
+            return refuse(&format!("cannot write in {}: {error}", existing.display()));
         }
         return Ok(());
     }

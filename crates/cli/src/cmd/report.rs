@@ -143,8 +143,8 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     }
     for left in &study.not_planned {
         eprintln!(
-            "regroup: {} left out of the report: {} (name it with --planners to make its failure \
-             an error)",
+            "regroup: {} left out of the report: {} (name it with --planners to include it; one \
+             that cannot plan then fails the report)",
             left.planner.name(),
             left.reason
         );
