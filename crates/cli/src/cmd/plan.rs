@@ -546,8 +546,9 @@ fn to_text(plan: &Plan, scenario: &regroup_core::Scenario, seconds: f64) -> Stri
         && closest.distance < worst.distance
     {
         out.push_str(&format!(
-            "closest pair          drones {} and {}, {:.4} m (a smaller margin: slower relative to \
-             each other)\n",
+            "closest pair          drones {} and {}, {:.4} m: closer, but they move slower \
+             relative to each other, so their flight margin is smaller and the pair above is \
+             the one nearest its limit\n",
             number(closest.first),
             number(closest.second),
             closest.distance
