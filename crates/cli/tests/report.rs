@@ -7,6 +7,11 @@ use std::process::Command;
 mod common;
 use common::{chromium, refused, regroup, stderr, stdout, write_scenario};
 
+/// The results.json of the report written to `out`.
+fn results_json(out: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap()
+}
+
 const HEXAGON: &str = "name = \"my-hexagon\"\n[formation]\n\
     slots = [[0, 0], [3, 0], [6, 0], [1.5, 2.6], [4.5, 2.6], [7.5, 2.6], [0, 5.2], [3, 5.2], [6, 5.2]]\n\
     [failure]\nfailed = [2, 6]\n";
@@ -52,8 +57,7 @@ fn a_report_for_any_scenario_matches_the_plans_and_renders() {
         let player = std::fs::read_to_string(out.join(format!("players/{planner}.html"))).unwrap();
         assert!(player.contains("window.regroupPlayer"));
     }
-    let results: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    let results = results_json(&out);
     assert_eq!(results["methods"].as_array().unwrap().len(), 3);
     assert_eq!(results["failed"], serde_json::json!([2, 6]));
     let svg = std::fs::read_to_string(out.join("figures/formation.svg")).unwrap();
@@ -125,8 +129,7 @@ fn report_safe_repairs_each_plan_flies_the_stages_and_says_which_or_refuses() {
         out.to_str().unwrap(),
     ]);
     assert!(run.status.success(), "{}", stderr(&run));
-    let results: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    let results = results_json(&out);
     assert_eq!(results["safe"], true);
     assert_eq!(results["reference"], "synchronized");
     for (m, planner) in results["methods"]
@@ -186,8 +189,7 @@ fn report_safe_repairs_each_plan_flies_the_stages_and_says_which_or_refuses() {
         out.to_str().unwrap(),
     ]);
     assert_eq!(run.status.code(), Some(3), "{}", stderr(&run));
-    let results: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    let results = results_json(&out);
     let repair = results["methods"][0]["repair"].as_str().unwrap();
     assert!(repair.starts_with("refused: no certified plan"), "{repair}");
 }
@@ -233,8 +235,7 @@ fn report_min_energy_follows_the_synchronized_reference() {
         out.to_str().unwrap(),
     ]);
     assert!(run.status.success(), "{}", stderr(&run));
-    let results: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    let results = results_json(&out);
     let methods = results["methods"].as_array().unwrap();
     let (energy, quickest) = (&methods[0], &methods[1]);
     assert_eq!(energy["planner"], "min-energy");
@@ -269,8 +270,7 @@ fn the_default_report_leaves_out_a_planner_that_cannot_plan_and_says_why() {
     let out = dir.path().join("report");
     let run = regroup(&["report", path, "--out", out.to_str().unwrap()]);
     assert!(run.status.success(), "{}", stderr(&run));
-    let results: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    let results = results_json(&out);
     let planned: Vec<&str> = results["methods"]
         .as_array()
         .unwrap()
@@ -375,8 +375,7 @@ fn min_energy_left_out_of_a_default_report_is_recorded_with_its_reason() {
         out.to_str().unwrap(),
     ]);
     assert!(run.status.success(), "{}", stderr(&run));
-    let results: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    let results = results_json(&out);
     assert!(
         results["methods"]
             .as_array()

@@ -26,26 +26,18 @@ fn median_seconds(mut f: impl FnMut()) -> f64 {
 fn time_scenario_files(paths: &[String]) {
     for path in paths {
         let scenario = regroup_core::load_file(std::path::Path::new(path)).expect("scenario");
-        let required = 2.0 * scenario.drone_radius();
         let plan = PlannerKind::Capt
             .with_defaults()
             .plan(&scenario, FillPolicy::First)
             .expect("plan");
-        let drones: Vec<usize> = plan.assignment.iter().map(|t| t.drone).collect();
-        let starts: Vec<_> = drones.iter().map(|&d| scenario.positions()[d]).collect();
-        let targets: Vec<_> = plan
-            .assignment
-            .iter()
-            .map(|t| scenario.formation().slots()[t.slot])
-            .collect();
         let mut verdict = None;
         let t = median_seconds(|| {
-            verdict = Some(certify(&drones, &starts, &targets, required, FLIGHT_MARGIN));
+            verdict = Some(plan.certify_with(&scenario, FLIGHT_MARGIN));
         });
         let v = verdict.expect("ran");
         println!(
-            "{path}: {} drones, capt plan: {t:.3} s, certified {}, closest {:.4} m",
-            drones.len(),
+            "{path}: {} drones, capt plan: {t:.3} s, certified {}, decisive pair {:.4} m apart",
+            plan.assignment.len(),
             v.certified,
             v.worst.map_or(f64::NAN, |w| w.distance)
         );
