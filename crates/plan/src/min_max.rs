@@ -374,12 +374,13 @@ fn penalised_squares(
                 d * d + penalty
             }
         };
-        let solved = crate::sparse::solve_nearest(
+        let solved = crate::sparse::solve_nearest_stepped(
             &problem.starts,
             &problem.targets,
             cost,
             crate::sparse::initial_candidates(problem.rows()),
             1e-9 * scale,
+            penalty,
         )
         .ok()?;
         let within = solved

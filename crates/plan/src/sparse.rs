@@ -218,18 +218,71 @@ pub fn solve_nearest(
     k: usize,
     tolerance: f64,
 ) -> Result<SparseAssignment, SparseError> {
-    solve_nearest_from(starts, targets, cost_of, k, tolerance, MULTISCALE_FROM_ROWS)
+    solve_nearest_from(starts, targets, cost_of, k, tolerance, Start::default())
 }
 
-/// [`solve_nearest`], starting square problems of at least `multiscale_from` rows from a
-/// coarser one's prices (a parameter so that the tests reach that path on small problems).
+/// [`solve_nearest`] for a cost that jumps by `step` where it crosses a distance (min-max's
+/// penalised stage 2: d^2 within a threshold, d^2 + `step` beyond). The optimal prices then
+/// differ from those of the cost without the jump by up to `step` along whole displacement
+/// chains, and an auction that starts at the costs' own scale spends its bids climbing there:
+/// its first epsilon is [`AUCTION_STEP_FRACTION`] of `step` instead (when that is more), and its
+/// bids are bounded by [`AUCTION_STEPPED_BIDS_PER_ROW`]. The result is the same optimum,
+/// certified the same way.
+pub(crate) fn solve_nearest_stepped(
+    starts: &[Point],
+    targets: &[Point],
+    cost_of: impl Fn(f64) -> f64 + Sync,
+    k: usize,
+    tolerance: f64,
+    step: f64,
+) -> Result<SparseAssignment, SparseError> {
+    let start = Start {
+        auction_floor: AUCTION_STEP_FRACTION * step.max(0.0),
+        ..Start::default()
+    };
+    solve_nearest_from(starts, targets, cost_of, k, tolerance, start)
+}
+
+/// How [`solve_nearest_from`] starts its solves: parameters so that the tests reach each path
+/// on small problems, and so that a cost with a jump can say how large it is.
+#[derive(Debug, Clone, Copy)]
+struct Start {
+    /// Square problems of at least this many rows start from a coarser one's prices
+    /// ([`MULTISCALE_FROM_ROWS`] outside the tests).
+    multiscale_from: usize,
+    /// The auction's first epsilon is at least this (the costs' unit; 0: the auction's own
+    /// choice, see [`auction_epsilons`]).
+    auction_floor: f64,
+}
+
+impl Default for Start {
+    fn default() -> Self {
+        Start {
+            multiscale_from: MULTISCALE_FROM_ROWS,
+            auction_floor: 0.0,
+        }
+    }
+}
+
+impl Start {
+    /// Only the coarse start's threshold changed (the tests' small problems).
+    #[cfg(test)]
+    fn multiscale_from(multiscale_from: usize) -> Self {
+        Start {
+            multiscale_from,
+            ..Start::default()
+        }
+    }
+}
+
+/// [`solve_nearest`], started as `start` says.
 fn solve_nearest_from(
     starts: &[Point],
     targets: &[Point],
     cost_of: impl Fn(f64) -> f64 + Sync,
     k: usize,
     tolerance: f64,
-    multiscale_from: usize,
+    start: Start,
 ) -> Result<SparseAssignment, SparseError> {
     let (rows, columns) = (starts.len(), targets.len());
     assert!(rows <= columns, "more rows than columns");
@@ -322,7 +375,7 @@ fn solve_nearest_from(
         }
         let warm = (matched == rows).then(|| {
             let reduced = augmenting_row_reduction(&adjacency, greedy, v.to_vec(), columns);
-            auction_start(&adjacency, reduced, columns)
+            auction_start(&adjacency, reduced, columns, start.auction_floor)
         });
         (adjacency, warm)
     };
@@ -348,7 +401,7 @@ fn solve_nearest_from(
             // non-square or small problem), or once they reach every column, more nearest ones.
             if !coarse_tried {
                 coarse_tried = true;
-                coarse_prices = coarse_start(starts, targets, &cost_of, tolerance, multiscale_from);
+                coarse_prices = coarse_start(starts, targets, &cost_of, tolerance, start);
                 if let Some(v) = &coarse_prices {
                     (adjacency, warm) = priced_start(priced, &mut lists, v);
                     rounds_since_start = 0;
@@ -483,9 +536,9 @@ const PRICED_FAR_SHORT: usize = 100;
 /// are, not on how many there are, so a sample's prices approximate the whole's. Exactness does
 /// not rest on them: the solve and the certificate over all pairs follow as for any start.
 ///
-/// Returns the fine column prices, or `None` below `multiscale_from` rows
-/// ([`MULTISCALE_FROM_ROWS`] outside the tests), for non-square problems, or when the coarse
-/// problem fails.
+/// Returns the fine column prices, or `None` below `start.multiscale_from` rows, for non-square
+/// problems, or when the coarse problem fails. The coarse problem starts as `start` says too
+/// (its costs are the same function, so they jump by as much).
 fn coarse_start(
     starts: &[Point],
     targets: &[Point],
@@ -493,10 +546,10 @@ fn coarse_start(
     // cost would instantiate itself without end.
     cost_of: &(dyn Fn(f64) -> f64 + Sync),
     tolerance: f64,
-    multiscale_from: usize,
+    start: Start,
 ) -> Option<Vec<f64>> {
     let n = starts.len();
-    if n < multiscale_from || targets.len() != n {
+    if n < start.multiscale_from || targets.len() != n {
         return None;
     }
     let sample =
@@ -508,7 +561,7 @@ fn coarse_start(
         cost_of,
         initial_candidates(coarse_starts.len()),
         tolerance,
-        multiscale_from,
+        start,
     )
     .ok()?;
     // Each column's price is the c-transform of the coarse row prices,
@@ -756,7 +809,10 @@ fn augmenting_row_reduction(
 /// slackness, what [`solve_graph`] needs), the rest are offered to the augmenting row
 /// reduction ([`augmenting_row_reduction`]) and then augmented exactly. Bids are bounded
 /// ([`AUCTION_BIDS_PER_ROW`]): a graph with no complete matching would bid for ever.
-fn auction_start(adjacency: &[Vec<(usize, f64)>], warm: Warm, columns: usize) -> Warm {
+///
+/// `floor` bounds the first epsilon below (see [`solve_nearest_stepped`]); where it raises it,
+/// each phase divides by [`AUCTION_EPSILON_FACTOR`]'s 4.
+fn auction_start(adjacency: &[Vec<(usize, f64)>], warm: Warm, columns: usize, floor: f64) -> Warm {
     let (mut column_of, _, mut v) = warm;
     let rows = adjacency.len();
     let mut row_of = rows_of(&column_of, columns);
@@ -764,8 +820,13 @@ fn auction_start(adjacency: &[Vec<(usize, f64)>], warm: Warm, columns: usize) ->
         first: mut epsilon,
         last,
         factor,
-    } = auction_epsilons(adjacency);
-    let mut budget = AUCTION_BIDS_PER_ROW * rows;
+    } = auction_epsilons(adjacency).with_floor(floor);
+    let mut budget = rows
+        * if floor > 0.0 {
+            AUCTION_STEPPED_BIDS_PER_ROW
+        } else {
+            AUCTION_BIDS_PER_ROW
+        };
     loop {
         // Rows whose pair is within epsilon of their best keep it (epsilon-complementary
         // slackness holds for them at the new epsilon); the others bid again.
@@ -898,6 +959,21 @@ fn auction_epsilons(adjacency: &[Vec<(usize, f64)>]) -> AuctionEpsilons {
     }
 }
 
+impl AuctionEpsilons {
+    /// The first epsilon at least `floor`, phases a quarter apart from there.
+    fn with_floor(self, floor: f64) -> Self {
+        if floor > self.first {
+            AuctionEpsilons {
+                first: floor,
+                factor: AUCTION_EPSILON_FACTOR,
+                ..self
+            }
+        } else {
+            self
+        }
+    }
+}
+
 /// `row_of[column]` for the matching `column_of[row]` (`NONE` where free).
 fn rows_of(column_of: &[usize], columns: usize) -> Vec<usize> {
     let mut row_of = vec![NONE; columns];
@@ -956,6 +1032,23 @@ const AUCTION_GAP_BOUND_FACTOR: f64 = 0.5;
 
 /// [`auction_start`]'s budget: bids per row, over all its phases.
 const AUCTION_BIDS_PER_ROW: usize = 1_000;
+
+/// The auction's first epsilon for a cost with a jump, as a fraction of the jump (see
+/// [`solve_nearest_stepped`]). Measured on min-max's stage 2 on the ring of 100,000 slots
+/// (90,000 survivors, a jump of 4 t^2 = 1.59e9 m^2 where the costs' own scale gives a first
+/// epsilon of 3.5e5 m^2), each with the plain bid budget: from the auction's own epsilon the
+/// finest level's bids ran out and left 81,000 rows to augment (about 150 s for that solve);
+/// from 1/16 of the jump they ran out too (178 s); from 1/4, 20.5 s; from the whole jump, 29 s;
+/// the same plan each time.
+const AUCTION_STEP_FRACTION: f64 = 0.25;
+
+/// [`AUCTION_BIDS_PER_ROW`] for a cost with a jump (see [`solve_nearest_stepped`]): its prices
+/// climb by up to the jump along whole chains, and the bids that takes vary. On the ring above,
+/// from a quarter of the jump, the finest level's auction took 83 million bids in one run and
+/// more than the plain budget (90 million) in another whose first epsilon differed by 1 %; that
+/// one then left 81,000 rows to augment, a 200 s solve; with this budget it took 130 million
+/// bids (21 s) and the solve after it 5 s.
+const AUCTION_STEPPED_BIDS_PER_ROW: usize = 4 * AUCTION_BIDS_PER_ROW;
 
 /// The budget of [`augmenting_row_reduction`]: column moves per row of the problem (an auction
 /// with no increment can trade columns back and forth for long on near-ties).
@@ -1265,7 +1358,15 @@ mod tests {
                 let cost_of = |d: f64| if squared { d * d } else { d };
                 // One nearest column per row holds no complete matching, so the solve takes
                 // the coarse start.
-                let coarse = solve_nearest_from(starts, targets, cost_of, 1, 1e-9, 100).unwrap();
+                let coarse = solve_nearest_from(
+                    starts,
+                    targets,
+                    cost_of,
+                    1,
+                    1e-9,
+                    Start::multiscale_from(100),
+                )
+                .unwrap();
                 assert!(coarse.coarse_start);
                 let dense =
                     crate::lsap::solve(n, n, |r, c| cost_of((targets[c] - starts[r]).norm()))
@@ -1320,7 +1421,8 @@ mod tests {
         assert_eq!(open.len(), n);
         let distance = |d: f64| d;
         // The premise: under the coarse prices the first priced candidates fall far short.
-        let v = coarse_start(&moving, &open, &distance, 1e-9, 100).expect("coarse prices");
+        let v = coarse_start(&moving, &open, &distance, 1e-9, Start::multiscale_from(100))
+            .expect("coarse prices");
         let lists = priced_lists(&moving, &open, &v, PRICED_CANDIDATES, &distance);
         let graph = priced_candidates(&moving, &open, &lists, PRICED_CANDIDATES, 0, &distance);
         let (matched, _) =
@@ -1329,7 +1431,15 @@ mod tests {
             (n - matched) * PRICED_FAR_SHORT > n,
             "{matched} of {n} matched"
         );
-        let sparse = solve_nearest_from(&moving, &open, distance, 1, 1e-9, 100).unwrap();
+        let sparse = solve_nearest_from(
+            &moving,
+            &open,
+            distance,
+            1,
+            1e-9,
+            Start::multiscale_from(100),
+        )
+        .unwrap();
         assert!(sparse.coarse_start);
         let dense = crate::lsap::solve(n, n, |r, c| (open[c] - moving[r]).norm()).unwrap();
         assert!((sparse.total - dense.total).abs() <= 1e-9 * dense.total);
@@ -1355,10 +1465,11 @@ mod tests {
         let (starts, targets) = (&problem.starts, &problem.targets);
         let n = starts.len();
         let cost_of = |d: f64| d * d;
-        let v = coarse_start(starts, targets, &cost_of, 1e-9, 100).expect("coarse prices");
+        let v = coarse_start(starts, targets, &cost_of, 1e-9, Start::multiscale_from(100))
+            .expect("coarse prices");
         let lists = priced_lists(starts, targets, &v, 12, &cost_of);
         let adjacency = priced_candidates(starts, targets, &lists, 12, 0, &cost_of);
-        let (column_of, u, v) = auction_start(&adjacency, (vec![NONE; n], Vec::new(), v), n);
+        let (column_of, u, v) = auction_start(&adjacency, (vec![NONE; n], Vec::new(), v), n, 0.0);
         let mut matched = 0;
         for (r, row) in adjacency.iter().enumerate() {
             for &(c, cost) in row {
@@ -1383,7 +1494,15 @@ mod tests {
             .sum();
         let dense =
             crate::lsap::solve(n, n, |r, c| cost_of((targets[c] - starts[r]).norm())).unwrap();
-        let sparse = solve_nearest_from(starts, targets, cost_of, 1, 1e-9, 100).unwrap();
+        let sparse = solve_nearest_from(
+            starts,
+            targets,
+            cost_of,
+            1,
+            1e-9,
+            Start::multiscale_from(100),
+        )
+        .unwrap();
         assert!(sparse.coarse_start);
         assert!((sparse.total - dense.total).abs() <= 1e-9 * dense.total);
         // The graph's own optimum is no better than the whole problem's.
@@ -1420,6 +1539,16 @@ mod tests {
         assert!((last - 200.0).abs() < 1e-9, "{last}");
         // Bounded by the gaps: halved from phase to phase.
         assert_eq!(factor.to_bits(), AUCTION_GAP_BOUND_FACTOR.to_bits());
+        // A jump in the costs (see `solve_nearest_stepped`) raises the first epsilon, with
+        // phases a quarter apart from there; one below it changes nothing.
+        let raised = auction_epsilons(&long).with_floor(4.0e6);
+        assert_eq!(raised.first.to_bits(), 4.0e6_f64.to_bits());
+        assert_eq!(raised.last.to_bits(), last.to_bits());
+        assert_eq!(raised.factor.to_bits(), AUCTION_EPSILON_FACTOR.to_bits());
+        assert_eq!(
+            auction_epsilons(&long).with_floor(1_000.0),
+            auction_epsilons(&long)
+        );
         // All ties (no gap): the tenth of the mean least cost.
         let ties = vec![vec![(0, 9.0), (1, 9.0)], vec![(0, 9.0), (1, 9.0)]];
         let ties = auction_epsilons(&ties);
@@ -1455,7 +1584,7 @@ mod tests {
                             |d| d * d,
                             1,
                             1e-9,
-                            100,
+                            Start::multiscale_from(100),
                         )
                         .unwrap()
                     })
