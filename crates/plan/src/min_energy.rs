@@ -308,10 +308,12 @@ pub(crate) fn is_planar(problem: &Problem<'_>) -> bool {
     height_span(problem) <= PLANAR_TOLERANCE_M
 }
 
-/// Whether min-energy plans `scenario` by flying every pair's move (its survivors and slots not
-/// in one horizontal plane) rather than with the table: for callers that say how long it takes.
-pub fn flies_every_pair(scenario: &regroup_core::Scenario) -> bool {
-    !is_planar(&Problem::new(scenario, crate::FillPolicy::Best))
+/// Whether min-energy plans `scenario` with `fill` by flying every pair's move (its survivors
+/// and the slots it fills not in one horizontal plane) rather than with the table: for callers
+/// that say how long it takes. The same slots as the planner's own test: with `First`, spare
+/// slots out of the plane do not count.
+pub fn flies_every_pair(scenario: &regroup_core::Scenario, fill: crate::FillPolicy) -> bool {
+    !is_planar(&Problem::new(scenario, fill))
 }
 
 /// Up to this many pairs (survivors x slots) min-energy plans formations out of the horizontal
@@ -779,6 +781,31 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    /// The CLI's "every pair is flown" judges the slots the fill policy uses, as the planner
+    /// does: a spare slot above the plane counts only when the plan may choose it.
+    #[test]
+    fn flying_every_pair_is_judged_on_the_slots_the_plan_fills() {
+        // Ten slots 3 m apart at 10 m, the tenth (a spare once drone 10 fails) at 15 m.
+        let slots = (0..10)
+            .map(|k| vec![3.0 * k as f64, 0.0, if k == 9 { 15.0 } else { 10.0 }])
+            .collect();
+        let spec = ScenarioSpec::from_slots(slots, vec![10], None);
+        let scenario = Scenario::from_spec(spec, "test", "spare above").unwrap();
+        assert!(!flies_every_pair(&scenario, FillPolicy::First));
+        assert!(flies_every_pair(&scenario, FillPolicy::Best));
+        // The planner agrees: the table with First (no move flown), the model with Best.
+        for (fill, flown) in [(FillPolicy::First, false), (FillPolicy::Best, true)] {
+            let plan = PlannerKind::MinEnergy
+                .with_defaults()
+                .plan(&scenario, fill)
+                .unwrap();
+            let Diagnostics::Energy(d) = plan.diagnostics else {
+                panic!("no energy diagnostics")
+            };
+            assert_eq!(d.flown_moves.is_some(), flown, "{fill:?}");
         }
     }
 

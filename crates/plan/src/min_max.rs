@@ -19,7 +19,9 @@
 //! over all pairs, for the cost d^2 plus a penalty on every pair longer than t*: an assignment
 //! without a penalised pair that is optimal for the penalised cost is optimal among those within
 //! t* (they cost the same under both). Should the optimum still hold a penalised pair, the
-//! penalty grows and the solve is repeated. Small problems solve stage 2 densely.
+//! penalty grows and the solve is repeated. The solver is told the penalty: its prices must
+//! climb by up to that much along whole chains, so its auction starts there (see
+//! `sparse::solve_nearest_stepped`). Small problems solve stage 2 densely.
 //!
 //! Large fill-first problems first try the lower bound itself as the bottleneck (see
 //! `solve_with`), with a relative slack of 1e-12 for rounding: there the plan's longest move

@@ -402,7 +402,7 @@ pub fn note_if_slow(
     if kind == PlannerKind::MinEnergy
         && survivors * slots > 5_000
         && regroup_plan::min_energy::can_plan(scenario, fill)
-        && regroup_plan::min_energy::flies_every_pair(scenario)
+        && regroup_plan::min_energy::flies_every_pair(scenario, fill)
     {
         crate::note!(
             "regroup: note: out of one horizontal plane min-energy flies every pair's move with \

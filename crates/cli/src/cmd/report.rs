@@ -217,7 +217,7 @@ fn min_energy_left_out(
     {
         return Some(error.to_string());
     }
-    (regroup_plan::min_energy::flies_every_pair(scenario)
+    (regroup_plan::min_energy::flies_every_pair(scenario, regroup_plan::FillPolicy::First)
         && reference != regroup_sim::ReferenceKind::Step)
         .then(|| {
             "under the synchronized reference min-energy plans formations in one horizontal \
