@@ -52,7 +52,8 @@ pub struct SparseAssignment {
     /// pair it skipped has at least `-tolerance`); at least `-tolerance` once certified.
     pub worst_reduced_cost: f64,
     /// How often a certificate round found more violating pairs for a row than it adds at once
-    /// (8, the most violated), summed over rounds and rows.
+    /// (the most violated: 8, twice as many each time the row had more), summed over rounds and
+    /// rows.
     pub capped_rows: usize,
     /// Whether the solve restarted from a coarser problem's prices (see `coarse_start`).
     pub coarse_start: bool,
@@ -380,6 +381,8 @@ fn solve_nearest_from(
         (adjacency, warm)
     };
     let (mut adjacency, mut warm) = (nearest(k), None);
+    // How often each row's share of a round's pairs has doubled (see `ADDED_DOUBLINGS`).
+    let mut doublings = vec![0_u8; rows];
     let mut rounds = 0;
     // Rounds since the graph was last built from coarse prices.
     let mut rounds_since_start = 0;
@@ -435,6 +438,7 @@ fn solve_nearest_from(
         let found: Vec<(f64, bool, Vec<usize>)> = (0..rows)
             .into_par_iter()
             .map(|r| {
+                let most = ADDED_PER_ROW << doublings[r];
                 let mut violating: Vec<(f64, usize)> = Vec::new();
                 let smallest = prices.below(starts[r], u[r], -tolerance, &cost_of, |c, reduced| {
                     if !adjacency[r].iter().any(|e| e.0 == c) {
@@ -445,12 +449,14 @@ fn solve_nearest_from(
                 // leave hundreds per row below zero (linear costs on uniform points), and
                 // the next round's prices clear most of them anyway. The certificate is
                 // unchanged: the loop ends only when no pair at all is below -tolerance.
-                let capped = violating.len() > ADDED_PER_ROW;
+                // A row capped round after round doubles its share each time (see
+                // `ADDED_DOUBLINGS`).
+                let capped = violating.len() > most;
                 if capped {
-                    violating.select_nth_unstable_by(ADDED_PER_ROW, |a, b| {
+                    violating.select_nth_unstable_by(most, |a, b| {
                         a.0.total_cmp(&b.0).then(a.1.cmp(&b.1))
                     });
-                    violating.truncate(ADDED_PER_ROW);
+                    violating.truncate(most);
                 }
                 violating.sort_unstable_by_key(|&(_, c)| c);
                 let columns: Vec<usize> = violating.into_iter().map(|(_, c)| c).collect();
@@ -462,6 +468,9 @@ fn solve_nearest_from(
         for (r, (smallest, capped, violating)) in found.into_iter().enumerate() {
             worst = worst.min(smallest);
             capped_rows += usize::from(capped);
+            if capped {
+                doublings[r] = (doublings[r] + 1).min(ADDED_DOUBLINGS);
+            }
             violated |= !violating.is_empty();
             adjacency[r].extend(violating.into_iter().map(|c| (c, cost(r, c))));
         }
@@ -1054,8 +1063,16 @@ const AUCTION_STEPPED_BIDS_PER_ROW: usize = 4 * AUCTION_BIDS_PER_ROW;
 /// with no increment can trade columns back and forth for long on near-ties).
 const ROW_REDUCTION_MOVES_PER_ROW: usize = 16;
 
-/// Most pairs one certificate round adds to a row's candidates (the most violated ones).
+/// Most pairs one certificate round adds to a row's candidates (the most violated ones), the
+/// first time the row has more.
 const ADDED_PER_ROW: usize = 8;
+
+/// A row that had more violating pairs than its share in a round gets twice the share in the
+/// next, up to this many doublings (8 to 512). Where the prices must move far, the same rows
+/// stay violated round after round: on the ring of 100,000 (min-max's penalised solve at 0.01
+/// t^2) the same 21 rows were capped at 8 in each of 8 rounds; a share for all rows at once
+/// (32 instead of 8) cost the sphere's first rounds more than it saved.
+const ADDED_DOUBLINGS: u8 = 6;
 
 /// Problems with at least this many survivors are solved on the sparse graph; smaller ones by
 /// the dense solver, which is faster there (measured on random and jittered-grid instances of
