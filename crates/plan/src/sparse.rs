@@ -254,6 +254,13 @@ struct Start {
     /// The auction's first epsilon is at least this (the costs' unit; 0: the auction's own
     /// choice, see [`auction_epsilons`]).
     auction_floor: f64,
+    /// The coarse start's first search of priced candidates looks [`PRICED_LOOKAHEAD`] times
+    /// as far at once, as later searches do when the first count fell far short: for problems
+    /// where it always does. Min-total's reduced problems (linear costs, the displaced
+    /// survivors and the open slots): on the 30 %-failed grid of 100,000 the 24 candidates
+    /// left 6,406 of 20,965 rows unmatched, and that search took 2.2 s against 2.6 s for the
+    /// 192 searched next.
+    search_ahead: bool,
 }
 
 impl Default for Start {
@@ -261,6 +268,7 @@ impl Default for Start {
         Start {
             multiscale_from: MULTISCALE_FROM_ROWS,
             auction_floor: 0.0,
+            search_ahead: false,
         }
     }
 }
@@ -331,12 +339,19 @@ fn solve_nearest_from(
     let first_k = k;
     let priced_start = |priced: usize, lists: &mut PricedLists, v: &[f64]| {
         if priced > lists.stride {
-            // Far short (see `PRICED_LOOKAHEAD`): several doublings' worth at once.
-            let far_short = lists.unmatched * PRICED_FAR_SHORT > rows;
+            // Far short (see `PRICED_LOOKAHEAD`): several doublings' worth at once; from the
+            // first search where the caller knows it will be (`Start::search_ahead`).
+            let first = lists.stride == 0;
+            let far_short = if first {
+                start.search_ahead
+            } else {
+                lists.unmatched * PRICED_FAR_SHORT > rows
+            };
             let ahead = if far_short { PRICED_LOOKAHEAD } else { 1 };
+            let base = if first { priced } else { lists.stride };
             // (Not `clamp`: it panics where `priced` exceeds `columns`, and only the list
             // length is bounded by the columns.)
-            let count = (ahead * lists.stride).max(priced).min(columns);
+            let count = (ahead * base).max(priced).min(columns);
             let fallen_short = std::mem::take(&mut lists.matching);
             *lists = priced_lists(starts, targets, v, count, &cost_of);
             lists.matching = fallen_short;
@@ -1213,7 +1228,12 @@ fn solve_metric_with(
             coarse_start: false,
         }
     } else {
-        solve_nearest(&moving_points, &open_points, distance, k, tolerance)?
+        // Its first priced candidates fall far short (see `Start::search_ahead`).
+        let start = Start {
+            search_ahead: true,
+            ..Start::default()
+        };
+        solve_nearest_from(&moving_points, &open_points, distance, k, tolerance, start)?
     };
     // The prices over the whole problem.
     let mut column_of = vec![NONE; rows];
@@ -1459,6 +1479,16 @@ mod tests {
         .unwrap();
         assert!(sparse.coarse_start);
         let dense = crate::lsap::solve(n, n, |r, c| (open[c] - moving[r]).norm()).unwrap();
+        assert!((sparse.total - dense.total).abs() <= 1e-9 * dense.total);
+        assert!(sparse.worst_reduced_cost >= -1e-9);
+        // Searching ahead from the first priced search (what `solve_metric` asks for) reaches
+        // the same optimum.
+        let ahead = Start {
+            search_ahead: true,
+            ..Start::multiscale_from(100)
+        };
+        let sparse = solve_nearest_from(&moving, &open, distance, 1, 1e-9, ahead).unwrap();
+        assert!(sparse.coarse_start);
         assert!((sparse.total - dense.total).abs() <= 1e-9 * dense.total);
         assert!(sparse.worst_reduced_cost >= -1e-9);
     }
