@@ -202,6 +202,81 @@ mod tests {
         }
     }
 
+    /// Kuhn's method (one augmenting path per row, by depth-first search): the textbook
+    /// reference for larger graphs than the brute force reaches.
+    fn kuhn_matching(rows: usize, columns: usize, adjacency: &[Vec<usize>]) -> usize {
+        fn augment(
+            r: usize,
+            adjacency: &[Vec<usize>],
+            seen: &mut [bool],
+            row_of: &mut [usize],
+        ) -> bool {
+            for &c in &adjacency[r] {
+                if !seen[c] {
+                    seen[c] = true;
+                    if row_of[c] == NONE || augment(row_of[c], adjacency, seen, row_of) {
+                        row_of[c] = r;
+                        return true;
+                    }
+                }
+            }
+            false
+        }
+        let mut row_of = vec![NONE; columns];
+        (0..rows)
+            .filter(|&r| augment(r, adjacency, &mut vec![false; columns], &mut row_of))
+            .count()
+    }
+
+    #[test]
+    fn matching_size_against_kuhn_on_larger_graphs() {
+        // Sparse random graphs, and banded ones whose augmenting paths are long and of many
+        // lengths (a row may take its own column or the next few, some rows only far ones):
+        // the phases end their layers early, and must still reach a maximum matching.
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        for case in 0..40 {
+            let rows = 50 + 10 * case;
+            let columns = rows + case % 3;
+            let adjacency: Vec<Vec<usize>> = (0..rows)
+                .map(|r| {
+                    let mut list: Vec<usize> = if case % 2 == 0 {
+                        (0..1 + case % 4)
+                            .map(|_| rng.random_range(0..columns))
+                            .collect()
+                    } else {
+                        let width = 1 + case % 3;
+                        (r..(r + width).min(columns)).collect()
+                    };
+                    if rng.random_range(0..10u32) == 0 {
+                        list.push(rng.random_range(0..columns));
+                    }
+                    list.sort_unstable();
+                    list.dedup();
+                    // In random order, so that the greedy start takes conflicting columns.
+                    for i in (1..list.len()).rev() {
+                        list.swap(i, rng.random_range(0..=i));
+                    }
+                    list
+                })
+                .collect();
+            let expected = kuhn_matching(rows, columns, &adjacency);
+            let (size, matching) =
+                maximum_matching_from(rows, columns, |r| adjacency[r].iter().copied(), None);
+            assert_eq!(size, expected, "case {case}");
+            let mut used: Vec<usize> = matching.iter().copied().filter(|&c| c != NONE).collect();
+            assert_eq!(used.len(), size);
+            used.sort_unstable();
+            used.dedup();
+            assert_eq!(used.len(), size, "case {case}: a column used twice");
+            for (r, &c) in matching.iter().enumerate() {
+                assert!(
+                    c == NONE || adjacency[r].contains(&c),
+                    "case {case}: not allowed"
+                );
+            }
+        }
+    }
+
     #[test]
     fn long_augmenting_paths_do_not_overflow() {
         // A staircase: row r < n-1 may take columns r and r+1, the last row only column 0. The
