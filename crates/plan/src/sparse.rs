@@ -23,6 +23,7 @@
 
 use std::cmp::{Ordering, Reverse};
 use std::collections::BinaryHeap;
+use std::sync::atomic::{AtomicBool, Ordering as AtomicOrdering};
 
 use rayon::prelude::*;
 use regroup_core::Point;
@@ -370,29 +371,53 @@ fn solve_nearest_from(
         // (this graph holds it: its lists are the longer prefixes): on the sphere of 100,000,
         // 29 rows short of complete, where the greedy start left thousands to augment along
         // long paths (2.9-3.3 s with the greedy start, 1.0 s from the matching of 24).
+        //
+        // Both are single-threaded and take long on long chains (the fill-first grid of
+        // 1,000,000, at 900,000 rows: Hopcroft-Karp 80 s, the row reduction and auction 168 s),
+        // so the auction runs beside the matching, on the other thread, and is kept only if the
+        // matching is complete; if it is not, the auction is told to stop (it would bid until
+        // its budget is spent). Which one finishes first changes nothing but the time: the
+        // auction is the same whenever it is kept, and with one thread it runs second.
         let greedy = greedy_tight_matching(&adjacency, v, columns);
         let initial = if lists.matching.is_empty() {
             &greedy
         } else {
             &lists.matching
         };
-        let (matched, matching) = crate::matching::maximum_matching_from(
-            rows,
-            columns,
-            |r| adjacency[r].iter().map(|e| e.0),
-            Some(initial),
+        let incomplete = AtomicBool::new(false);
+        let ((matched, matching), auctioned) = rayon::join(
+            || {
+                let found = crate::matching::maximum_matching_from(
+                    rows,
+                    columns,
+                    |r| adjacency[r].iter().map(|e| e.0),
+                    Some(initial),
+                );
+                if found.0 < rows {
+                    incomplete.store(true, AtomicOrdering::Relaxed);
+                }
+                found
+            },
+            || {
+                let reduced =
+                    augmenting_row_reduction(&adjacency, greedy.clone(), v.to_vec(), columns);
+                auction_start(
+                    &adjacency,
+                    reduced,
+                    columns,
+                    start.auction_floor,
+                    &incomplete,
+                )
+            },
         );
         if matched == rows {
-            // No other count will be asked for: the memory goes back before the auction.
+            // No other count will be asked for: the memory goes back before the solve.
             *lists = PricedLists::default();
         } else {
             lists.unmatched = rows - matched;
             lists.matching = matching;
         }
-        let warm = (matched == rows).then(|| {
-            let reduced = augmenting_row_reduction(&adjacency, greedy, v.to_vec(), columns);
-            auction_start(&adjacency, reduced, columns, start.auction_floor)
-        });
+        let warm = (matched == rows).then_some(auctioned);
         (adjacency, warm)
     };
     let (mut adjacency, mut warm) = (nearest(k), None);
@@ -836,7 +861,15 @@ fn augmenting_row_reduction(
 ///
 /// `floor` bounds the first epsilon below (see [`solve_nearest_stepped`]); where it raises it,
 /// each phase divides by [`AUCTION_EPSILON_FACTOR`]'s 4.
-fn auction_start(adjacency: &[Vec<(usize, f64)>], warm: Warm, columns: usize, floor: f64) -> Warm {
+///
+/// `stop` set (by another thread) ends the bidding early: the result is then to be discarded.
+fn auction_start(
+    adjacency: &[Vec<(usize, f64)>],
+    warm: Warm,
+    columns: usize,
+    floor: f64,
+    stop: &AtomicBool,
+) -> Warm {
     let (mut column_of, _, mut v) = warm;
     let rows = adjacency.len();
     let mut row_of = rows_of(&column_of, columns);
@@ -870,6 +903,10 @@ fn auction_start(adjacency: &[Vec<(usize, f64)>], warm: Warm, columns: usize, fl
         }
         while let Some(row) = free.pop() {
             if budget == 0 {
+                break;
+            }
+            if budget.is_multiple_of(AUCTION_STOP_CHECK) && stop.load(AtomicOrdering::Relaxed) {
+                budget = 0;
                 break;
             }
             budget -= 1;
@@ -1073,6 +1110,9 @@ const AUCTION_STEP_FRACTION: f64 = 0.25;
 /// one then left 81,000 rows to augment, a 200 s solve; with this budget it took 130 million
 /// bids (21 s) and the solve after it 5 s.
 const AUCTION_STEPPED_BIDS_PER_ROW: usize = 4 * AUCTION_BIDS_PER_ROW;
+
+/// How many bids [`auction_start`] makes between looks at its `stop` flag.
+const AUCTION_STOP_CHECK: usize = 4_096;
 
 /// The budget of [`augmenting_row_reduction`]: column moves per row of the problem (an auction
 /// with no increment can trade columns back and forth for long on near-ties).
@@ -1516,7 +1556,13 @@ mod tests {
             .expect("coarse prices");
         let lists = priced_lists(starts, targets, &v, 12, &cost_of);
         let adjacency = priced_candidates(starts, targets, &lists, 12, 0, &cost_of);
-        let (column_of, u, v) = auction_start(&adjacency, (vec![NONE; n], Vec::new(), v), n, 0.0);
+        let (column_of, u, v) = auction_start(
+            &adjacency,
+            (vec![NONE; n], Vec::new(), v),
+            n,
+            0.0,
+            &AtomicBool::new(false),
+        );
         let mut matched = 0;
         for (r, row) in adjacency.iter().enumerate() {
             for &(c, cost) in row {
