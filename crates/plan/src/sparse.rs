@@ -366,18 +366,19 @@ fn solve_nearest_from(
             }
         }
         // The auction needs a complete matching to exist on the graph (else it bids until its
-        // budget is spent), and so does the solve: Hopcroft-Karp says first.
-        // It starts from the maximum matching of the graph that fell short, when there was one
+        // budget is spent), and so does the solve: Hopcroft-Karp decides whether the auction's
+        // result is kept. It starts from the maximum matching of the graph that fell short, when there was one
         // (this graph holds it: its lists are the longer prefixes): on the sphere of 100,000,
         // 29 rows short of complete, where the greedy start left thousands to augment along
         // long paths (2.9-3.3 s with the greedy start, 1.0 s from the matching of 24).
         //
         // Both are single-threaded and take long on long chains (the fill-first grid of
         // 1,000,000, at 900,000 rows: Hopcroft-Karp 80 s, the row reduction and auction 168 s),
-        // so the auction runs beside the matching, on the other thread, and is kept only if the
-        // matching is complete; if it is not, the auction is told to stop (it would bid until
-        // its budget is spent). Which one finishes first changes nothing but the time: the
-        // auction is the same whenever it is kept, and with one thread it runs second.
+        // so the row reduction and auction run beside the matching, on the other thread, and
+        // are kept only if the matching is complete; if it is not, the auction is told to stop
+        // (within `AUCTION_STOP_CHECK` bids) and gives nothing. Which one finishes first changes
+        // nothing but the time: the auction is the same whenever it is kept, and with one
+        // thread it runs second (and stops at once where the matching fell short).
         let greedy = greedy_tight_matching(&adjacency, v, columns);
         let initial = if lists.matching.is_empty() {
             &greedy
@@ -399,6 +400,9 @@ fn solve_nearest_from(
                 found
             },
             || {
+                if incomplete.load(AtomicOrdering::Relaxed) {
+                    return None;
+                }
                 let reduced =
                     augmenting_row_reduction(&adjacency, greedy.clone(), v.to_vec(), columns);
                 auction_start(
@@ -417,7 +421,8 @@ fn solve_nearest_from(
             lists.unmatched = rows - matched;
             lists.matching = matching;
         }
-        let warm = (matched == rows).then_some(auctioned);
+        // (When the matching is complete the flag was never set, so the auction ran to its end.)
+        let warm = if matched == rows { auctioned } else { None };
         (adjacency, warm)
     };
     let (mut adjacency, mut warm) = (nearest(k), None);
@@ -862,14 +867,15 @@ fn augmenting_row_reduction(
 /// `floor` bounds the first epsilon below (see [`solve_nearest_stepped`]); where it raises it,
 /// each phase divides by [`AUCTION_EPSILON_FACTOR`]'s 4.
 ///
-/// `stop` set (by another thread) ends the bidding early: the result is then to be discarded.
+/// `stop`, looked at before each phase and every [`AUCTION_STOP_CHECK`] bids, ends the bidding
+/// early when another thread sets it: then `None`, at once.
 fn auction_start(
     adjacency: &[Vec<(usize, f64)>],
     warm: Warm,
     columns: usize,
     floor: f64,
     stop: &AtomicBool,
-) -> Warm {
+) -> Option<Warm> {
     let (mut column_of, _, mut v) = warm;
     let rows = adjacency.len();
     let mut row_of = rows_of(&column_of, columns);
@@ -885,6 +891,9 @@ fn auction_start(
             AUCTION_BIDS_PER_ROW
         };
     loop {
+        if stop.load(AtomicOrdering::Relaxed) {
+            return None;
+        }
         // Rows whose pair is within epsilon of their best keep it (epsilon-complementary
         // slackness holds for them at the new epsilon); the others bid again.
         let mut free: Vec<usize> = Vec::new();
@@ -906,8 +915,7 @@ fn auction_start(
                 break;
             }
             if budget.is_multiple_of(AUCTION_STOP_CHECK) && stop.load(AtomicOrdering::Relaxed) {
-                budget = 0;
-                break;
+                return None;
             }
             budget -= 1;
             let (mut first, mut second) = ((f64::INFINITY, NONE), f64::INFINITY);
@@ -958,7 +966,7 @@ fn auction_start(
             row_of[c] = NONE;
         }
     }
-    augmenting_row_reduction(adjacency, column_of, v, columns)
+    Some(augmenting_row_reduction(adjacency, column_of, v, columns))
 }
 
 /// [`auction_start`]'s epsilon scaling for one graph.
@@ -1531,6 +1539,38 @@ mod tests {
         assert!(sparse.coarse_start);
         assert!((sparse.total - dense.total).abs() <= 1e-9 * dense.total);
         assert!(sparse.worst_reduced_cost >= -1e-9);
+        // The graph that falls short stops its auction (run beside Hopcroft-Karp): with one
+        // thread after the matching, with two at once. The same plan and prices either way.
+        let on = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| {
+                    solve_nearest_from(
+                        &moving,
+                        &open,
+                        distance,
+                        1,
+                        1e-9,
+                        Start::multiscale_from(100),
+                    )
+                    .unwrap()
+                })
+        };
+        let (one, two) = (on(1), on(2));
+        assert_eq!(one.column_of, two.column_of);
+        assert_eq!(one.row_price, two.row_price);
+        assert_eq!(one.column_price, two.column_price);
+        // Told to stop, the auction gives nothing.
+        let stopped = auction_start(
+            &graph,
+            (vec![NONE; n], Vec::new(), v.clone()),
+            n,
+            0.0,
+            &AtomicBool::new(true),
+        );
+        assert!(stopped.is_none());
     }
 
     /// The auction's start keeps only exact complementary slackness: on its graph every matched
@@ -1562,7 +1602,8 @@ mod tests {
             n,
             0.0,
             &AtomicBool::new(false),
-        );
+        )
+        .expect("never told to stop");
         let mut matched = 0;
         for (r, row) in adjacency.iter().enumerate() {
             for &(c, cost) in row {
