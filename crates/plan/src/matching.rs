@@ -231,8 +231,8 @@ mod tests {
     #[test]
     fn matching_size_against_kuhn_on_larger_graphs() {
         // Sparse random graphs, and banded ones whose augmenting paths are long and of many
-        // lengths (a row may take its own column or the next few, some rows only far ones):
-        // the phases end their layers early, and must still reach a maximum matching.
+        // lengths (a row may take its own column or the next few, some rows a far one too, each
+        // row's list in random order so that the greedy start takes conflicting columns).
         let mut rng = rand::rngs::StdRng::seed_from_u64(7);
         for case in 0..40 {
             let rows = 50 + 10 * case;
@@ -252,7 +252,6 @@ mod tests {
                     }
                     list.sort_unstable();
                     list.dedup();
-                    // In random order, so that the greedy start takes conflicting columns.
                     for i in (1..list.len()).rev() {
                         list.swap(i, rng.random_range(0..=i));
                     }

@@ -367,10 +367,11 @@ fn solve_nearest_from(
         }
         // The auction needs a complete matching to exist on the graph (else it bids until its
         // budget is spent), and so does the solve: Hopcroft-Karp decides whether the auction's
-        // result is kept. It starts from the maximum matching of the graph that fell short, when there was one
-        // (this graph holds it: its lists are the longer prefixes): on the sphere of 100,000,
-        // 29 rows short of complete, where the greedy start left thousands to augment along
-        // long paths (2.9-3.3 s with the greedy start, 1.0 s from the matching of 24).
+        // result is kept. It starts from the maximum matching of the graph that fell short,
+        // when there was one (this graph holds it: its lists are the longer prefixes): on the
+        // sphere of 100,000, 29 rows short of complete, where the greedy start left thousands
+        // to augment along long paths (2.9-3.3 s with the greedy start, 1.0 s from the
+        // matching of 24).
         //
         // Both are single-threaded and take long on long chains (the fill-first grid of
         // 1,000,000, at 900,000 rows: Hopcroft-Karp 80 s, the row reduction and auction 168 s),
