@@ -77,7 +77,8 @@ const MATRIX_PAIRS: usize = 25_000_000;
 const MATRIX_PAIRS_F32: usize = MAX_ROWS * MAX_ROWS;
 
 /// The most survivors min-energy plans: its dense solver grows as n^3 (9,000 survivors of a
-/// fill-first grid took 44 s on 2 cores), and the cost matrix takes 4 bytes a pair.
+/// fill-first grid took 13 to 44 s on 2 cores, by the VM), and the cost matrix takes 4 bytes a
+/// pair.
 pub const MAX_ROWS: usize = 10_000;
 
 /// The longest common duration min-energy flies a synchronized table for, s: each table's
@@ -284,8 +285,10 @@ fn check(problem: &Problem<'_>) -> Result<(), PlanError> {
             parameter: "min-energy",
             reason: format!(
                 "{} survivors: min-energy solves the dense assignment (O(n^3)) and plans at \
-                 most {MAX_ROWS}; use capt, whose plans flew within 8.1 % of min-energy's E \
-                 on 1,000 random cases (docs/ENERGY.md)",
+                 most {MAX_ROWS}; use min-total where the survivors close ranks (on a \
+                 fill-first grid of 9,000 survivors its E was 1.13x min-energy's, capt's 8.8x) \
+                 or capt where a failure leaves few holes (within 8.1 % of min-energy's E on \
+                 1,000 small random cases): docs/ENERGY.md",
                 problem.rows()
             ),
         });
@@ -407,8 +410,8 @@ pub fn why_not(scenario: &regroup_core::Scenario, fill: crate::FillPolicy) -> Op
 }
 
 /// The longest move any pair of `problem` can ask for, m (the diagonal of the box around the
-/// survivors and slots): the table must reach it.
-pub(crate) fn longest_move(problem: &Problem<'_>) -> f64 {
+/// survivors and slots): the table must reach it ([`table_for`]'s `longest`).
+pub fn longest_move(problem: &Problem<'_>) -> f64 {
     let mut low = [f64::INFINITY; 3];
     let mut high = [f64::NEG_INFINITY; 3];
     for p in problem.starts.iter().chain(&problem.targets) {

@@ -62,15 +62,98 @@ impl FlightFrames {
                 .iter()
                 .map(|d| (d.drone, d.position.clone()))
                 .collect(),
-            // Replans only: a staged plan's next stage (no failures) is not one.
-            replans: trace
-                .phases
-                .iter()
-                .skip(1)
-                .filter(|p| !p.failed.is_empty())
-                .map(|p| p.start_s)
-                .collect(),
+            replans: replans(trace),
         }
+    }
+
+    /// The frames of a simulated flight that a player at `frame_rate_hz` reads, and no more: the
+    /// samples around each frame's time, the last, and each lost drone's last. Its page is the
+    /// same as [`FlightFrames::of_trace`]'s, byte for byte, at that frame rate; why: a report
+    /// keeps every planner's flight for its players, and at the simulator's 100 samples a second
+    /// 2,700 drones flying a minute are 390 MB of positions each (a 10 Hz player reads a tenth).
+    pub fn of_trace_at(trace: &regroup_sim::Trace, frame_rate_hz: f64) -> FlightFrames {
+        let drones: Vec<(usize, &[Point])> = trace
+            .drones
+            .iter()
+            .map(|d| (d.drone, d.position.as_slice()))
+            .collect();
+        FlightFrames {
+            replans: replans(trace),
+            ..kept_frames(&trace.times, &drones, frame_rate_hz)
+        }
+    }
+
+    /// [`FlightFrames::of_trace_at`] for frames already held.
+    pub fn at_frame_rate(&self, frame_rate_hz: f64) -> FlightFrames {
+        let drones: Vec<(usize, &[Point])> = self
+            .drones
+            .iter()
+            .map(|(d, p)| (*d, p.as_slice()))
+            .collect();
+        FlightFrames {
+            replans: self.replans.clone(),
+            ..kept_frames(&self.times, &drones, frame_rate_hz)
+        }
+    }
+}
+
+/// When the plan changed after failures during the flight: replans only (a staged plan's next
+/// stage, with no failures, is not one).
+fn replans(trace: &regroup_sim::Trace) -> Vec<f64> {
+    trace
+        .phases
+        .iter()
+        .skip(1)
+        .filter(|p| !p.failed.is_empty())
+        .map(|p| p.start_s)
+        .collect()
+}
+
+/// The samples of `times` (and of each drone's positions, a prefix of them) that [`resample`]
+/// and [`player_html`] read at `frame_rate_hz`: for each frame the sample at or before it and,
+/// where it interpolates, the next; the last sample (the flight's end); each lost drone's last
+/// (when it failed). The walk is `resample`'s own, so the kept samples are the ones it picks.
+/// A frame rate outside what the player takes keeps everything (the player refuses it anyway).
+fn kept_frames(times: &[f64], drones: &[(usize, &[Point])], frame_rate_hz: f64) -> FlightFrames {
+    let mut keep = vec![false; times.len()];
+    if !(frame_rate_hz.is_finite() && (1.0..=100.0).contains(&frame_rate_hz)) {
+        keep.fill(true);
+    } else if let Some(&end) = times.last() {
+        let frame_dt = 1.0 / frame_rate_hz;
+        let frames = (end / frame_dt).floor() as usize + 1;
+        let mut sample = 0;
+        for f in 0..frames {
+            let t = f as f64 * frame_dt;
+            while sample + 1 < times.len() && times[sample + 1] <= t + 1e-9 {
+                sample += 1;
+            }
+            keep[sample] = true;
+            let next = sample + 1;
+            if let Some(&b) = times.get(next) {
+                let a = times[sample];
+                if b > a && ((t - a) / (b - a)).clamp(0.0, 1.0) > 0.0 {
+                    keep[next] = true;
+                }
+            }
+        }
+        keep[times.len() - 1] = true;
+        for (_, positions) in drones {
+            if (1..times.len()).contains(&positions.len()) {
+                keep[positions.len() - 1] = true;
+            }
+        }
+    }
+    let kept: Vec<usize> = (0..times.len()).filter(|&k| keep[k]).collect();
+    FlightFrames {
+        times: kept.iter().map(|&k| times[k]).collect(),
+        drones: drones
+            .iter()
+            .map(|(d, positions)| {
+                let held = kept.partition_point(|&k| k < positions.len());
+                (*d, kept[..held].iter().map(|&k| positions[k]).collect())
+            })
+            .collect(),
+        replans: Vec::new(),
     }
 }
 
@@ -400,6 +483,61 @@ mod tests {
         }
         let c = data["closest"][0].as_array().unwrap();
         assert!((c[2].as_f64().unwrap() - best).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_frames_a_player_reads_give_the_same_page_as_the_whole_flight() {
+        use regroup_plan::Planner;
+        // A real flight, 100 samples a second, read at 10 Hz (the report's player).
+        let scenario = regroup_core::load("paper-s3-c2").unwrap();
+        let plan = regroup_plan::PlannerKind::Capt
+            .with_defaults()
+            .plan(&scenario, regroup_plan::FillPolicy::First)
+            .unwrap();
+        let trace = regroup_mission::simulate(&scenario, &plan, &regroup_sim::SimParams::default())
+            .unwrap();
+        let whole = FlightFrames::of_trace(&trace);
+        let kept = FlightFrames::of_trace_at(&trace, 10.0);
+        let options = PlayerOptions::default();
+        assert_eq!(
+            player_html(&scenario, &whole, &options).unwrap(),
+            player_html(&scenario, &kept, &options).unwrap()
+        );
+        let frames = (trace.times.last().unwrap() * 10.0).floor() as usize + 1;
+        // (Where a frame's time and a sample's differ in the last bit the next one is kept too.)
+        assert!(
+            kept.times.len() <= 2 * frames + 1,
+            "{} samples kept",
+            kept.times.len()
+        );
+        assert!(4 * kept.times.len() < whole.times.len());
+        // Irregular samples, a drone lost in flight, and frame rates that fall between samples.
+        let times: Vec<f64> = (0..400)
+            .map(|k| f64::from(k) * 0.013 + 0.004 * f64::from(k % 3))
+            .collect();
+        let path = |k: usize, j: f64| Point::new(j + (k as f64 * 0.07).sin(), 0.3 * k as f64, 10.0);
+        let flight = FlightFrames {
+            drones: vec![
+                (0, (0..times.len()).map(|k| path(k, 0.0)).collect()),
+                (3, (0..137).map(|k| path(k, 4.0)).collect()),
+                (5, (0..1).map(|k| path(k, 8.0)).collect()),
+            ],
+            times,
+            replans: vec![1.78],
+        };
+        for rate in [1.0, 3.3, 7.0, 10.0, 25.0, 100.0] {
+            let options = PlayerOptions {
+                frame_rate_hz: rate,
+                ..PlayerOptions::default()
+            };
+            let kept = flight.at_frame_rate(rate);
+            assert!(kept.times.len() < flight.times.len() || rate >= 50.0);
+            assert_eq!(
+                player_html(&scenario, &flight, &options).unwrap(),
+                player_html(&scenario, &kept, &options).unwrap(),
+                "{rate} Hz"
+            );
+        }
     }
 
     #[test]

@@ -417,8 +417,9 @@ pub fn note_if_slow(
     {
         crate::note!(
             "regroup: note: min-energy on {survivors} survivors can take minutes (its dense \
-             solver grows as n^3); capt plans this in seconds, and its plans flew within 8.1 % of \
-             min-energy's E on 1,000 random cases (docs/ENERGY.md)"
+             solver grows as n^3; 9,000 survivors of a fill-first grid took 13 s); min-total plans \
+             this in a second, and where survivors close ranks its E came within 1.13x of \
+             min-energy's (docs/ENERGY.md)"
         );
     }
 }
