@@ -784,6 +784,8 @@ fn simulate(
         dt,
         sample_rate_hz: sample_rate,
         time_limit_s: time_limit,
+        // What Python is given holds no rotor samples: they would only fill memory.
+        record_rotors: false,
         ..SimParams::default()
     };
     params.validate().map_err(value_error)?;

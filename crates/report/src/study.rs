@@ -472,6 +472,12 @@ fn measure(
     safe: bool,
     paper_case: Option<&PaperCase<'_>>,
 ) -> Result<(MethodStudy, Metrics), StudyError> {
+    // The metrics and players need positions, velocities and energies only: without the
+    // rotors' samples a trace is 56 bytes a drone-sample instead of 96.
+    let sim = &regroup_sim::SimParams {
+        record_rotors: false,
+        ..*sim
+    };
     let plan_error = |source| StudyError::Plan {
         case: name.to_owned(),
         source,
@@ -538,13 +544,15 @@ fn measure(
 }
 
 /// Above this many bytes of trace a flight may hold, `regroup report` flies its planners one
-/// at a time (see [`scenario_study`]): 1 GiB, some 930 survivors flying to the default time limit of 120 s.
+/// at a time (see [`scenario_study`]): 1 GiB, some 1,600 survivors flying to the default time limit
+/// of 120 s.
 const PARALLEL_FLIGHT_BYTES: f64 = 1024.0 * 1024.0 * 1024.0;
 
-/// The most a flight of `drones` survivors with `sim` holds in its trace, bytes: every sample to the time
-/// limit, each with a position, a velocity, four thrusts, a power and an energy (96 bytes).
+/// The most a flight of `drones` survivors with `sim` holds in its trace, bytes: every sample to
+/// the time limit, each with a position, a velocity and an energy (56 bytes: [`measure`] keeps
+/// no rotor samples).
 fn flight_bytes(drones: usize, sim: &regroup_sim::SimParams) -> f64 {
-    drones as f64 * (sim.time_limit_s * sim.sample_rate_hz).ceil() * 96.0
+    drones as f64 * (sim.time_limit_s * sim.sample_rate_hz).ceil() * 56.0
 }
 
 /// Every chosen planner on one scenario of the user's: `regroup report`.

@@ -481,12 +481,13 @@ fn check_grid(grid: &EnergyGrid) -> Result<(), SimError> {
 /// moves settle, the short ones came out 13 % low).
 /// The simulation moves are flown with to measure their E: the step reference (a synchronized
 /// duration is set per batch by `fly_moves`), a tenth of a second between samples (only the
-/// energy is kept), and a time limit the longest move (`longest` m) settles within (600 s, plus
-/// 1 s per metre, plus the duration).
+/// energy is kept; nor the rotors' samples), and a time limit the longest move (`longest` m)
+/// settles within (600 s, plus 1 s per metre, plus the duration).
 fn flight_params(params: &SimParams, longest: f64, duration_s: Option<f64>) -> SimParams {
     SimParams {
         reference: ReferenceKind::Step,
         sample_rate_hz: 10.0,
+        record_rotors: false,
         time_limit_s: params
             .time_limit_s
             .max(600.0 + longest + duration_s.unwrap_or(0.0)),

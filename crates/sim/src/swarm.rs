@@ -46,6 +46,12 @@ pub struct SimParams {
     /// rotors stay within a thrust-to-weight ratio of 2 (docs/FLIGHT.md). `f64::INFINITY`
     /// turns it off.
     pub max_tracking_error_m: f64,
+    /// Whether each sample keeps the rotors' thrusts and power ([`DroneTrace::thrusts`] and
+    /// [`DroneTrace::power`], 40 of a sample's 96 bytes). Default `true`; `false` leaves both
+    /// empty and the flight otherwise the same to the bit: for callers that measure a flight
+    /// (D_C, D_T, KE and E need positions, velocities and energies) and do not plot its rotors,
+    /// such as `regroup report`, whose flights of thousands of drones hold gigabytes of samples.
+    pub record_rotors: bool,
 }
 
 impl SimParams {
@@ -74,6 +80,7 @@ impl Default for SimParams {
             settle_distance_m: 0.01,
             settle_speed_m_s: 0.01,
             max_tracking_error_m: 12.0,
+            record_rotors: true,
         }
     }
 }
@@ -135,8 +142,7 @@ impl BlockRun {
     /// of the block is settled.
     fn record(&mut self, c: &StepConstants, params: &SimParams) -> bool {
         let b = &self.block;
-        let thrusts = b.thrusts(c);
-        let power = b.power(c);
+        let rotors = params.record_rotors.then(|| (b.thrusts(c), b.power(c)));
         let mut settled = true;
         for (l, trace) in self.traces.iter_mut().enumerate() {
             let state = State::from_fn(|s, _| b.x[s][l]);
@@ -146,8 +152,10 @@ impl BlockRun {
                 && velocity.norm() <= params.settle_speed_m_s;
             trace.position.push(position);
             trace.velocity.push(velocity);
-            trace.thrusts.push(std::array::from_fn(|i| thrusts[i][l]));
-            trace.power.push(power[l]);
+            if let Some((thrusts, power)) = &rotors {
+                trace.thrusts.push(std::array::from_fn(|i| thrusts[i][l]));
+                trace.power.push(power[l]);
+            }
             trace.energy.push(b.energy[l]);
         }
         settled

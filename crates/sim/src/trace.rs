@@ -58,8 +58,10 @@ pub struct DroneTrace {
     /// World velocity at each sample, m/s.
     pub velocity: Vec<Point>,
     /// Rotor thrusts T1..T4 at each sample, N (those applied over the step that starts there).
+    /// Empty when the flight was flown with `SimParams::record_rotors` off.
     pub thrusts: Vec<[f64; 4]>,
-    /// Total rotor power at each sample, W.
+    /// Total rotor power at each sample, W. Empty when the flight was flown with
+    /// `SimParams::record_rotors` off.
     pub power: Vec<f64>,
     /// Energy above hover, the integral of (P - P_hover) from t = 0 to each sample, J (the
     /// paper's Eq. 12 for this drone when taken at the end). Exact for the simulation: the

@@ -95,6 +95,48 @@ fn results_do_not_depend_on_the_thread_count() {
     assert_eq!(run(1), run(2));
 }
 
+/// Without the rotors' samples a flight is the same flight: the same positions, velocities,
+/// energies and settling (equal samples), under either reference; only thrusts and power are empty.
+#[test]
+fn a_flight_without_rotor_samples_is_the_same_flight() {
+    let legs = displaced_grid(13);
+    for reference in [
+        regroup_sim::ReferenceKind::Step,
+        regroup_sim::ReferenceKind::Synchronized { max_speed: 1.5 },
+    ] {
+        let params = SimParams {
+            reference,
+            ..SimParams::default()
+        };
+        let whole = simulate(&legs, &params).unwrap();
+        let lean = simulate(
+            &legs,
+            &SimParams {
+                record_rotors: false,
+                ..params
+            },
+        )
+        .unwrap();
+        assert!(
+            whole
+                .drones
+                .iter()
+                .all(|d| d.power.len() == d.position.len())
+        );
+        assert!(
+            lean.drones
+                .iter()
+                .all(|d| d.thrusts.is_empty() && d.power.is_empty())
+        );
+        let mut stripped = whole.clone();
+        for d in &mut stripped.drones {
+            d.thrusts.clear();
+            d.power.clear();
+        }
+        assert_eq!(lean, stripped, "{reference:?}");
+    }
+}
+
 /// A flight stepped in pieces (run to 0.37 s, to 1.2 s, then until settled) is the flight flown
 /// in one go, sample for sample: chunking and stepping do not change the physics.
 #[test]

@@ -189,6 +189,8 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         dt: args.dt,
         sample_rate_hz: args.sample_rate,
         time_limit_s: args.time_limit,
+        // The rotors' power is written only to `--trace`'s CSV.
+        record_rotors: args.trace.is_some(),
         quad: regroup_sim::QuadParams {
             thrust_to_weight: args.thrust_to_weight,
             ..regroup_sim::QuadParams::default()
