@@ -671,6 +671,88 @@ fn bench_times_given_scenarios() {
     );
 }
 
+/// tps's plan on a fill-first grid of 40 slots, 12 failed, sends two drones to one slot (`plan
+/// -p tps` refuses it, exit 3): `bench` marks it not valid, in the table and the JSON, and warns
+/// that its totals (a sum of squares below capt's proven least) are not comparable. A planner
+/// that cannot plan a scenario names the scenario.
+#[test]
+fn bench_marks_a_plan_that_is_not_valid() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("grid.toml");
+    let path = path.to_str().unwrap();
+    let made = regroup(&[
+        "generate",
+        "grid",
+        "--n",
+        "40",
+        "--spacing",
+        "3",
+        "--fail-fraction",
+        "0.3",
+        "--seed",
+        "1",
+        "-o",
+        path,
+    ]);
+    assert!(made.status.success(), "{}", stderr(&made));
+    let tps = regroup(&["plan", path, "--planner", "tps"]);
+    assert_eq!(tps.status.code(), Some(3), "{}", stderr(&tps));
+    let run = |json: bool| {
+        let mut args = vec![
+            "bench",
+            "--scenario",
+            path,
+            "--planner",
+            "capt,tps",
+            "--repeat",
+            "1",
+        ];
+        if json {
+            args.push("--json");
+        }
+        let output = regroup(&args);
+        assert!(output.status.success(), "{}", stderr(&output));
+        output
+    };
+    let output = run(true);
+    let rows: Vec<serde_json::Value> = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(
+        (rows[0]["planner"].as_str(), rows[0]["valid"].as_bool()),
+        (Some("capt"), Some(true))
+    );
+    assert_eq!(
+        (rows[1]["planner"].as_str(), rows[1]["valid"].as_bool()),
+        (Some("tps"), Some(false))
+    );
+    assert!(
+        stderr(&output).contains("grid-40, tps: the plan is not valid (slot"),
+        "{}",
+        stderr(&output)
+    );
+    let table = stdout(&run(false));
+    let tps_line = table.lines().find(|l| l.contains(" tps ")).unwrap();
+    assert!(tps_line.contains(" NO "), "{table}");
+
+    // min-energy refuses a formation out of the plane beyond 40,000 pairs: named.
+    let cube = dir.path().join("cube.toml");
+    let cube = cube.to_str().unwrap();
+    let made = regroup(&[
+        "generate",
+        "sphere",
+        "--n",
+        "400",
+        "--spacing",
+        "4",
+        "-o",
+        cube,
+    ]);
+    assert!(made.status.success(), "{}", stderr(&made));
+    refused(
+        &["bench", "--scenario", cube, "--planner", "min-energy"],
+        &["scenario sphere-400, min-energy:"],
+    );
+}
+
 /// A built-in case with a failure during the flight appended.
 fn with_event(builtin: &str, time: f64, drone: usize) -> (tempfile::TempDir, PathBuf) {
     let text = regroup_core::find_builtin(builtin).unwrap().toml;

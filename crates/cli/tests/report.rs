@@ -157,6 +157,41 @@ fn report_safe_repairs_each_plan_flies_the_stages_and_says_which_or_refuses() {
     let page = std::fs::read_to_string(out.join("index.html")).unwrap();
     assert!(page.contains("--safe repair"));
 
+    // With a failure during the flight the supervisor makes each plan safe; the row describes
+    // the plan it flew first (the delayed one, as `plan --safe` has it), not the planner's own.
+    let (_event_dir, with_event) = write_scenario(
+        "ring-event.toml",
+        &format!("{ring}[[failure.events]]\ntime = 1.0\ndrones = [4]\n"),
+    );
+    let with_event = with_event.to_str().unwrap();
+    let out = dir.path().join("report-event");
+    let run = regroup(&[
+        "report",
+        with_event,
+        "--planners",
+        "capt,min-total",
+        "--safe",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let results = results_json(&out);
+    for (m, planner) in results["methods"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(["capt", "min-total"])
+    {
+        let safe = regroup(&["plan", path, "--planner", planner, "--safe", "--json"]);
+        let plan: serde_json::Value = serde_json::from_slice(&safe.stdout).unwrap();
+        let repair = m["repair"]
+            .as_str()
+            .unwrap_or_else(|| panic!("no repair: {m}"));
+        assert!(repair.starts_with("delays: "), "{repair}");
+        assert!(m["certified"].as_bool().unwrap(), "{m}");
+        assert_eq!(m["total_distance"], plan["total_distance"], "{planner}");
+    }
+
     // The step reference cannot be certified: a usage error, nothing written.
     let step = dir.path().join("step");
     refused(
@@ -321,6 +356,78 @@ fn the_default_report_leaves_out_a_planner_that_cannot_plan_and_says_why() {
         1,
         "{said}"
     );
+}
+
+/// tps's plan on a fill-first grid of 40 slots, 12 failed, sends two drones to one slot (the
+/// known collapse of the paper's method: `plan -p tps` exits 3 and says so). The default
+/// comparison leaves tps out with that reason, as it does a planner that cannot plan, and writes
+/// the rest; named with `--planners` it fails the report, with nothing written.
+#[test]
+fn the_default_report_leaves_out_a_plan_that_is_not_valid() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("grid.toml");
+    let path = path.to_str().unwrap();
+    let made = regroup(&[
+        "generate",
+        "grid",
+        "--n",
+        "40",
+        "--spacing",
+        "3",
+        "--fail-fraction",
+        "0.3",
+        "--seed",
+        "1",
+        "-o",
+        path,
+    ]);
+    assert!(made.status.success(), "{}", stderr(&made));
+    let tps = regroup(&["plan", path, "--planner", "tps"]);
+    assert_eq!(tps.status.code(), Some(3), "{}", stderr(&tps));
+    assert!(
+        stderr(&tps).contains("is taken by 2 drones"),
+        "{}",
+        stderr(&tps)
+    );
+
+    let out = dir.path().join("report");
+    let run = regroup(&["report", path, "--out", out.to_str().unwrap()]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let results = results_json(&out);
+    let planned: Vec<&str> = results["methods"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["planner"].as_str().unwrap())
+        .collect();
+    assert!(
+        !planned.contains(&"tps") && planned.contains(&"capt"),
+        "{planned:?}"
+    );
+    let left = results["not_planned"].as_array().unwrap();
+    let reason = left
+        .iter()
+        .find(|m| m["planner"] == "tps")
+        .and_then(|m| m["reason"].as_str())
+        .unwrap_or_else(|| panic!("tps not left out: {left:?}"));
+    assert!(reason.contains("is taken by 2 drones"), "{reason}");
+    assert!(
+        stderr(&run).contains(&format!("tps left out of the report: {reason}")),
+        "{}",
+        stderr(&run)
+    );
+
+    let named_out = dir.path().join("named");
+    let named = regroup(&[
+        "report",
+        path,
+        "--planners",
+        "tps,capt",
+        "--out",
+        named_out.to_str().unwrap(),
+    ]);
+    assert_eq!(named.status.code(), Some(3), "{}", stderr(&named));
+    assert!(!named_out.exists(), "no partial report");
 }
 
 /// A report folder under a file is the user's path to mend: refused as bad input (exit 2)

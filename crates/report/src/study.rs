@@ -518,10 +518,10 @@ fn measure(
         planner: kind,
         source,
     };
-    let (trace, metrics) = if scenario.events().is_empty() {
+    let (plan, repair, trace, metrics) = if scenario.events().is_empty() {
         let trace = simulate(scenario, &plan, sim).map_err(flight_error)?;
         let metrics = evaluate(&plan, &trace, pairs_within);
-        (trace, metrics)
+        (plan, repair, trace, metrics)
     } else {
         // Failures during the flight: the mission layer replans after each.
         let controller = regroup_sim::Controller::design(&sim.quad, &sim.weights)
@@ -535,7 +535,24 @@ fn measure(
         let trace = world.finish().map_err(flight_error)?;
         let plans: Vec<&Plan> = log.decisions.iter().map(|d| &d.plan).collect();
         let metrics = regroup_metrics::evaluate_phases(&plans, &trace, pairs_within);
-        (trace, metrics)
+        // The plan the supervisor flew first (with `--safe`, possibly not the planner's own:
+        // capt's, or staged) is the one the row describes, with what each replan changed.
+        let repairs: Vec<String> = log
+            .decisions
+            .iter()
+            .filter_map(|d| {
+                // As without failures in flight: "kind: what was changed".
+                let r = d.repair.as_deref()?;
+                let kind = regroup_plan::RepairKind::of(&d.plan, Some(r))?.name();
+                Some(match d.time_s {
+                    0.0 => format!("{kind}: {r}"),
+                    t => format!("after the failure at t = {t} s, {kind}: {r}"),
+                })
+            })
+            .collect();
+        let repair = (!repairs.is_empty()).then(|| repairs.join("; "));
+        let first = log.decisions.first().map_or(plan, |d| d.plan.clone());
+        (first, repair, trace, metrics)
     };
     Ok((
         method_study(kind, scenario, &plan, repair, &trace, &metrics, paper_case),
@@ -605,7 +622,8 @@ pub struct NotPlanned {
 /// called with each planner's name when it is done.
 ///
 /// A planner that cannot plan the scenario (its search budget, a blocked chain, a refusal of the
-/// scenario or its parameters) fails the study, unless `skip_unplannable`: then it is listed in [`ScenarioStudy::not_planned`] with its reason (the
+/// scenario or its parameters) or whose plan cannot be flown (not valid: tps's two drones on one
+/// slot) fails the study, unless `skip_unplannable`: then it is listed in [`ScenarioStudy::not_planned`] with its reason (the
 /// CLI's default comparison, where the user did not ask for that planner). If every planner is
 /// left out the study fails with the first one's error.
 pub fn scenario_study(
@@ -653,6 +671,23 @@ pub fn scenario_study(
                     reason: source.to_string(),
                 });
                 first_error.get_or_insert(StudyError::Plan { case, source });
+            }
+            // A plan that cannot be flown (tps's collapse: two drones sent to one slot) is the
+            // planner's result on this scenario too, as the others are; left out in the same way.
+            Err(StudyError::Simulation {
+                case,
+                planner,
+                source: source @ regroup_mission::MissionError::InvalidPlan { .. },
+            }) if skip_unplannable => {
+                not_planned.push(NotPlanned {
+                    planner: kind,
+                    reason: source.to_string(),
+                });
+                first_error.get_or_insert(StudyError::Simulation {
+                    case,
+                    planner,
+                    source,
+                });
             }
             Err(e) => return Err(e),
         }

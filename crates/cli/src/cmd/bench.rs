@@ -1,6 +1,7 @@
 //! `regroup bench`: time the planners on seeded random instances (or given scenarios), on this
 //! machine.
 
+use anyhow::Context as _;
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -108,6 +109,10 @@ struct Row {
     median_time_s: f64,
     /// The planner's search alone (what a bare assignment solver does).
     median_solve_time_s: f64,
+    /// Whether the plan passed the validity check (every survivor on a slot of its own, the
+    /// slots the fill policy asks for): tps's can fail it, and then its totals are those of a
+    /// plan that cannot be flown, not comparable with the others'.
+    valid: bool,
     total_distance: f64,
     max_distance: f64,
     sum_squared_distance: f64,
@@ -160,7 +165,9 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                 // longer than the whole: per run it is a part of it, and so are the medians.
                 let started = Instant::now();
                 let problem = Problem::new(scenario, FillPolicy::First);
-                let solution = planner.solve(&problem)?;
+                let solution = planner
+                    .solve(&problem)
+                    .with_context(|| format!("scenario {}, {kind}", scenario.name()))?;
                 let searched = started.elapsed().as_secs_f64();
                 let built = Plan::from_solution(&problem, kind, planner.parameters(), solution);
                 times.push(started.elapsed().as_secs_f64());
@@ -169,6 +176,16 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                 bar.inc(1);
             }
             let plan = plan.expect("at least one run");
+            if !plan.valid() {
+                bar.suspend(|| {
+                    eprintln!(
+                        "regroup: warning: {}, {kind}: the plan is not valid ({}); its D_T, D_M \
+                         and sum of squares are those of a plan that cannot be flown",
+                        scenario.name(),
+                        plan.problems.join("; ")
+                    )
+                });
+            }
             let (time, solve_time) = (median(times), median(solve_times));
             bar.suspend(|| {
                 crate::note!(
@@ -182,6 +199,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                 planner: kind.name(),
                 median_time_s: time,
                 median_solve_time_s: solve_time,
+                valid: plan.valid(),
                 total_distance: plan.total_distance,
                 max_distance: plan.max_distance,
                 sum_squared_distance: plan.sum_squared_distance,
@@ -198,6 +216,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             "planner",
             "median time (s)",
             "search alone (s)",
+            "valid",
             "D_T (m)",
             "D_M (m)",
             "sum sq (m^2)",
@@ -209,6 +228,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                 r.planner.to_owned(),
                 format!("{:.6}", r.median_time_s),
                 format!("{:.6}", r.median_solve_time_s),
+                if r.valid { "yes" } else { "NO" }.to_owned(),
                 format!("{:.3}", r.total_distance),
                 format!("{:.3}", r.max_distance),
                 format!("{:.1}", r.sum_squared_distance),

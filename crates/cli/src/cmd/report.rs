@@ -27,7 +27,8 @@ pub struct Args {
     scenario: String,
     /// The planners to compare, comma-separated [default: all seven, or min-total, min-max,
     /// capt (and min-energy) above 50 survivors, where the paper's take minutes; a default
-    /// planner that cannot plan the scenario is left out, with its reason].
+    /// planner that cannot plan the scenario, or whose plan is not valid, is left out, with its
+    /// reason].
     #[arg(long, value_delimiter = ',', value_parser = parse_planner, value_name = "NAMES")]
     planners: Vec<PlannerKind>,
     /// The report's folder [default: regroup-report-NAME, NAME the scenario's].
