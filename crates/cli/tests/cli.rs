@@ -753,6 +753,52 @@ fn bench_marks_a_plan_that_is_not_valid() {
     );
 }
 
+/// On a 27-slot lattice min-total's plan is certified (for synchronized straight moves) yet
+/// collides when flown with the default step reference: `simulate` says why both hold and what
+/// to fly; with `--reference synchronized` the same plan flies clear.
+#[test]
+fn a_certified_plan_that_collides_under_the_step_reference_is_explained() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("lattice.toml");
+    let path = path.to_str().unwrap();
+    let made = regroup(&[
+        "generate",
+        "lattice",
+        "--n",
+        "27",
+        "--spacing",
+        "4",
+        "--fail-fraction",
+        "0.15",
+        "--seed",
+        "1",
+        "-o",
+        path,
+    ]);
+    assert!(made.status.success(), "{}", stderr(&made));
+    let plan = regroup(&["plan", path, "--planner", "min-total", "--json"]);
+    let plan: serde_json::Value = serde_json::from_slice(&plan.stdout).unwrap();
+    assert_eq!(plan["separation"]["certified"], true, "{plan}");
+    let step = regroup(&["simulate", path, "--planner", "min-total"]);
+    assert_eq!(step.status.code(), Some(3), "{}", stderr(&step));
+    let said = stderr(&step);
+    assert!(said.contains("warning: collision"), "{said}");
+    assert!(
+        said.contains("certified for synchronized straight moves; this flight used the step"),
+        "{said}"
+    );
+    let synchronized = regroup(&[
+        "simulate",
+        path,
+        "--planner",
+        "min-total",
+        "--reference",
+        "synchronized",
+    ]);
+    assert!(synchronized.status.success(), "{}", stderr(&synchronized));
+    assert!(!stderr(&synchronized).contains("certified for"));
+}
+
 /// A built-in case with a failure during the flight appended.
 fn with_event(builtin: &str, time: f64, drone: usize) -> (tempfile::TempDir, PathBuf) {
     let text = regroup_core::find_builtin(builtin).unwrap().toml;

@@ -430,6 +430,44 @@ fn the_default_report_leaves_out_a_plan_that_is_not_valid() {
     assert!(!named_out.exists(), "no partial report");
 }
 
+/// A flight cut off by `--time-limit` is warned of (its E covers only that long), and a limit
+/// the flights fit in gives settled flights and no warning; a bad limit names the flag.
+#[test]
+fn a_report_warns_of_flights_cut_off_by_its_time_limit() {
+    let (dir, path) = write_scenario("hexagon.toml", HEXAGON);
+    let path = path.to_str().unwrap();
+    let report = |limit: &str, name: &str| {
+        let out = dir.path().join(name);
+        let run = regroup(&[
+            "report",
+            path,
+            "--planners",
+            "capt",
+            "--reference",
+            "synchronized",
+            "--time-limit",
+            limit,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(run.status.success(), "{}", stderr(&run));
+        (results_json(&out), stderr(&run))
+    };
+    let (cut, said) = report("2", "cut");
+    assert!(cut["methods"][0]["settle_time_s"].is_null());
+    assert!(
+        said.contains("capt's flight did not settle within the 2 s time limit"),
+        "{said}"
+    );
+    let (whole, said) = report("120", "whole");
+    let settled = whole["methods"][0]["settle_time_s"].as_f64().unwrap();
+    assert!(settled > 2.0, "{settled}");
+    assert!(!said.contains("did not settle"), "{said}");
+    // The cut flight's E is part of the whole one's.
+    assert!(cut["methods"][0]["energy"].as_f64() < whole["methods"][0]["energy"].as_f64());
+    refused(&["report", path, "--time-limit", "0"], &["--time-limit"]);
+}
+
 /// A report folder under a file is the user's path to mend: refused as bad input (exit 2)
 /// before anything is planned, not an internal error once the work is done; missing folders on
 /// the way are made.

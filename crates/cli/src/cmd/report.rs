@@ -9,7 +9,6 @@ use regroup_sim::SimParams;
 use super::bench::parse_planner;
 use super::paper::check_report_folder;
 use super::simulate::Reference;
-use crate::UsageError;
 
 /// Above this many survivors the paper's planners (tps, doa, toa) are left out by default: they
 /// take minutes there (`note_if_slow`).
@@ -46,6 +45,16 @@ pub struct Args {
         allow_hyphen_values = true
     )]
     max_speed: f64,
+    /// Stop a planner's flight here if its swarm has not settled, s. A flight cut off by it is
+    /// warned of: its D_C, KE and E cover only that long (under the synchronized reference a
+    /// plan's flight takes 1.875 D_M / --max-speed, plus settling).
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 120.0,
+        allow_hyphen_values = true
+    )]
+    time_limit: f64,
     /// Make each planner's plan safe before flying it, as `regroup plan --safe` does: keep it if
     /// certified, else capt's plan, start delays or altitude layers (flown stage by stage); the
     /// report says which. Where no certified plan exists the planner's own plan is flown and
@@ -108,9 +117,10 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     check_report_folder(&out)?;
     let sim = SimParams {
         reference,
+        time_limit_s: args.time_limit,
         ..SimParams::default()
     };
-    sim.validate().map_err(|e| UsageError(e.to_string()))?;
+    sim.validate().map_err(super::simulate::sim_flag)?;
     let command = std::iter::once("regroup".to_owned())
         .chain(std::env::args().skip(1))
         .collect::<Vec<_>>()
@@ -168,6 +178,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         );
     }
     let required = scenario.min_separation();
+    let mut certified_collided = false;
     for m in &study.methods {
         if let (Some(d), Some([p, q])) = (m.min_separation, m.min_separation_pair)
             && d <= required
@@ -177,7 +188,19 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                  each other (2 r_d = {required} m)",
                 m.planner.name()
             );
+            certified_collided |= m.certified;
         }
+    }
+    super::simulate::explain_certified_collision(certified_collided, sim.reference);
+    for m in study.methods.iter().filter(|m| m.settle_time_s.is_none()) {
+        eprintln!(
+            "regroup: warning: {}'s flight did not settle within the {} s time limit: its D_C, KE \
+             and E cover those {} s only, not the whole flight; raise --time-limit to compare \
+             whole flights",
+            m.planner.name(),
+            args.time_limit,
+            args.time_limit
+        );
     }
     // What --safe changed is always printed (as `plan --safe` does), refusals too.
     let mut refused = false;

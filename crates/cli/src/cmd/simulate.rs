@@ -348,9 +348,24 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     };
     if let Some(worst) = closest.filter(|p| p.distance <= required) {
         warn_collision(&scenario, &worst, "");
+        explain_certified_collision(plan.separation.certified, params.reference);
         return Ok(ExitCode::from(crate::EXIT_UNACCEPTABLE));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// After a collision: when the plan flown was certified but the flight used the step reference,
+/// why both hold (the certificate is for synchronized straight moves, which the step reference
+/// does not fly), and what to fly instead.
+pub fn explain_certified_collision(certified: bool, reference: regroup_sim::ReferenceKind) {
+    if certified && reference == regroup_sim::ReferenceKind::Step {
+        eprintln!(
+            "regroup: the plan's separation check is certified for synchronized straight moves; \
+             this flight used the step reference (the paper's, the default), under which each \
+             drone's reference jumps to its slot and the drones do not keep to those lines or \
+             times: fly it with --reference synchronized (as --safe does, docs/SAFETY.md)"
+        );
+    }
 }
 
 /// The closest pair of `trace` if it came within 2 r_d of `scenario`: a collision.
@@ -381,7 +396,7 @@ pub fn warn_collision(
 }
 
 /// A simulator parameter's error, naming the command-line flag rather than the field.
-fn sim_flag(error: SimError) -> anyhow::Error {
+pub(crate) fn sim_flag(error: SimError) -> anyhow::Error {
     match error {
         SimError::InvalidParameter { parameter, reason } => {
             let flag = match parameter {

@@ -109,18 +109,27 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         );
     }
     // As `simulate`: a flight that collided is written (to be seen), warned of, and exit 3.
-    if let Some(pair) = collided {
+    if let Some((pair, certified, reference)) = collided {
         super::simulate::warn_collision(&scenario, &pair, "");
+        super::simulate::explain_certified_collision(certified, reference);
         return Ok(ExitCode::from(crate::EXIT_UNACCEPTABLE));
     }
     Ok(ExitCode::SUCCESS)
 }
 
+/// A flight's collision: the closest pair, whether the plan flown was certified, and the
+/// reference it was flown with.
+type Collision = (
+    regroup_metrics::PairDistance,
+    bool,
+    regroup_sim::ReferenceKind,
+);
+
 /// The flight of `scenario` as the page's frames, and its collision if it had one.
 fn fly(
     args: &Args,
     scenario: &regroup_core::Scenario,
-) -> anyhow::Result<(FlightFrames, Option<regroup_metrics::PairDistance>)> {
+) -> anyhow::Result<(FlightFrames, Option<Collision>)> {
     let planner = choose(&args.planner)?;
     let reference = Reference::chosen(args.reference, args.planner.safe)?.kind(args.max_speed);
     // The page keeps `--frame-rate` frames per second, so the flight need record no more
@@ -132,6 +141,8 @@ fn fly(
         reference,
         time_limit_s: args.time_limit,
         sample_rate_hz: 1.0 / (steps * defaults.dt),
+        // The page shows positions only.
+        record_rotors: false,
         ..defaults
     };
     params.validate().map_err(|e| UsageError(e.to_string()))?;
@@ -147,7 +158,7 @@ fn fly(
     let mut world = SimWorld::new(scenario, &params, &controller);
     let flown = supervisor.run(scenario, &mut world);
     spinner.finish_and_clear();
-    flown?;
+    let log = flown?;
     let trace = world.finish()?;
     if !trace.settled {
         eprintln!(
@@ -166,7 +177,13 @@ fn fly(
             super::number_list(&phase.failed)
         );
     }
-    let collided = super::simulate::collision(scenario, &trace);
+    let collided = super::simulate::collision(scenario, &trace).map(|pair| {
+        let certified = log
+            .decisions
+            .first()
+            .is_some_and(|d| d.plan.separation.certified);
+        (pair, certified, params.reference)
+    });
     Ok((FlightFrames::of_trace(&trace), collided))
 }
 
