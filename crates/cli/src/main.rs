@@ -198,6 +198,15 @@ fn main() -> ExitCode {
     regroup_plan::table_cache::set_table_cache_dir(
         regroup_plan::table_cache::default_table_cache_dir(),
     );
+    // Ctrl-C or SIGTERM mid-write would leave the hidden temporary file or report folder that
+    // is renamed into place when complete: remove them, then exit as a signal does (130).
+    // `live` has its own handler (stop commanding, exit 0).
+    if !matches!(cli.command, Command::Live(_)) {
+        let _ = ctrlc::set_handler(|| {
+            regroup_core::pending::remove_pending();
+            std::process::exit(130);
+        });
+    }
     let result = run(cli);
     // A table flown but not kept is flown again by every run (1-3 s): worth a warning, once.
     if let Some(reason) = regroup_plan::table_cache::take_write_error() {

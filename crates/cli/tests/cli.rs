@@ -799,6 +799,69 @@ fn a_certified_plan_that_collides_under_the_step_reference_is_explained() {
     assert!(!stderr(&synchronized).contains("certified for"));
 }
 
+/// Stopped by Ctrl-C (SIGINT) or SIGTERM while it writes `--trace`, `simulate` leaves neither
+/// the trace nor the hidden file it was writing it into, and exits 130. (The signal is sent once
+/// the hidden file is seen: writing 800 drones' trace takes a second or more.)
+#[cfg(unix)]
+#[test]
+fn a_run_stopped_while_writing_leaves_no_partial_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("random.toml");
+    let made = regroup(&[
+        "generate",
+        "random",
+        "--n",
+        "800",
+        "--failure",
+        "cluster",
+        "-o",
+        scenario.to_str().unwrap(),
+    ]);
+    assert!(made.status.success(), "{}", stderr(&made));
+    for signal in ["-INT", "-TERM"] {
+        let out = tempfile::tempdir().unwrap();
+        let mut child = common::regroup_command()
+            .args([
+                "simulate",
+                scenario.to_str().unwrap(),
+                "--trace",
+                "trace.csv",
+                "-q",
+            ])
+            .current_dir(out.path())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        let writing = || {
+            std::fs::read_dir(out.path()).unwrap().any(|e| {
+                e.unwrap()
+                    .file_name()
+                    .to_string_lossy()
+                    .starts_with(".regroup-")
+            })
+        };
+        let started = std::time::Instant::now();
+        while !writing() {
+            assert!(
+                child.try_wait().unwrap().is_none(),
+                "finished before it was seen writing"
+            );
+            assert!(started.elapsed().as_secs() < 120, "never seen writing");
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        let killed = Command::new("kill")
+            .args([signal, &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(killed.success());
+        let status = child.wait().unwrap();
+        assert_eq!(status.code(), Some(130), "{signal}");
+        let left: Vec<_> = std::fs::read_dir(out.path()).unwrap().collect();
+        assert!(left.is_empty(), "{signal}: {left:?}");
+    }
+}
+
 /// A built-in case with a failure during the flight appended.
 fn with_event(builtin: &str, time: f64, drone: usize) -> (tempfile::TempDir, PathBuf) {
     let text = regroup_core::find_builtin(builtin).unwrap().toml;

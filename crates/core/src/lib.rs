@@ -38,6 +38,7 @@ pub mod finite;
 pub mod generate;
 pub mod geometry;
 mod load;
+pub mod pending;
 pub mod scenario;
 pub mod spatial;
 pub mod spec;

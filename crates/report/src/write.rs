@@ -328,6 +328,8 @@ pub fn write_report(study: &Study, dt_ms: f64, out: &Path) -> Result<Summary, Re
     let summary = summarise(study);
     let findings = findings(study)?;
     let (staging, parent) = staging_for(out)?;
+    // Removed by the command-line tool's signal handler if the run is stopped while writing.
+    let _pending = regroup_core::pending::pending(staging.path());
     let dir = staging.path();
     let figures_dir = dir.join("figures");
     std::fs::create_dir(&figures_dir).map_err(io_error(&figures_dir))?;
@@ -511,6 +513,8 @@ pub fn write_scenario_report(
     out: &Path,
 ) -> Result<(), ReportError> {
     let (staging, parent) = staging_for(out)?;
+    // Removed by the command-line tool's signal handler if the run is stopped while writing.
+    let _pending = regroup_core::pending::pending(staging.path());
     let dir = staging.path();
     for sub in ["figures", "players"] {
         std::fs::create_dir(dir.join(sub)).map_err(io_error(&dir.join(sub)))?;

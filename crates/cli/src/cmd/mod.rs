@@ -59,6 +59,8 @@ pub fn write_atomically(
     let mut file = builder
         .tempfile_in(dir)
         .map_err(|e| refuse(io_reason(&e)))?;
+    // Removed by the signal handler if the run is stopped while writing (see `main`).
+    let _pending = regroup_core::pending::pending(file.path());
     {
         let mut out = std::io::BufWriter::new(file.as_file_mut());
         write(&mut out)?;
