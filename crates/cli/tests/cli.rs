@@ -1318,6 +1318,18 @@ fn placement_translate_moves_the_slots_centroid_onto_the_survivors() {
             < 1e-9
     );
     assert!(plan["sum_squared_distance"].as_f64().unwrap().abs() < 1e-9);
+    // `simulate --json` says where the formation went too, as `plan --json` does.
+    let flown = regroup(&[
+        "simulate",
+        file,
+        "--placement",
+        "translate",
+        "--json",
+        "--quiet",
+    ]);
+    assert!(flown.status.success(), "{}", stderr(&flown));
+    let flown: serde_json::Value = serde_json::from_str(&stdout(&flown)).unwrap();
+    assert_eq!(flown["placement"], plan["placement"]);
 
     // The plan of `planner` with `--placement translate`, and what it said on stderr.
     let translated = |planner: &str| {

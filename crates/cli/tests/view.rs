@@ -199,6 +199,107 @@ fn view_refuses_bad_input_with_its_name() {
         &["bad.csv, line 1"],
     );
     assert!(!page.exists(), "no partial file");
+    // A speed for the step reference, which has none, is refused as `simulate` refuses it.
+    let report = dir.path().join("report");
+    for command in [
+        vec!["view", path, "-o", page.to_str().unwrap()],
+        vec!["report", path, "--out", report.to_str().unwrap()],
+    ] {
+        let mut args = command.clone();
+        args.extend(["--max-speed", "2", "--reference", "step"]);
+        refused(
+            &args,
+            &["--max-speed sets the speed of synchronized references"],
+        );
+    }
+    assert!(!page.exists() && !report.exists());
+    refused(
+        &[
+            "view",
+            path,
+            "--safe",
+            "--max-speed",
+            "-1",
+            "-o",
+            page.to_str().unwrap(),
+        ],
+        &["--max-speed must be positive"],
+    );
+}
+
+/// A trace cut short or edited is refused, naming the line or the drone: a row with a field
+/// more or less than the header, a row missing in the middle, a survivor left out, the last
+/// rows of the flight cut off at a line's end; the whole trace plays.
+#[test]
+fn view_refuses_a_trace_cut_short_or_edited() {
+    let (dir, path) = write_scenario("view.toml", SCENARIO);
+    let path = path.to_str().unwrap();
+    let flown = regroup(&["simulate", path, "--planner", "capt", "--trace", "-"]);
+    assert!(flown.status.success(), "{}", stderr(&flown));
+    let whole = String::from_utf8(flown.stdout).unwrap();
+    let lines: Vec<&str> = whole.lines().collect();
+    let page = dir.path().join("page.html");
+    let view = |name: &str, text: String| {
+        let csv = dir.path().join(name);
+        std::fs::write(&csv, text).unwrap();
+        regroup(&[
+            "view",
+            path,
+            "--trace",
+            csv.to_str().unwrap(),
+            "-o",
+            page.to_str().unwrap(),
+        ])
+    };
+    let played = view("whole.csv", whole.clone());
+    assert!(played.status.success(), "{}", stderr(&played));
+    std::fs::remove_file(&page).unwrap();
+    let joined = |rows: Vec<String>| rows.join("\n") + "\n";
+    let mut extra: Vec<String> = lines.iter().map(|l| (*l).to_owned()).collect();
+    extra[5].push_str(",0");
+    let mut gap: Vec<String> = extra.clone();
+    gap[5] = lines[5].to_owned();
+    gap.remove(40);
+    let drone = lines[1].split(',').nth(1).unwrap().to_owned();
+    let without: Vec<String> = lines
+        .iter()
+        .filter(|l| l.split(',').nth(1) != Some(drone.as_str()))
+        .map(|l| (*l).to_owned())
+        .collect();
+    let cut: Vec<String> = lines[..lines.len() - 1]
+        .iter()
+        .map(|l| (*l).to_owned())
+        .collect();
+    // The last row torn in its middle (a copy stopped mid-line).
+    let torn = &whole[..whole.len() - lines[lines.len() - 1].len() / 2 - 1];
+    for (name, text, expected) in [
+        (
+            "extra.csv",
+            joined(extra),
+            "line 6: 11 fields, expected 10".to_owned(),
+        ),
+        (
+            "gap.csv",
+            joined(gap),
+            "rows are missing or out of order".to_owned(),
+        ),
+        (
+            "without.csv",
+            joined(without),
+            format!("drone {drone} is not in the trace"),
+        ),
+        ("cut.csv", joined(cut), "is the trace cut short?".to_owned()),
+        (
+            "torn.csv",
+            torn.to_owned(),
+            "is the trace cut short?".to_owned(),
+        ),
+    ] {
+        let out = view(name, text);
+        assert_eq!(out.status.code(), Some(2), "{name}: {}", stderr(&out));
+        assert!(stderr(&out).contains(&expected), "{name}: {}", stderr(&out));
+        assert!(!page.exists(), "{name}: no page");
+    }
 }
 
 #[test]

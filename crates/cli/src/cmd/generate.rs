@@ -58,6 +58,9 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let format = if to_stdout {
         Format::Toml
     } else {
+        // The write would refuse a folder too, but only after the extension's check, which
+        // would say "unknown file extension" of a folder's name.
+        super::check_output_path(&args.output)?;
         Format::of_path(&args.output)?
     };
     // The slots must be more than 2 r_d apart; said in terms of the flag rather than of the

@@ -511,7 +511,8 @@ fn to_text(plan: &Plan, scenario: &regroup_core::Scenario, seconds: f64) -> Stri
             Some(bound) if c.holds => format!(
                 "CAPT certificate      holds: with synchronized straight moves no two drones come \
                  closer than Delta / sqrt 2 = {bound:.4} m > 2 r_d = {} m (Delta: the least \
-                 distance between two starts or two slots)\n",
+                 distance between two starts or two slots; no flight margin, which the \
+                 separation check adds)\n",
                 c.required
             ),
             Some(bound) => format!(

@@ -37,14 +37,10 @@ pub struct Args {
     /// synchronized with --safe, whose check is for synchronized moves].
     #[arg(long, value_enum)]
     reference: Option<Reference>,
-    /// Peak reference speed of the longest move with `--reference synchronized`, m/s.
-    #[arg(
-        long,
-        value_name = "M_PER_S",
-        default_value_t = 1.0,
-        allow_hyphen_values = true
-    )]
-    max_speed: f64,
+    /// Peak reference speed of the longest move with `--reference synchronized`, m/s [default:
+    /// 1].
+    #[arg(long, value_name = "M_PER_S", allow_hyphen_values = true)]
+    max_speed: Option<f64>,
     /// Stop a planner's flight here if its swarm has not settled, s. A flight cut off by it is
     /// warned of: its D_C, KE and E cover only that long (under the synchronized reference a
     /// plan's flight takes 1.875 D_M / --max-speed, plus settling).
@@ -66,7 +62,7 @@ pub struct Args {
 /// Runs `regroup report`.
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let scenario = regroup_core::load(&args.scenario)?;
-    let reference = Reference::chosen(args.reference, args.safe)?.kind(args.max_speed);
+    let reference = Reference::chosen(args.reference, args.safe)?.with_speed(args.max_speed)?;
     // Why the default comparison leaves min-energy out, if it does (then said like any planner
     // that could not plan: on stderr and in the report).
     let mut energy_left_out = None;

@@ -43,6 +43,19 @@ impl Reference {
         }
     }
 
+    /// The simulator's reference, synchronized ones at `--max-speed` (m/s, default 1); the step
+    /// reference has no speed, so a `--max-speed` given with it is refused rather than ignored.
+    pub fn with_speed(self, max_speed: Option<f64>) -> Result<ReferenceKind, UsageError> {
+        match (self, max_speed) {
+            (Reference::Step, Some(_)) => Err(UsageError(
+                "--max-speed sets the speed of synchronized references; under --reference step \
+                 every reference jumps to its slot at t = 0, so it would be ignored"
+                    .into(),
+            )),
+            (reference, speed) => Ok(reference.kind(speed.unwrap_or(1.0))),
+        }
+    }
+
     /// The simulator's reference, synchronized ones at peak speed `max_speed` (m/s).
     pub fn kind(self, max_speed: f64) -> ReferenceKind {
         match self {
@@ -131,6 +144,9 @@ struct SimulationJson<'a> {
     /// One entry per failure during the flight: who failed, and the new plan.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     replans: Vec<ReplanJson<'a>>,
+    /// With `--placement translate` or `free`: where the formation went (as `plan --json`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    placement: Option<regroup_plan::json::PlacementJson>,
     metrics: MetricsJson,
 }
 
@@ -154,7 +170,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         &args.planner,
         reference == Reference::Synchronized,
     )?;
-    let (scenario, _) = super::plan::place(scenario, &args.planner)?;
+    let (scenario, placed) = super::plan::place(scenario, &args.planner)?;
     let planner = choose(&args.planner)?;
     let trace_to_stdout = args
         .trace
@@ -286,13 +302,17 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             }
         );
     }
+    // Why the flight ended before the event: every drone settled, or the time limit.
+    let ended = match trace.settle_time_s {
+        Some(t) => format!("every drone settled at t = {} s", regroup_core::shown(t)),
+        None => format!("--time-limit {} s", args.time_limit),
+    };
     for event in &log.unreached_events {
         eprintln!(
             "regroup: warning: the failure of drone(s) {} at t = {} s did not happen: the flight \
-             ended first (--time-limit {} s)",
+             ended first ({ended})",
             super::number_list(&event.drones),
             regroup_core::shown(event.time_s),
-            args.time_limit
         );
     }
     if args.json {
@@ -321,6 +341,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                     repair: RepairJson::of(&d.plan, d.repair.as_deref(), max_speed),
                 })
                 .collect(),
+            placement: placed.as_ref().map(regroup_plan::json::PlacementJson::of),
             metrics: MetricsJson::new(&metrics),
         })?;
     } else {
@@ -521,7 +542,8 @@ fn to_text(scenario: &str, planner: &str, reference: &str, m: &Metrics, required
     // With replans, the planned distance of each phase and their sum.
     let by_phase = if m.distance_planned_by_phase.len() > 1 {
         format!(
-            " ({} phases: {})",
+            " ({} phases: {}; each phase's plan counted whole, also where the next replan cut \
+             it short)",
             m.distance_planned_by_phase.len(),
             m.distance_planned_by_phase
                 .iter()

@@ -25,14 +25,10 @@ pub struct Args {
     /// synchronized with --safe].
     #[arg(long, value_enum)]
     reference: Option<Reference>,
-    /// Peak reference speed of the longest move with `--reference synchronized`, m/s.
-    #[arg(
-        long,
-        value_name = "M_PER_S",
-        default_value_t = 1.0,
-        allow_hyphen_values = true
-    )]
-    max_speed: f64,
+    /// Peak reference speed of the longest move with `--reference synchronized`, m/s [default:
+    /// 1].
+    #[arg(long, value_name = "M_PER_S", allow_hyphen_values = true)]
+    max_speed: Option<f64>,
     /// Stop the flight here if the swarm has not settled, s.
     #[arg(
         long,
@@ -131,7 +127,8 @@ fn fly(
     scenario: &regroup_core::Scenario,
 ) -> anyhow::Result<(FlightFrames, Option<Collision>)> {
     let planner = choose(&args.planner)?;
-    let reference = Reference::chosen(args.reference, args.planner.safe)?.kind(args.max_speed);
+    let reference =
+        Reference::chosen(args.reference, args.planner.safe)?.with_speed(args.max_speed)?;
     // The page keeps `--frame-rate` frames per second, so the flight need record no more
     // samples than about that (a 10,000-drone flight at 100 Hz would hold gigabytes): a whole
     // number of RK4 steps per sample, the rate just above `--frame-rate`.
@@ -145,7 +142,7 @@ fn fly(
         record_rotors: false,
         ..defaults
     };
-    params.validate().map_err(|e| UsageError(e.to_string()))?;
+    params.validate().map_err(super::simulate::sim_flag)?;
     let controller = regroup_sim::Controller::design(&params.quad, &params.weights)
         .map_err(|e| crate::InputOr::classify(regroup_sim::SimError::from(e)))?;
     note_if_slow(args.planner.planner, scenario, args.planner.fill.into());
@@ -202,8 +199,9 @@ fn read_trace(path: &Path, scenario: &regroup_core::Scenario) -> anyhow::Result<
     };
     let bad = |line: usize, reason: String| UsageError(format!("{name}, line {line}: {reason}"));
     let mut lines = text.lines().enumerate();
-    match lines.next() {
-        Some((_, header)) if header.starts_with("t,drone,slot,x,y,z") => {}
+    // Every row has the header's fields (t,drone,slot,x,y,z,vx,vy,vz,power).
+    let columns = match lines.next() {
+        Some((_, header)) if header.starts_with("t,drone,slot,x,y,z") => header.split(',').count(),
         _ => {
             return Err(bad(
                 1,
@@ -212,7 +210,7 @@ fn read_trace(path: &Path, scenario: &regroup_core::Scenario) -> anyhow::Result<
             )
             .into());
         }
-    }
+    };
     let drones = scenario.drone_count();
     let mut times: Vec<f64> = Vec::new();
     let mut by_drone: Vec<Option<Vec<Point>>> = vec![None; drones];
@@ -221,10 +219,13 @@ fn read_trace(path: &Path, scenario: &regroup_core::Scenario) -> anyhow::Result<
     for (i, line) in lines {
         let number = i + 1;
         let fields: Vec<&str> = line.split(',').collect();
-        if fields.len() < 6 {
+        if fields.len() != columns {
             return Err(bad(
                 number,
-                format!("{} fields, expected at least 6", fields.len()),
+                format!(
+                    "{} fields, expected {columns} as in the header (is the trace cut short?)",
+                    fields.len()
+                ),
             )
             .into());
         }
@@ -260,6 +261,20 @@ fn read_trace(path: &Path, scenario: &regroup_core::Scenario) -> anyhow::Result<
             return Err(bad(number, format!("t = {t} goes back in time")).into());
         }
         let k = drone - 1;
+        // A drone has a sample at every time from 0 until it leaves (fails): rows in time
+        // order, none missing, none after its last.
+        let held = by_drone[k].as_ref().map_or(0, Vec::len);
+        if held + 1 != times.len() {
+            return Err(bad(
+                number,
+                format!(
+                    "drone {drone} has {held} samples before t = {t}, which is sample {} of the \
+                     trace: rows are missing or out of order",
+                    times.len()
+                ),
+            )
+            .into());
+        }
         if let Some(previous) = last_slot[k]
             && previous != slot
             && replans.last().is_none_or(|&r| r < t)
@@ -271,6 +286,30 @@ fn read_trace(path: &Path, scenario: &regroup_core::Scenario) -> anyhow::Result<
     }
     if times.is_empty() {
         return Err(bad(2, "the trace has no samples".into()).into());
+    }
+    // Every survivor flies from t = 0, to the end unless the scenario has it fail in flight.
+    let fails_in_flight = |d: usize| scenario.events().iter().any(|e| e.drones.contains(&d));
+    for &d in &scenario.survivors() {
+        let held = by_drone[d].as_ref().map_or(0, Vec::len);
+        if held == 0 || (held < times.len() && !fails_in_flight(d)) {
+            return Err(UsageError(format!(
+                "{name}: drone {} {}, and {} does not have it fail during the flight: is the \
+                 trace cut short? (`regroup simulate {} --trace FILE.csv` writes it whole)",
+                d + 1,
+                if held == 0 {
+                    "is not in the trace".to_owned()
+                } else {
+                    format!(
+                        "has samples up to t = {} only, the trace up to t = {}",
+                        times[held - 1],
+                        times[times.len() - 1]
+                    )
+                },
+                scenario.name(),
+                scenario.name()
+            ))
+            .into());
+        }
     }
     // A trace of another scenario would play over the wrong slots: each drone must start where
     // the scenario puts it, and no drone the scenario lists as failed may fly.
