@@ -862,6 +862,51 @@ fn a_run_stopped_while_writing_leaves_no_partial_file() {
     }
 }
 
+/// A swarm with more than 50 pairs: the text lists the 20 closest, least first (those of the
+/// JSON's full list), and says how many there are; a paper case lists every pair.
+#[test]
+fn simulate_text_lists_the_closest_pairs_of_a_large_swarm() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("grid.toml");
+    let path = path.to_str().unwrap();
+    let made = regroup(&["generate", "grid", "--n", "30", "-o", path]);
+    assert!(made.status.success(), "{}", stderr(&made));
+    let json = regroup(&["simulate", path, "--json", "-q"]);
+    let json: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    let mut all: Vec<(f64, u64, u64)> = json["metrics"]["pair_min_distance"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            (
+                p["distance"].as_f64().unwrap(),
+                p["p"].as_u64().unwrap(),
+                p["q"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    assert!(all.len() > 50, "{}", all.len());
+    all.sort_by(|a, b| a.0.total_cmp(&b.0).then((a.1, a.2).cmp(&(b.1, b.2))));
+    let text = stdout(&regroup(&["simulate", path, "-q"]));
+    let rows: Vec<(u64, u64)> = text
+        .lines()
+        .skip(3)
+        .take_while(|l| !l.starts_with('('))
+        .map(|l| {
+            let f: Vec<&str> = l.split_whitespace().collect();
+            (f[0].parse().unwrap(), f[1].parse().unwrap())
+        })
+        .collect();
+    let closest: Vec<(u64, u64)> = all.iter().take(20).map(|p| (p.1, p.2)).collect();
+    assert_eq!(rows, closest, "{text}");
+    assert!(
+        text.contains(&format!("(the 20 closest of {} pairs", all.len())),
+        "{text}"
+    );
+    let paper = stdout(&regroup(&["simulate", "paper-s6-c2", "-q"]));
+    assert!(!paper.contains("closest of"), "{paper}");
+}
+
 /// A built-in case with a failure during the flight appended.
 fn with_event(builtin: &str, time: f64, drone: usize) -> (tempfile::TempDir, PathBuf) {
     let text = regroup_core::find_builtin(builtin).unwrap().toml;

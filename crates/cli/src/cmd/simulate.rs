@@ -510,10 +510,27 @@ fn csv_number(x: f64) -> String {
     }
 }
 
+/// Up to this many pairs the text lists each (the paper's swarms have at most 45).
+const LISTED_PAIRS: usize = 50;
+
+/// Beyond [`LISTED_PAIRS`], the text lists this many, the closest.
+const CLOSEST_LISTED: usize = 20;
+
 fn to_text(scenario: &str, planner: &str, reference: &str, m: &Metrics, required: f64) -> String {
     let mut out = format!("{scenario}: planner {planner}, reference {reference}\n\n");
     let mut table = Table::new(&["p", "q", "D_C (m)"]);
-    for p in &m.pairs {
+    // The paper's tables list every pair (at most 45 for its 10 drones); a large swarm's
+    // thousands would bury the summary, so only its closest pairs are listed, least first.
+    let mut shown: Vec<&regroup_metrics::PairDistance> = m.pairs.iter().collect();
+    if shown.len() > LISTED_PAIRS {
+        shown.sort_by(|a, b| {
+            a.distance
+                .total_cmp(&b.distance)
+                .then((a.p, a.q).cmp(&(b.p, b.q)))
+        });
+        shown.truncate(CLOSEST_LISTED);
+    }
+    for p in &shown {
         table.row(vec![
             number(p.p).to_string(),
             number(p.q).to_string(),
@@ -522,6 +539,16 @@ fn to_text(scenario: &str, planner: &str, reference: &str, m: &Metrics, required
     }
     if !m.pairs.is_empty() {
         out.push_str(&table.render());
+        if shown.len() < m.pairs.len() {
+            out.push_str(&format!(
+                "(the {} closest of {} pairs{}; all of them in --json)\n",
+                shown.len(),
+                m.pairs.len(),
+                m.pairs_within
+                    .map(|h| format!(" that came within {h} m"))
+                    .unwrap_or_default()
+            ));
+        }
         out.push('\n');
     }
     if let Some(worst) = m.min_separation {
