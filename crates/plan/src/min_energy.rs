@@ -306,8 +306,8 @@ fn height_span(problem: &Problem<'_>) -> f64 {
 }
 
 /// Whether the survivors and slots lie in one horizontal plane (to [`PLANAR_TOLERANCE_M`]),
-/// where min-energy looks its moves up in the horizontal table.
-pub(crate) fn is_planar(problem: &Problem<'_>) -> bool {
+/// where min-energy looks its moves up in the horizontal table ([`table_for`]).
+pub fn is_planar(problem: &Problem<'_>) -> bool {
     height_span(problem) <= PLANAR_TOLERANCE_M
 }
 

@@ -157,6 +157,29 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         for &kind in &args.planner {
             let planner = kind.with_defaults();
             bar.set_message(format!("{}, {kind}", scenario.name()));
+            // min-energy's energy table is flown once per model and kept (1-3 s, more for wide
+            // formations): made ready here, untimed, so that every run times the planning alone
+            // (with --repeat 1 the first run would otherwise time the flights too).
+            if kind == PlannerKind::MinEnergy
+                && regroup_plan::min_energy::can_plan(scenario, FillPolicy::First)
+            {
+                let problem = Problem::new(scenario, FillPolicy::First);
+                if regroup_plan::min_energy::is_planar(&problem) {
+                    let started = Instant::now();
+                    regroup_plan::min_energy::table_for(
+                        &regroup_sim::SimParams::default(),
+                        regroup_plan::min_energy::longest_move(&problem),
+                    )?;
+                    bar.suspend(|| {
+                        crate::note!(
+                            "regroup: {}: min-energy's energy table ready in {:.1} s (flown, or \
+                             read from the cache; not in the times below)",
+                            scenario.name(),
+                            started.elapsed().as_secs_f64()
+                        )
+                    });
+                }
+            }
             let (mut times, mut solve_times) = (Vec::new(), Vec::new());
             let mut plan = None;
             for _ in 0..args.repeat {
