@@ -308,7 +308,12 @@ impl Scenario {
         Ok(Scenario {
             system_ids,
             origin,
-            name: spec.name.unwrap_or_else(|| default_name.to_owned()),
+            // An empty (or blank) name is no name: it would title pages and name report folders
+            // with nothing.
+            name: spec
+                .name
+                .filter(|n| !n.trim().is_empty())
+                .unwrap_or_else(|| default_name.to_owned()),
             description: spec.description,
             formation: Formation { slots },
             failed: failed.into_iter().collect(),
@@ -661,6 +666,20 @@ mod tests {
         assert_eq!(s.formation().slots()[1], Point::new(2.0, -2.0, 10.0));
         assert!(s.formation().is_planar());
         assert!((s.min_separation() - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_blank_name_is_no_name() {
+        for name in ["\"\"", "\"  \""] {
+            let s = scenario(&format!("name = {name}\n{FIVE}")).unwrap();
+            assert_eq!(s.name(), "t", "{name}");
+        }
+        assert_eq!(
+            scenario(&format!("name = \"mine\"\n{FIVE}"))
+                .unwrap()
+                .name(),
+            "mine"
+        );
     }
 
     #[test]
