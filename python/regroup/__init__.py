@@ -282,13 +282,17 @@ class Flight:
 
 
 def plan(scenario: Scenario, planner: str = "capt", fill: str = "first", safe: bool = False,
-         **params) -> Plan:
+         reference: str = "step", max_speed: Optional[float] = None, **params) -> Plan:
     """Plans ``scenario`` with ``planner`` (one of ``PLANNERS``).
 
     fill: ``"first"`` (the N survivors take slots 0..N-1, the paper's) or ``"best"``.
     safe: never return a plan that fails the separation certificate (replace it by capt's, or
-    raise ``ValueError``). params: ``lambda_`` (tps), ``los_clearance`` (m) and ``budget``
-    (explored nodes) for doa and toa.
+    raise ``ValueError``); the certificate is for synchronized straight moves, so fly a safe
+    plan with ``simulate(..., reference="synchronized")``. reference, max_speed: the reference
+    the plan will be flown with (as ``simulate``'s); only min-energy depends on it (under
+    ``"synchronized"`` the least E of the quickest plans), so give it the one you will fly.
+    params: ``lambda_`` (tps, default 0), ``los_clearance`` (m, default 0.5) and ``budget``
+    (explored nodes, default 10,000,000) for doa and toa.
     """
     unknown = set(params) - {"lambda_", "los_clearance", "budget"}
     if unknown:
@@ -306,7 +310,20 @@ def plan(scenario: Scenario, planner: str = "capt", fill: str = "first", safe: b
             raise ValueError(f"budget must be a positive integer (explored nodes), not {budget!r}")
         budget = int(budget)
     return Plan(_regroup.plan(_scenario(scenario), str(planner), str(fill), bool(safe),
-                              lambda_, los_clearance, budget))
+                              lambda_, los_clearance, budget, str(reference),
+                              _speed(reference, max_speed)))
+
+
+def _speed(reference, max_speed) -> float:
+    """``max_speed`` as a number (default 1 m/s); refused with the step reference, which has
+    no speed (as the CLI refuses ``--max-speed`` there)."""
+    if max_speed is None:
+        return 1.0
+    if str(reference) == "step":
+        raise ValueError("max_speed sets the speed of synchronized references; under "
+                         "reference=\"step\" every reference jumps to its slot at t = 0, so it "
+                         "would be ignored")
+    return _number(max_speed, "max_speed", finite=False)
 
 
 def place(scenario: Scenario, planner: str = "capt", placement: str = "free",
@@ -392,22 +409,21 @@ def linear_sum_assignment(cost_matrix, maximize: bool = False) -> Tuple[np.ndarr
 
 def simulate(scenario: Scenario, plan: Optional[Plan] = None, planner: str = "capt",
              fill: str = "first", safe: bool = False, reference: str = "step",
-             max_speed: float = 1.0, sample_rate: float = 100.0, dt: float = 1e-3,
+             max_speed: Optional[float] = None, sample_rate: float = 100.0, dt: float = 1e-3,
              time_limit: float = 120.0, pairs_within: Optional[float] = None) -> Flight:
     """Flies ``scenario`` through the nonlinear quadcopter model (Eqs. 4-7, Table 1) with the
     LQR-I (Eq. 9): ``plan`` if given, else the plan of ``planner`` (replanning after the
     scenario's failure events).
 
     reference: ``"step"`` (the paper's) or ``"synchronized"`` (one minimum-jerk profile whose
-    longest move peaks at ``max_speed`` m/s). sample_rate: samples kept per second (Hz);
+    longest move peaks at ``max_speed`` m/s, default 1; refused with "step"). sample_rate: samples kept per second (Hz);
     dt: RK4 step (s); time_limit: stop if not settled (s). pairs_within: list D_C in
     ``metrics["pair_min_distance"]`` only for the pairs that came within this many metres
     (default: every pair, or within 10 m above 200 survivors, as the CLI does).
     """
     return Flight(_regroup.simulate(_scenario(scenario),
                                     plan._inner if plan is not None else None, planner, fill,
-                                    bool(safe), str(reference),
-                                    _number(max_speed, "max_speed", finite=False),
+                                    bool(safe), str(reference), _speed(reference, max_speed),
                                     _number(sample_rate, "sample_rate", finite=False),
                                     _number(dt, "dt", finite=False),
                                     _number(time_limit, "time_limit", finite=False),

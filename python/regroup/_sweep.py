@@ -12,7 +12,8 @@ COLUMNS = ["scenario", "planner", "valid", "certified", "min_separation", "total
 def _row(index: int, scenario, planner: str, simulate: bool, reference: str) -> dict:
     import regroup
 
-    p = regroup.plan(scenario, planner=planner)
+    # For the reference flown: min-energy's plan depends on it (as the CLI's `simulate` has it).
+    p = regroup.plan(scenario, planner=planner, reference=reference)
     row = {
         "index": index,
         "scenario": scenario.name,

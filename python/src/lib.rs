@@ -370,9 +370,26 @@ fn supervisor(
     }
 }
 
-/// Plans `scenario`.
+/// The simulator's reference named `reference` ("step" or "synchronized", whose longest move
+/// peaks at `max_speed` m/s).
+fn reference_of(reference: &str, max_speed: f64) -> PyResult<ReferenceKind> {
+    if !(max_speed.is_finite() && max_speed > 0.0) {
+        return Err(value_error(format!(
+            "max_speed must be a positive number of m/s, not {max_speed}"
+        )));
+    }
+    match reference {
+        "step" => Ok(ReferenceKind::Step),
+        "synchronized" => Ok(ReferenceKind::Synchronized { max_speed }),
+        other => Err(value_error(format!(
+            "reference: {other:?} is not \"step\" or \"synchronized\""
+        ))),
+    }
+}
+
+/// Plans `scenario` (min-energy for the E of `reference`; the others do not depend on it).
 #[pyfunction]
-#[pyo3(signature = (scenario, planner, fill, safe, lambda_, los_clearance, budget))]
+#[pyo3(signature = (scenario, planner, fill, safe, lambda_, los_clearance, budget, reference="step", max_speed=1.0))]
 #[allow(clippy::too_many_arguments)]
 fn plan(
     py: Python<'_>,
@@ -383,10 +400,12 @@ fn plan(
     lambda_: Option<f64>,
     los_clearance: Option<f64>,
     budget: Option<u64>,
+    reference: &str,
+    max_speed: f64,
 ) -> PyResult<PyPlan> {
     let choice = planner_choice(planner, lambda_, los_clearance, budget)?;
     let fill = fill_policy(fill)?;
-    let supervisor = supervisor(choice, fill, safe, ReferenceKind::Step);
+    let supervisor = supervisor(choice, fill, safe, reference_of(reference, max_speed)?);
     let inner = &scenario.inner;
     let (planned, seconds) = py.detach(|| {
         let started = Instant::now();
@@ -757,20 +776,7 @@ fn simulate(
             "pairs_within must be a positive number of metres, not {h}"
         )));
     }
-    let reference = match reference {
-        "step" => ReferenceKind::Step,
-        "synchronized" => ReferenceKind::Synchronized { max_speed },
-        other => {
-            return Err(value_error(format!(
-                "reference: {other:?} is not \"step\" or \"synchronized\""
-            )));
-        }
-    };
-    if !(max_speed.is_finite() && max_speed > 0.0) {
-        return Err(value_error(format!(
-            "max_speed must be a positive number of m/s, not {max_speed}"
-        )));
-    }
+    let reference = reference_of(reference, max_speed)?;
     if reference == ReferenceKind::Step && (safe || plan.is_some_and(|p| p.inner.staging.is_some()))
     {
         // As the CLI: certified plans (and their stages) are for the synchronized reference.
@@ -788,7 +794,18 @@ fn simulate(
         record_rotors: false,
         ..SimParams::default()
     };
-    params.validate().map_err(value_error)?;
+    // Named as the Python arguments are (the simulator says `sample_rate_hz`, `time_limit_s`).
+    params.validate().map_err(|e| match e {
+        regroup_sim::SimError::InvalidParameter { parameter, reason } => {
+            let argument = match parameter {
+                "sample_rate_hz" => "sample_rate",
+                "time_limit_s" => "time_limit",
+                other => other,
+            };
+            value_error(format!("{argument}: {reason}"))
+        }
+        other => value_error(other),
+    })?;
     let choice = planner_choice(planner, None, None, None)?;
     let fill = fill_policy(fill)?;
     let inner = &scenario.inner;

@@ -119,11 +119,13 @@ def test_budget_exhausted_raises():
     (dict(reference="ramp"), r'reference: "ramp" is not "step" or "synchronized"'),
     (dict(dt=-1.0), r"dt: must be in \(0, 0.005\] s"),
     (dict(dt=0.01), r"dt: must be in \(0, 0.005\] s"),
-    (dict(sample_rate=0), "sample_rate_hz: must be at least 1 Hz"),
-    (dict(sample_rate=np.nan), "sample_rate_hz: must be at least 1 Hz"),
-    (dict(time_limit=-5.0), "time_limit_s: must be a positive"),
-    (dict(max_speed=0.0), "max_speed must be a positive number"),
-    (dict(max_speed="fast"), "max_speed must be a number"),
+    (dict(sample_rate=0), "sample_rate: must be at least 1 Hz"),
+    (dict(sample_rate=np.nan), "sample_rate: must be at least 1 Hz"),
+    (dict(time_limit=-5.0), "time_limit: must be a positive"),
+    (dict(max_speed=0.0, reference="synchronized"), "max_speed must be a positive number"),
+    (dict(max_speed="fast", reference="synchronized"), "max_speed must be a number"),
+    # The step reference has no speed: given one, refused rather than ignored (as the CLI).
+    (dict(max_speed=2.0), "max_speed sets the speed of synchronized references"),
     (dict(planner="astar"), "planner: unknown planner"),
     (dict(fill="most"), "fill:"),
 ])
@@ -149,6 +151,17 @@ def test_simulate_plan_of_another_scenario_refused():
     p = regroup.plan(regroup.Scenario.builtin("paper-s1-c2"))  # drones 0, 2, 3, 4
     with pytest.raises(ValueError):
         regroup.simulate(regroup.Scenario.builtin("paper-s2-c1"), plan=p)  # drone 0 failed
+
+
+def test_simulate_plan_of_a_moved_scenario_refused():
+    # The same drones and slot numbers, the formation twice as large: the plan's moves (and so
+    # its distances and certificate) are not this scenario's.
+    a = regroup.Scenario(SQUARE, failed=[1])
+    b = regroup.Scenario([[2 * x for x in p] for p in SQUARE], failed=[1])
+    with pytest.raises(ValueError, match="the plan does not fit .*: it has drone"):
+        regroup.simulate(b, plan=regroup.plan(a))
+    assert regroup.simulate(b, plan=regroup.plan(b)).metrics["distance_planned"] == \
+        regroup.plan(b).total_distance
 
 
 def test_simulate_plan_of_a_bigger_scenario_refused():

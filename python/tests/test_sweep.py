@@ -114,6 +114,20 @@ def test_sweep_scenario_with_failures_during_the_flight():
         assert frame.loc[k, "total_distance"] == regroup.plan(s, planner=planner).total_distance
 
 
+def test_sweep_plans_min_energy_for_the_reference_it_flies():
+    # Under the synchronized reference min-energy's plan is the least E of the quickest plans,
+    # another plan than the step reference's: the sweep's row is the flight `simulate` (and the
+    # CLI's `simulate --reference synchronized`) makes, not the step plan flown synchronized.
+    s = regroup.generate("random", 20, fail_fraction=0.2, seed=7)
+    frame = regroup.sweep([s], ["min-energy"], reference="synchronized")
+    flown = regroup.simulate(s, planner="min-energy", reference="synchronized").metrics
+    p = regroup.plan(s, planner="min-energy", reference="synchronized")
+    assert frame.loc[0, "energy"] == flown["energy"]
+    assert frame.loc[0, "total_distance"] == p.total_distance
+    step = regroup.plan(s, planner="min-energy")
+    assert step.max_distance > p.max_distance  # the two plans differ here
+
+
 def test_sweep_empty():
     frame = regroup.sweep([], PLANNERS)
     assert list(frame.columns) == COLUMNS and len(frame) == 0

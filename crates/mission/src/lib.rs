@@ -39,7 +39,7 @@ pub use error::MissionError;
 pub use supervisor::{Decision, Detection, FailureCause, Hold, MissionEnd, MissionLog, Supervisor};
 pub use world::{Advance, SimWorld, Until, World};
 
-use regroup_core::Scenario;
+use regroup_core::{Point, Scenario};
 use regroup_plan::Plan;
 use regroup_sim::{Leg, SimParams, Trace};
 
@@ -162,5 +162,31 @@ fn check_plan_fits(scenario: &Scenario, plan: &Plan) -> Result<(), MissionError>
             },
         });
     }
+    // The same drones and slot numbers are not enough: a plan made for another scenario (the
+    // formation moved or scaled, the drones elsewhere) would fly this one's legs while its
+    // distances and certificate describe the other's.
+    let far = |a: Point, b: Point| (a - b).norm() > PLAN_FIT_TOLERANCE_M * (1.0 + a.norm());
+    if let Some(m) = plan.moves.iter().find(|m| {
+        far(m.from, scenario.positions()[m.drone])
+            || far(m.to, scenario.formation().slots()[m.slot])
+    }) {
+        let (plan_at, here) = if far(m.from, scenario.positions()[m.drone]) {
+            ("drone", (m.from, scenario.positions()[m.drone]))
+        } else {
+            ("slot", (m.to, scenario.formation().slots()[m.slot]))
+        };
+        let number = if plan_at == "drone" { m.drone } else { m.slot } + 1;
+        return Err(MissionError::PlanForAnotherScenario {
+            scenario: scenario.name().to_owned(),
+            reason: format!(
+                "it has {plan_at} {number} at ({}, {}, {}), and the scenario at ({}, {}, {})",
+                here.0.x, here.0.y, here.0.z, here.1.x, here.1.y, here.1.z
+            ),
+        });
+    }
     Ok(())
 }
+
+/// How far, relative to the coordinates' size, a plan's start or slot may be from the
+/// scenario's and still count as the same point, m per m (rounding only).
+const PLAN_FIT_TOLERANCE_M: f64 = 1e-9;
