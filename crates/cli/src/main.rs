@@ -198,14 +198,9 @@ fn main() -> ExitCode {
     regroup_plan::table_cache::set_table_cache_dir(
         regroup_plan::table_cache::default_table_cache_dir(),
     );
-    // Ctrl-C or SIGTERM mid-write would leave the hidden temporary file or report folder that
-    // is renamed into place when complete: remove them, then exit as a signal does (130).
-    // `live` has its own handler (stop commanding, exit 0).
+    // `live` has its own Ctrl-C handler (stop commanding, exit 0).
     if !matches!(cli.command, Command::Live(_)) {
-        let _ = ctrlc::set_handler(|| {
-            regroup_core::pending::remove_pending();
-            std::process::exit(130);
-        });
+        remove_pending_on_interrupt();
     }
     let result = run(cli);
     // A table flown but not kept is flown again by every run (1-3 s): worth a warning, once.
@@ -226,6 +221,30 @@ fn main() -> ExitCode {
         }
     }
 }
+
+/// Ctrl-C (SIGINT) or SIGTERM mid-write would leave the hidden temporary file or report folder
+/// that is renamed into place when complete: a thread waits for either, removes what is being
+/// written ([`regroup_core::pending`]), then lets the signal do what it does by default (the
+/// process ends by it, so that a shell running regroup in a loop or script stops too, and
+/// reports 130 or 143). SIGHUP is left alone (`nohup` runs keep running).
+#[cfg(unix)]
+fn remove_pending_on_interrupt() {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) else {
+        return;
+    };
+    std::thread::spawn(move || {
+        if let Some(signal) = signals.forever().next() {
+            regroup_core::pending::remove_pending();
+            let _ = signal_hook::low_level::emulate_default_handler(signal);
+            // (Only if the default action could not be taken.)
+            std::process::exit(128 + signal);
+        }
+    });
+}
+
+#[cfg(not(unix))]
+fn remove_pending_on_interrupt() {}
 
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {

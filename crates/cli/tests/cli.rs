@@ -800,7 +800,7 @@ fn a_certified_plan_that_collides_under_the_step_reference_is_explained() {
 }
 
 /// Stopped by Ctrl-C (SIGINT) or SIGTERM while it writes `--trace`, `simulate` leaves neither
-/// the trace nor the hidden file it was writing it into, and exits 130. (The signal is sent once
+/// the trace nor the hidden file it was writing it into, and ends by that signal. (The signal is sent once
 /// the hidden file is seen: writing 800 drones' trace takes a second or more.)
 #[cfg(unix)]
 #[test]
@@ -856,7 +856,11 @@ fn a_run_stopped_while_writing_leaves_no_partial_file() {
             .unwrap();
         assert!(killed.success());
         let status = child.wait().unwrap();
-        assert_eq!(status.code(), Some(130), "{signal}");
+        // Ended by the signal itself (after the clean-up), as a shell expects: a loop of runs
+        // stops at Ctrl-C.
+        use std::os::unix::process::ExitStatusExt as _;
+        let number = if signal == "-INT" { 2 } else { 15 };
+        assert_eq!(status.signal(), Some(number), "{signal}: {status:?}");
         let left: Vec<_> = std::fs::read_dir(out.path()).unwrap().collect();
         assert!(left.is_empty(), "{signal}: {left:?}");
     }

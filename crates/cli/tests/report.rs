@@ -227,6 +227,28 @@ fn report_safe_repairs_each_plan_flies_the_stages_and_says_which_or_refuses() {
     let results = results_json(&out);
     let repair = results["methods"][0]["repair"].as_str().unwrap();
     assert!(repair.starts_with("refused: no certified plan"), "{repair}");
+
+    // The same with a failure during the flight: the supervisor finds no certified plan either;
+    // the report is still written, the planner's own plans flown and marked refused, exit 3.
+    let (_event_dir, with_event) = write_scenario(
+        "tight-event.toml",
+        &format!("{tight}[[failure.events]]\ntime = 1.0\ndrones = [4]\n"),
+    );
+    let out = dir.path().join("report-event");
+    let run = regroup(&[
+        "report",
+        with_event.to_str().unwrap(),
+        "--planners",
+        "capt",
+        "--safe",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(run.status.code(), Some(3), "{}", stderr(&run));
+    let results = results_json(&out);
+    let repair = results["methods"][0]["repair"].as_str().unwrap();
+    assert!(repair.starts_with("refused: no certified plan"), "{repair}");
+    assert!(!results["methods"][0]["certified"].as_bool().unwrap());
 }
 
 /// Under `--reference synchronized` the report's min-energy plans for the reference it is
@@ -464,7 +486,8 @@ fn a_report_warns_of_flights_cut_off_by_its_time_limit() {
     assert!(settled > 2.0, "{settled}");
     assert!(!said.contains("did not settle"), "{said}");
     // The cut flight's E is part of the whole one's.
-    assert!(cut["methods"][0]["energy"].as_f64() < whole["methods"][0]["energy"].as_f64());
+    let energy = |r: &serde_json::Value| r["methods"][0]["energy"].as_f64().unwrap();
+    assert!(energy(&cut) < energy(&whole));
     refused(&["report", path, "--time-limit", "0"], &["--time-limit"]);
 }
 

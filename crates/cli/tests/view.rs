@@ -288,11 +288,11 @@ fn view_refuses_a_trace_cut_short_or_edited() {
             joined(without),
             format!("drone {drone} is not in the trace"),
         ),
-        ("cut.csv", joined(cut), "is the trace cut short?".to_owned()),
+        ("cut.csv", joined(cut), "is the trace cut short".to_owned()),
         (
             "torn.csv",
             torn.to_owned(),
-            "is the trace cut short?".to_owned(),
+            "is the trace cut short".to_owned(),
         ),
     ] {
         let out = view(name, text);
@@ -300,6 +300,15 @@ fn view_refuses_a_trace_cut_short_or_edited() {
         assert!(stderr(&out).contains(&expected), "{name}: {}", stderr(&out));
         assert!(!page.exists(), "{name}: no page");
     }
+    // Another scenario's trace is named as such, not as one cut short.
+    let other = regroup(&["simulate", "paper-s1-c1", "--trace", "-"]);
+    let out = view("other.csv", String::from_utf8(other.stdout).unwrap());
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("is this trace of view-test?"),
+        "{}",
+        stderr(&out)
+    );
 }
 
 #[test]

@@ -286,9 +286,10 @@ fn check(problem: &Problem<'_>) -> Result<(), PlanError> {
             reason: format!(
                 "{} survivors: min-energy solves the dense assignment (O(n^3)) and plans at \
                  most {MAX_ROWS}; use min-total where the survivors close ranks (on a \
-                 fill-first grid of 9,000 survivors its E was 1.13x min-energy's, capt's 8.8x) \
-                 or capt where a failure leaves few holes (within 8.1 % of min-energy's E on \
-                 1,000 small random cases): docs/ENERGY.md",
+                 fill-first grid of 9,000 survivors its E was 1.13x min-energy's, capt's 8.8x; \
+                 but its far moves cross the formation: fly it with --safe, or use capt, \
+                 certified) or capt where a failure leaves few holes (within 8.1 % of \
+                 min-energy's E on 1,000 small random cases): docs/ENERGY.md",
                 problem.rows()
             ),
         });

@@ -139,7 +139,8 @@ pub struct MethodStudy {
     /// Flown paths, for the figures.
     #[serde(skip)]
     pub paths: Vec<FlownPath>,
-    /// The whole flight, for the report's players.
+    /// The flight at the samples the report's players read ([`crate::player::FlightFrames::of_trace_at`]
+    /// at the default frame rate), for the players.
     #[serde(skip)]
     pub flight: crate::player::FlightFrames,
 }
@@ -490,49 +491,69 @@ fn measure(
         }
         other => other,
     };
-    let plan = planner
-        .plan(scenario, FillPolicy::First)
-        .map_err(plan_error)?;
-    // `--safe` as `regroup plan --safe` does it; when no certified plan exists the planner's
-    // own plan is flown, marked as refused, so that the comparison still shows it.
-    let (plan, repair) = if safe && scenario.events().is_empty() {
-        match regroup_plan::safe::make_safe(scenario, FillPolicy::First, plan.clone()) {
-            Ok(safe) => {
-                let repair = safe.kind.map(|k| {
-                    format!(
-                        "{}: {}",
-                        k.name(),
-                        safe.change.as_deref().unwrap_or_default()
-                    )
-                });
-                (safe.plan, repair)
-            }
-            Err(e @ PlanError::NotCertified { .. }) => (plan, Some(format!("refused: {e}"))),
-            Err(e) => return Err(plan_error(e)),
-        }
-    } else {
-        (plan, None)
-    };
     let flight_error = |source| StudyError::Simulation {
         case: name.to_owned(),
         planner: kind,
         source,
     };
     let (plan, repair, trace, metrics) = if scenario.events().is_empty() {
+        let plan = planner
+            .plan(scenario, FillPolicy::First)
+            .map_err(plan_error)?;
+        // `--safe` as `regroup plan --safe` does it; when no certified plan exists the
+        // planner's own plan is flown, marked as refused, so that the comparison still shows it.
+        let (plan, repair) = if safe {
+            match regroup_plan::safe::make_safe(scenario, FillPolicy::First, plan.clone()) {
+                Ok(safe) => {
+                    let repair = safe.kind.map(|k| {
+                        format!(
+                            "{}: {}",
+                            k.name(),
+                            safe.change.as_deref().unwrap_or_default()
+                        )
+                    });
+                    (safe.plan, repair)
+                }
+                Err(e @ PlanError::NotCertified { .. }) => (plan, Some(format!("refused: {e}"))),
+                Err(e) => return Err(plan_error(e)),
+            }
+        } else {
+            (plan, None)
+        };
         let trace = simulate(scenario, &plan, sim).map_err(flight_error)?;
         let metrics = evaluate(&plan, &trace, pairs_within);
         (plan, repair, trace, metrics)
     } else {
-        // Failures during the flight: the mission layer replans after each.
+        // Failures during the flight: the mission layer plans (made safe with `--safe`) and
+        // replans after each, with `planner`'s choice (min-energy for the reference flown).
         let controller = regroup_sim::Controller::design(&sim.quad, &sim.weights)
             .map_err(|e| flight_error(regroup_sim::SimError::from(e).into()))?;
-        let supervisor = regroup_mission::Supervisor {
-            safe,
-            ..regroup_mission::Supervisor::new(kind.with_defaults(), sim.reference)
+        let fly = |safe: bool| {
+            let supervisor = regroup_mission::Supervisor {
+                safe,
+                ..regroup_mission::Supervisor::new(planner.clone(), sim.reference)
+            };
+            let mut world = regroup_mission::SimWorld::new(scenario, sim, &controller);
+            let log = supervisor.run(scenario, &mut world)?;
+            Ok::<_, regroup_mission::MissionError>((log, world.finish()?))
         };
-        let mut world = regroup_mission::SimWorld::new(scenario, sim, &controller);
-        let log = supervisor.run(scenario, &mut world).map_err(flight_error)?;
-        let trace = world.finish().map_err(flight_error)?;
+        // A planner that cannot plan is its error, as without failures in flight (the study
+        // may leave it out); the rest is the flight's.
+        let study_error = |e: regroup_mission::MissionError| match e {
+            regroup_mission::MissionError::Plan(source) => plan_error(source),
+            other => flight_error(other),
+        };
+        let (log, trace, refused) = match fly(safe) {
+            Ok((log, trace)) => (log, trace, None),
+            // No certified plan at the start or after a failure: as without failures in
+            // flight, the planner's own plans are flown, marked refused.
+            Err(e) if safe && not_certified(&e) => {
+                let reason = with_causes(&e);
+                let (log, trace) = fly(false).map_err(study_error)?;
+                (log, trace, Some(format!("refused: {reason}")))
+            }
+            Err(e) => return Err(study_error(e)),
+        };
         let plans: Vec<&Plan> = log.decisions.iter().map(|d| &d.plan).collect();
         let metrics = regroup_metrics::evaluate_phases(&plans, &trace, pairs_within);
         // The plan the supervisor flew first (with `--safe`, possibly not the planner's own:
@@ -550,14 +571,41 @@ fn measure(
                 })
             })
             .collect();
-        let repair = (!repairs.is_empty()).then(|| repairs.join("; "));
-        let first = log.decisions.first().map_or(plan, |d| d.plan.clone());
+        let repair = refused.or_else(|| (!repairs.is_empty()).then(|| repairs.join("; ")));
+        let Some(first) = log.decisions.into_iter().next().map(|d| d.plan) else {
+            return Err(flight_error(regroup_mission::MissionError::NotCommanded));
+        };
         (first, repair, trace, metrics)
     };
     Ok((
         method_study(kind, scenario, &plan, repair, &trace, &metrics, paper_case),
         metrics,
     ))
+}
+
+/// Whether the mission failed because no plan passed the separation check (`--safe`), at the
+/// start or after a failure in flight.
+fn not_certified(error: &regroup_mission::MissionError) -> bool {
+    use regroup_mission::MissionError;
+    matches!(
+        error,
+        MissionError::Plan(PlanError::NotCertified { .. })
+            | MissionError::Replan {
+                source: PlanError::NotCertified { .. },
+                ..
+            }
+    )
+}
+
+/// An error's message with its causes', joined by ": ".
+fn with_causes(error: &dyn std::error::Error) -> String {
+    let mut text = error.to_string();
+    let mut source = error.source();
+    while let Some(cause) = source {
+        text.push_str(&format!(": {cause}"));
+        source = cause.source();
+    }
+    text
 }
 
 /// Above this many bytes of trace a flight may hold, `regroup report` flies its planners one

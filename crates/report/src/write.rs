@@ -455,6 +455,9 @@ fn into_place(staging: tempfile::TempDir, parent: &Path, out: &Path) -> Result<(
     } else {
         None
     };
+    // The old report, once aside, goes whatever happens next (the signal handler included; a
+    // signal between the two renames loses both the old report and the new one).
+    let _aside = old.as_deref().map(regroup_core::pending::pending);
     if let Err(source) = std::fs::rename(&staged, out) {
         if let Some(aside) = &old {
             let _ = std::fs::rename(aside, out);

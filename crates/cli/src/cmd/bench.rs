@@ -169,7 +169,8 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                     regroup_plan::min_energy::table_for(
                         &regroup_sim::SimParams::default(),
                         regroup_plan::min_energy::longest_move(&problem),
-                    )?;
+                    )
+                    .with_context(|| format!("scenario {}, {kind}", scenario.name()))?;
                     bar.suspend(|| {
                         crate::note!(
                             "regroup: {}: min-energy's energy table ready in {:.1} s (flown, or \

@@ -419,7 +419,8 @@ pub fn note_if_slow(
             "regroup: note: min-energy on {survivors} survivors can take minutes (its dense \
              solver grows as n^3; 9,000 survivors of a fill-first grid took 13 s); min-total plans \
              this in a second, and where survivors close ranks its E came within 1.13x of \
-             min-energy's (docs/ENERGY.md)"
+             min-energy's, though its far moves cross the formation (fly it with --safe; \
+             docs/ENERGY.md)"
         );
     }
 }

@@ -302,17 +302,15 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             }
         );
     }
-    // Why the flight ended before the event: every drone settled, or the time limit.
-    let ended = match trace.settle_time_s {
-        Some(t) => format!("every drone settled at t = {} s", regroup_core::shown(t)),
-        None => format!("--time-limit {} s", args.time_limit),
-    };
+    // (An event within the time limit always happens: the flight runs on to it even once the
+    // swarm has settled, unless no drone is left.)
     for event in &log.unreached_events {
         eprintln!(
             "regroup: warning: the failure of drone(s) {} at t = {} s did not happen: the flight \
-             ended first ({ended})",
+             ended first (--time-limit {} s, or no drone left)",
             super::number_list(&event.drones),
             regroup_core::shown(event.time_s),
+            args.time_limit
         );
     }
     if args.json {

@@ -287,30 +287,6 @@ fn read_trace(path: &Path, scenario: &regroup_core::Scenario) -> anyhow::Result<
     if times.is_empty() {
         return Err(bad(2, "the trace has no samples".into()).into());
     }
-    // Every survivor flies from t = 0, to the end unless the scenario has it fail in flight.
-    let fails_in_flight = |d: usize| scenario.events().iter().any(|e| e.drones.contains(&d));
-    for &d in &scenario.survivors() {
-        let held = by_drone[d].as_ref().map_or(0, Vec::len);
-        if held == 0 || (held < times.len() && !fails_in_flight(d)) {
-            return Err(UsageError(format!(
-                "{name}: drone {} {}, and {} does not have it fail during the flight: is the \
-                 trace cut short? (`regroup simulate {} --trace FILE.csv` writes it whole)",
-                d + 1,
-                if held == 0 {
-                    "is not in the trace".to_owned()
-                } else {
-                    format!(
-                        "has samples up to t = {} only, the trace up to t = {}",
-                        times[held - 1],
-                        times[times.len() - 1]
-                    )
-                },
-                scenario.name(),
-                scenario.name()
-            ))
-            .into());
-        }
-    }
     // A trace of another scenario would play over the wrong slots: each drone must start where
     // the scenario puts it, and no drone the scenario lists as failed may fly.
     for (d, positions) in by_drone.iter().enumerate() {
@@ -338,6 +314,32 @@ fn read_trace(path: &Path, scenario: &regroup_core::Scenario) -> anyhow::Result<
             ))
             .into());
         }
+    }
+    // Every survivor flies from t = 0, to the end unless the scenario has it fail in flight
+    // (checked after the start positions, so that another scenario's trace is named as such).
+    let fails_in_flight = |d: usize| scenario.events().iter().any(|e| e.drones.contains(&d));
+    for &d in &scenario.survivors() {
+        let held = by_drone[d].as_ref().map_or(0, Vec::len);
+        let problem = if held == 0 {
+            format!("drone {} is not in the trace", d + 1)
+        } else if held < times.len() && !fails_in_flight(d) {
+            format!(
+                "drone {} has samples up to t = {} only, the trace up to t = {}, and {} does not \
+                 have it fail during the flight",
+                d + 1,
+                times[held - 1],
+                times[times.len() - 1],
+                scenario.name()
+            )
+        } else {
+            continue;
+        };
+        return Err(UsageError(format!(
+            "{name}: {problem}: is the trace cut short or edited? (`regroup simulate {} --trace \
+             FILE.csv` writes it whole)",
+            scenario.name()
+        ))
+        .into());
     }
     Ok(FlightFrames {
         times,
