@@ -46,7 +46,14 @@ PLANNERS = ("tps", "doa", "toa", "min-total", "min-max", "capt", "min-energy")
 
 
 def _points(value: Any, name: str, allow_empty: bool = False) -> np.ndarray:
-    array = np.ascontiguousarray(value, dtype=np.float64)
+    try:
+        given = np.asarray(value)
+        if np.iscomplexobj(given):
+            raise ValueError("complex numbers are not coordinates")
+        array = np.ascontiguousarray(given, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{name} must be an (n, 2) or (n, 3) array of numbers (metres): "
+                         f"{e}") from None
     if array.ndim != 2 or array.shape[1] not in (2, 3):
         raise ValueError(f"{name} must be an (n, 2) or (n, 3) array of metres, "
                          f"not shape {array.shape}")
@@ -79,7 +86,23 @@ def _number(value: Any, name: str, finite: bool = True) -> float:
     return x
 
 
+def _flag(value: Any, name: str) -> bool:
+    """``value`` as a bool, or a ValueError naming ``name``: ``safe="no"`` is not True."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise ValueError(f"{name} must be True or False, not {value!r}")
+
+
+def _text(value: Any, name: str) -> str:
+    """``value`` as a str, or a ValueError naming ``name``."""
+    if isinstance(value, str):
+        return value
+    raise ValueError(f"{name} must be a string, not {value!r}")
+
+
 def _indices(value: Iterable[Any], name: str, n: int) -> list:
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
+        raise ValueError(f"{name} must be a sequence of drone indices, not {value!r}")
     out = []
     seen = set()
     for i, v in enumerate(value):
@@ -133,7 +156,9 @@ class Scenario:
         if positions is not None:
             spec["failure"]["positions"] = _finite_points(_points(positions, "positions"),
                                                           "positions").tolist()
-        if events:
+        if not hasattr(events, "__len__"):
+            raise ValueError(f"events must be a sequence of (time_s, drones), not {events!r}")
+        if len(events):
             spec["failure"]["events"] = [
                 {"time": _number(t, f"events[{i}] time"),
                  "drones": [d + 1 for d in _indices(ds, f"events[{i}]", n)]}
@@ -306,10 +331,11 @@ def plan(scenario: Scenario, planner: str = "capt", fill: str = "first", safe: b
         los_clearance = _number(los_clearance, "los_clearance", finite=False)
     if budget is not None:
         if (isinstance(budget, (bool, np.bool_)) or not isinstance(budget, (int, np.integer))
-                or budget < 1):
+                or not 1 <= budget < 2**64):
             raise ValueError(f"budget must be a positive integer (explored nodes), not {budget!r}")
         budget = int(budget)
-    return Plan(_regroup.plan(_scenario(scenario), str(planner), str(fill), bool(safe),
+    return Plan(_regroup.plan(_scenario(scenario), _text(planner, "planner"),
+                              _text(fill, "fill"), _flag(safe, "safe"),
                               lambda_, los_clearance, budget, str(reference),
                               _speed(reference, max_speed)))
 
@@ -388,7 +414,7 @@ def assign(starts, targets, cost: str = "distance") -> Tuple[np.ndarray, np.ndar
     t = _points(targets, "targets", allow_empty=True)
     if s.shape[1] != t.shape[1]:
         raise ValueError(f"starts has {s.shape[1]} columns but targets {t.shape[1]}")
-    return _regroup.assign(s, t, cost)
+    return _regroup.assign(s, t, _text(cost, "cost"))
 
 
 def linear_sum_assignment(cost_matrix, maximize: bool = False) -> Tuple[np.ndarray, np.ndarray]:
@@ -404,7 +430,7 @@ def linear_sum_assignment(cost_matrix, maximize: bool = False) -> Tuple[np.ndarr
         raise TypeError(f"Cannot cast array data from {cost.dtype!r} to dtype('float64') "
                         "according to the rule 'safe'")
     return _regroup.linear_sum_assignment(np.ascontiguousarray(cost, dtype=np.float64),
-                                          bool(maximize))
+                                          bool(maximize))  # scipy's truthiness, as a drop-in
 
 
 def simulate(scenario: Scenario, plan: Optional[Plan] = None, planner: str = "capt",
@@ -421,9 +447,14 @@ def simulate(scenario: Scenario, plan: Optional[Plan] = None, planner: str = "ca
     ``metrics["pair_min_distance"]`` only for the pairs that came within this many metres
     (default: every pair, or within 10 m above 200 survivors, as the CLI does).
     """
+    if plan is not None and not isinstance(plan, Plan):
+        raise ValueError(f"plan must be a regroup.Plan (from regroup.plan), not {plan!r}; to "
+                         "choose a planner, give planner=")
     return Flight(_regroup.simulate(_scenario(scenario),
-                                    plan._inner if plan is not None else None, planner, fill,
-                                    bool(safe), str(reference), _speed(reference, max_speed),
+                                    plan._inner if plan is not None else None,
+                                    _text(planner, "planner"), _text(fill, "fill"),
+                                    _flag(safe, "safe"), _text(reference, "reference"),
+                                    _speed(reference, max_speed),
                                     _number(sample_rate, "sample_rate", finite=False),
                                     _number(dt, "dt", finite=False),
                                     _number(time_limit, "time_limit", finite=False),

@@ -5,15 +5,27 @@ from __future__ import annotations
 import math
 from typing import Iterable, Optional
 
+import numpy as np
+
 COLUMNS = ["scenario", "planner", "valid", "certified", "min_separation", "total_distance",
-           "max_distance", "energy", "settle_time_s", "planning_time_s"]
+           "max_distance", "energy", "settle_time_s", "planning_time_s", "error"]
 
 
-def _row(index: int, scenario, planner: str, simulate: bool, reference: str) -> dict:
+def _row(index: int, scenario, planner: str, simulate: bool, reference: str,
+         on_error: str = "raise") -> dict:
     import regroup
 
     # For the reference flown: min-energy's plan depends on it (as the CLI's `simulate` has it).
-    p = regroup.plan(scenario, planner=planner, reference=reference)
+    try:
+        p = regroup.plan(scenario, planner=planner, reference=reference)
+    except ValueError as e:
+        if on_error == "raise":
+            raise ValueError(f"sweep row {index} ({scenario.name}, {planner}): {e}") from None
+        # on_error="record": the row says why, with no plan and no flight.
+        return {"index": index, "scenario": scenario.name, "planner": planner, "valid": False,
+                "certified": False, "min_separation": math.nan, "total_distance": math.nan,
+                "max_distance": math.nan, "energy": math.nan, "settle_time_s": math.nan,
+                "planning_time_s": math.nan, "error": str(e)}
     row = {
         "index": index,
         "scenario": scenario.name,
@@ -26,6 +38,7 @@ def _row(index: int, scenario, planner: str, simulate: bool, reference: str) -> 
         "energy": math.nan,
         "settle_time_s": math.nan,
         "planning_time_s": p.planning_time_s,
+        "error": None,
     }
     if simulate and p.valid:
         if len(scenario.events):
@@ -71,7 +84,8 @@ def _rows(batch):
 
 
 def sweep(scenarios: Iterable, planners: Iterable[str], simulate: bool = True, client=None,
-          reference: str = "step", batch_size: Optional[int] = None, progress: bool = False):
+          reference: str = "step", batch_size: Optional[int] = None, progress: bool = False,
+          on_error: str = "raise"):
     """One row per scenario x planner: scenario (name), planner, valid, certified,
     min_separation (D_C of the flight, m), total_distance (D_T, m), max_distance (D_M, m),
     energy (E, J), settle_time_s, planning_time_s.
@@ -83,13 +97,29 @@ def sweep(scenarios: Iterable, planners: Iterable[str], simulate: bool = True, c
     batch_size: rows per Dask task (default: about 4 tasks per worker thread, and at most
     1,000 rows a task, so that a long sweep spreads evenly and a lost worker loses little).
     progress: report progress on stderr (rows done of all, and the elapsed time; with a
-    client, each finished task), as the CLI does on long work.
+    client, each finished task), as the CLI does on long work. on_error: ``"raise"`` (the
+    default) stops at a planner that cannot plan a scenario (a search out of budget, a refused
+    formation), naming the row; ``"record"`` keeps going and gives that row ``valid`` False,
+    NaN numbers and the reason in ``error`` (missing in the other rows: ``pd.isna``).
     """
     import pandas as pd
+    import regroup
 
+    if on_error not in ("raise", "record"):
+        raise ValueError(f'on_error must be "raise" or "record", not {on_error!r}')
+    # One scenario or one planner name is a sweep of one (a name is not a list of letters).
+    if isinstance(scenarios, regroup.Scenario):
+        scenarios = [scenarios]
+    if isinstance(planners, str):
+        planners = [planners]
     scenarios = list(scenarios)
     planners = [str(p) for p in planners]
-    tasks = [(i * len(planners) + j, s, p, bool(simulate), reference)
+    if batch_size is not None and (isinstance(batch_size, bool)
+                                   or not isinstance(batch_size, (int, np.integer))
+                                   or batch_size < 1):
+        raise ValueError(f"batch_size must be a positive integer (rows per task), not "
+                         f"{batch_size!r}")
+    tasks = [(i * len(planners) + j, s, p, bool(simulate), reference, on_error)
              for i, s in enumerate(scenarios) for j, p in enumerate(planners)]
     report = _Progress(len(tasks)) if progress else None
     if client is None:

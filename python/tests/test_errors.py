@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 
 import regroup
@@ -226,3 +227,43 @@ def test_generate_spacing_too_small_names_spacing():
 def test_sweep_unknown_planner():
     with pytest.raises(ValueError, match="planner: unknown planner"):
         regroup.sweep([scenario()], ["capt", "nope"])
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda: regroup.plan(scenario(), safe="no"), "safe must be True or False"),
+    (lambda: regroup.simulate(scenario(), plan="capt"), "plan must be a regroup.Plan"),
+    (lambda: regroup.simulate(scenario(), planner=3), "planner must be a string"),
+    (lambda: regroup.assign([[0, 0]], [[1, 1]], cost=None), "cost must be a string"),
+    (lambda: regroup.plan(regroup.Scenario.builtin("paper-s6-c1"), planner="doa",
+                          budget=2**70), "budget must be a positive integer"),
+    (lambda: regroup.Scenario([["a", "b"], [4, 0]]), r"slots must be an \(n, 2\) or"),
+    (lambda: regroup.Scenario([[0, 0], [4, 0, 1]]), r"slots must be an \(n, 2\) or"),
+    (lambda: regroup.Scenario([[0, 0], [4j, 0]]), "complex numbers are not coordinates"),
+    (lambda: regroup.Scenario(SQUARE, failed=1), "failed must be a sequence of drone indices"),
+    (lambda: regroup.Scenario(SQUARE, events=5), "events must be a sequence"),
+    (lambda: regroup.sweep([scenario()], ["capt"], batch_size=0), "batch_size must be"),
+    (lambda: regroup.sweep([scenario()], ["capt"], on_error="skip"), "on_error must be"),
+])
+def test_arguments_of_the_wrong_kind_are_named(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
+
+
+def test_events_may_be_a_numpy_array():
+    events = np.array([(1.0, [2])], dtype=object)
+    s = regroup.Scenario(SQUARE, failed=[1], events=events)
+    assert len(s.events) == 1
+
+
+def test_sweep_names_the_row_that_cannot_plan_or_records_it():
+    tight = regroup.Scenario([[0, 0], [0.3, 0], [0.6, 0], [0.9, 0]], failed=[0],
+                             drone_radius=0.1, name="tight-line")
+    with pytest.raises(ValueError, match=r"sweep row 1 \(tight-line, doa\): "):
+        regroup.sweep([tight], ["capt", "doa"], simulate=False)
+    frame = regroup.sweep(tight, ["capt", "doa"], simulate=False, on_error="record")
+    assert list(frame["planner"]) == ["capt", "doa"]
+    assert frame.loc[0, "valid"] and pd.isna(frame.loc[0, "error"])
+    assert not frame.loc[1, "valid"] and "line of sight" in frame.loc[1, "error"]
+    assert np.isnan(frame.loc[1, "total_distance"])
+    # One planner name is a sweep of one planner, not of its letters.
+    assert list(regroup.sweep(tight, "capt", simulate=False)["planner"]) == ["capt"]

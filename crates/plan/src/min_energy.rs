@@ -306,7 +306,7 @@ fn height_span(problem: &Problem<'_>) -> f64 {
     (high - low).max(0.0)
 }
 
-/// Whether the survivors and slots lie in one horizontal plane (to [`PLANAR_TOLERANCE_M`]),
+/// Whether the survivors and slots lie in one horizontal plane (to 0.1 m in height),
 /// where min-energy looks its moves up in the horizontal table ([`table_for`]).
 pub fn is_planar(problem: &Problem<'_>) -> bool {
     height_span(problem) <= PLANAR_TOLERANCE_M
