@@ -282,6 +282,15 @@ class Flight:
                              doc="Samples each drone flew (T unless it failed in flight).")
     settled = property(lambda self: self._inner.settled,
                        doc="Whether every drone settled within the time limit.")
+    collision = property(lambda self: self._inner.collision,
+                         doc="The closest pair if it came within 2 r_d (a collision): "
+                             "(drone, drone, distance m, time s), drones 0-based; else None. "
+                             "``simulate`` also warns of it (RuntimeWarning), as the CLI "
+                             "exits 3.")
+    unreached_events = property(lambda self: self._inner.unreached_events,
+                                doc="The scenario's failures in flight that did not happen "
+                                    "(the flight ended first: its time limit, or no drone "
+                                    "left): [(time_s, [drones])], 0-based.")
 
     def to_pandas(self):
         """The trace in long format: one row per sample and drone (time_s, drone, x, y, z).
@@ -436,7 +445,8 @@ def linear_sum_assignment(cost_matrix, maximize: bool = False) -> Tuple[np.ndarr
 def simulate(scenario: Scenario, plan: Optional[Plan] = None, planner: str = "capt",
              fill: str = "first", safe: bool = False, reference: str = "step",
              max_speed: Optional[float] = None, sample_rate: float = 100.0, dt: float = 1e-3,
-             time_limit: float = 120.0, pairs_within: Optional[float] = None) -> Flight:
+             time_limit: float = 120.0, pairs_within: Optional[float] = None,
+             warn: bool = True) -> Flight:
     """Flies ``scenario`` through the nonlinear quadcopter model (Eqs. 4-7, Table 1) with the
     LQR-I (Eq. 9): ``plan`` if given, else the plan of ``planner`` (replanning after the
     scenario's failure events).
@@ -445,12 +455,17 @@ def simulate(scenario: Scenario, plan: Optional[Plan] = None, planner: str = "ca
     longest move peaks at ``max_speed`` m/s, default 1; refused with "step"). sample_rate: samples kept per second (Hz);
     dt: RK4 step (s); time_limit: stop if not settled (s). pairs_within: list D_C in
     ``metrics["pair_min_distance"]`` only for the pairs that came within this many metres
-    (default: every pair, or within 10 m above 200 survivors, as the CLI does).
+    (default: every pair, or within 10 m above 200 survivors, as the CLI does). warn: say a
+    collision (``Flight.collision``) and failures in flight that did not happen
+    (``Flight.unreached_events``) as ``RuntimeWarning``, as the CLI warns of them (``sweep``
+    turns it off: its rows hold D_C).
     """
+    import warnings
+
     if plan is not None and not isinstance(plan, Plan):
         raise ValueError(f"plan must be a regroup.Plan (from regroup.plan), not {plan!r}; to "
                          "choose a planner, give planner=")
-    return Flight(_regroup.simulate(_scenario(scenario),
+    flight = Flight(_regroup.simulate(_scenario(scenario),
                                     plan._inner if plan is not None else None,
                                     _text(planner, "planner"), _text(fill, "fill"),
                                     _flag(safe, "safe"), _text(reference, "reference"),
@@ -460,6 +475,19 @@ def simulate(scenario: Scenario, plan: Optional[Plan] = None, planner: str = "ca
                                     _number(time_limit, "time_limit", finite=False),
                                     None if pairs_within is None
                                     else _number(pairs_within, "pairs_within", finite=False)))
+    # What the CLI warns of (and exits 3 for): said, not only left in the numbers.
+    if not _flag(warn, "warn"):
+        return flight
+    if flight.collision is not None:
+        p, q, d, t = flight.collision
+        warnings.warn(f"collision: drones {p} and {q} came within {d:.4f} m of each other at "
+                      f"t = {t:.2f} s (2 r_d = {scenario.drone_radius * 2} m)", RuntimeWarning,
+                      stacklevel=2)
+    for t, drones in flight.unreached_events:
+        warnings.warn(f"the failure of drone(s) {list(drones)} at t = {t} s did not happen: the "
+                      "flight ended first (time_limit, or no drone left)", RuntimeWarning,
+                      stacklevel=2)
+    return flight
 
 
 def generate(shape: str, n: int, spacing: float = 4.0, fail_fraction: float = 0.1,

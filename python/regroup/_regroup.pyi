@@ -40,6 +40,8 @@ class _Flight:
     samples_flown: IndexArray
     settled: bool
     phases: int
+    collision: Optional[Tuple[int, int, float, float]]
+    unreached_events: List[Tuple[float, List[int]]]
     def metrics_json(self) -> str: ...
 
 def scenario_from_text(text: str, format: str, origin: str) -> _Scenario: ...

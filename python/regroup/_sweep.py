@@ -44,9 +44,10 @@ def _row(index: int, scenario, planner: str, simulate: bool, reference: str,
         if len(scenario.events):
             # Failures during the flight: the supervisor flies p and replans after each event
             # (a given plan cannot be flown through them).
-            m = regroup.simulate(scenario, planner=planner, reference=reference).metrics
+            m = regroup.simulate(scenario, planner=planner, reference=reference,
+                                 warn=False).metrics
         else:
-            m = regroup.simulate(scenario, plan=p, reference=reference).metrics
+            m = regroup.simulate(scenario, plan=p, reference=reference, warn=False).metrics
         row["min_separation"] = m["min_separation"] if m["min_separation"] is not None else math.nan
         row["energy"] = m["energy"]
         row["settle_time_s"] = m["settle_time_s"] if m["settle_time_s"] is not None else math.nan

@@ -694,6 +694,12 @@ pub struct PyFlight {
     trace: regroup_sim::Trace,
     metrics_json: String,
     plans: Vec<regroup_plan::Plan>,
+    /// The closest pair if it came within 2 r_d (0-based drones, distance m, time s), looked
+    /// for among every pair whatever `pairs_within` listed (as the CLI's exit code 3).
+    collision: Option<(usize, usize, f64, f64)>,
+    /// The scenario's failures in flight that did not happen (the flight ended first): time s,
+    /// 0-based drones.
+    unreached: Vec<(f64, Vec<usize>)>,
 }
 
 #[pymethods]
@@ -734,6 +740,16 @@ impl PyFlight {
     #[getter]
     fn samples_flown<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
         indices(py, self.trace.drones.iter().map(|d| d.position.len()))
+    }
+    /// The closest pair if it came within 2 r_d: (drone, drone, distance m, time s), 0-based.
+    #[getter]
+    fn collision(&self) -> Option<(usize, usize, f64, f64)> {
+        self.collision
+    }
+    /// The failures in flight that did not happen (the flight ended first): (time s, drones).
+    #[getter]
+    fn unreached_events(&self) -> Vec<(f64, Vec<usize>)> {
+        self.unreached.clone()
     }
     /// Whether every drone settled within the time limit.
     #[getter]
@@ -810,24 +826,40 @@ fn simulate(
     let fill = fill_policy(fill)?;
     let inner = &scenario.inner;
     let given = plan.map(|p| p.inner.clone());
-    let flown = py.detach(|| -> Result<(regroup_sim::Trace, Vec<regroup_plan::Plan>), regroup_mission::MissionError> {
+    type Flown = (
+        regroup_sim::Trace,
+        Vec<regroup_plan::Plan>,
+        Vec<regroup_core::FailureEvent>,
+    );
+    let flown = py.detach(|| -> Result<Flown, regroup_mission::MissionError> {
         let controller = regroup_sim::Controller::design(&params.quad, &params.weights)
             .map_err(regroup_sim::SimError::from)?;
         match given {
             Some(plan) => {
                 let trace = regroup_mission::simulate_with(inner, &plan, &params, &controller)?;
-                Ok((trace, vec![plan]))
+                Ok((trace, vec![plan], Vec::new()))
             }
             None => {
                 let supervisor = supervisor(choice, fill, safe, reference);
                 let mut world = regroup_mission::SimWorld::new(inner, &params, &controller);
                 let log = supervisor.run(inner, &mut world)?;
                 let trace = world.finish()?;
-                Ok((trace, log.decisions.into_iter().map(|d| d.plan).collect()))
+                let plans = log.decisions.into_iter().map(|d| d.plan).collect();
+                Ok((trace, plans, log.unreached_events))
             }
         }
     });
-    let (trace, plans) = flown.map_err(mission_error)?;
+    let (trace, plans, unreached) = flown.map_err(mission_error)?;
+    let required = inner.min_separation();
+    let collision = regroup_metrics::min_separation(&regroup_metrics::pair_min_distances_within(
+        &trace, required,
+    ))
+    .filter(|p| p.distance <= required)
+    .map(|p| (p.p, p.q, p.distance, p.time_s));
+    let unreached = unreached
+        .into_iter()
+        .map(|e| (e.time_s, e.drones))
+        .collect();
     let refs: Vec<&regroup_plan::Plan> = plans.iter().collect();
     // As the CLI: every pair's D_C, or above 200 survivors those that came within 10 m.
     let pairs_within = pairs_within.or_else(|| (inner.survivor_count() > 200).then_some(10.0));
@@ -838,6 +870,8 @@ fn simulate(
         metrics_json,
         trace,
         plans,
+        collision,
+        unreached,
     })
 }
 

@@ -267,3 +267,28 @@ def test_sweep_names_the_row_that_cannot_plan_or_records_it():
     assert np.isnan(frame.loc[1, "total_distance"])
     # One planner name is a sweep of one planner, not of its letters.
     assert list(regroup.sweep(tight, "capt", simulate=False)["planner"]) == ["capt"]
+
+
+def test_a_collision_and_a_failure_that_did_not_happen_are_said():
+    # min-total's plan on this lattice collides under the step reference (the CLI's test
+    # `a_certified_plan_that_collides_under_the_step_reference_is_explained`); a failure set
+    # after the time limit never happens.
+    g = regroup.generate("lattice", 27, spacing=4.0, fail_fraction=0.15, seed=1)
+    survivor = next(d for d in range(27) if d not in set(g.failed))
+    lattice = regroup.Scenario(g.slots, failed=g.failed, drone_radius=g.drone_radius,
+                               events=[(500.0, [survivor])])
+    with pytest.warns(RuntimeWarning) as caught:
+        f = regroup.simulate(lattice, planner="min-total")
+    p, q, d, t = f.collision
+    assert d <= 1.0 and f.metrics["min_separation"] == d
+    assert {p + 1, q + 1} == set(f.metrics["min_separation_pair"])
+    assert f.unreached_events == [(500.0, [survivor])]
+    said = [str(w.message) for w in caught]
+    assert any(m.startswith("collision: drones") for m in said), said
+    assert any("at t = 500.0 s did not happen" in m for m in said), said
+    # A clear flight says nothing.
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        clear = regroup.simulate(scenario())
+    assert clear.collision is None and clear.unreached_events == []
