@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 mod common;
-use common::{refused, regroup, stderr, stdout, write_scenario};
+use common::{GRID_40_TPS_COLLAPSES, generated, refused, regroup, stderr, stdout, write_scenario};
 
 /// Runs `regroup show FILE` on `contents` and checks it is rejected as bad input: exit code 2,
 /// nothing on stdout, and a message on stderr naming the file and each of `needles`.
@@ -678,23 +678,7 @@ fn bench_times_given_scenarios() {
 #[test]
 fn bench_marks_a_plan_that_is_not_valid() {
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("grid.toml");
-    let path = path.to_str().unwrap();
-    let made = regroup(&[
-        "generate",
-        "grid",
-        "--n",
-        "40",
-        "--spacing",
-        "3",
-        "--fail-fraction",
-        "0.3",
-        "--seed",
-        "1",
-        "-o",
-        path,
-    ]);
-    assert!(made.status.success(), "{}", stderr(&made));
+    let path = &generated(dir.path(), "grid.toml", &GRID_40_TPS_COLLAPSES);
     let tps = regroup(&["plan", path, "--planner", "tps"]);
     assert_eq!(tps.status.code(), Some(3), "{}", stderr(&tps));
     let run = |json: bool| {
@@ -759,23 +743,21 @@ fn bench_marks_a_plan_that_is_not_valid() {
 #[test]
 fn a_certified_plan_that_collides_under_the_step_reference_is_explained() {
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("lattice.toml");
-    let path = path.to_str().unwrap();
-    let made = regroup(&[
-        "generate",
-        "lattice",
-        "--n",
-        "27",
-        "--spacing",
-        "4",
-        "--fail-fraction",
-        "0.15",
-        "--seed",
-        "1",
-        "-o",
-        path,
-    ]);
-    assert!(made.status.success(), "{}", stderr(&made));
+    let path = &generated(
+        dir.path(),
+        "lattice.toml",
+        &[
+            "lattice",
+            "--n",
+            "27",
+            "--spacing",
+            "4",
+            "--fail-fraction",
+            "0.15",
+            "--seed",
+            "1",
+        ],
+    );
     let plan = regroup(&["plan", path, "--planner", "min-total", "--json"]);
     let plan: serde_json::Value = serde_json::from_slice(&plan.stdout).unwrap();
     assert_eq!(plan["separation"]["certified"], true, "{plan}");
@@ -806,28 +788,15 @@ fn a_certified_plan_that_collides_under_the_step_reference_is_explained() {
 #[test]
 fn a_run_stopped_while_writing_leaves_no_partial_file() {
     let dir = tempfile::tempdir().unwrap();
-    let scenario = dir.path().join("random.toml");
-    let made = regroup(&[
-        "generate",
-        "random",
-        "--n",
-        "800",
-        "--failure",
-        "cluster",
-        "-o",
-        scenario.to_str().unwrap(),
-    ]);
-    assert!(made.status.success(), "{}", stderr(&made));
+    let scenario = generated(
+        dir.path(),
+        "random.toml",
+        &["random", "--n", "800", "--failure", "cluster"],
+    );
     for signal in ["-INT", "-TERM"] {
         let out = tempfile::tempdir().unwrap();
         let mut child = common::regroup_command()
-            .args([
-                "simulate",
-                scenario.to_str().unwrap(),
-                "--trace",
-                "trace.csv",
-                "-q",
-            ])
+            .args(["simulate", &scenario, "--trace", "trace.csv", "-q"])
             .current_dir(out.path())
             .stdout(std::process::Stdio::null())
             .stderr(std::process::Stdio::null())
@@ -871,10 +840,7 @@ fn a_run_stopped_while_writing_leaves_no_partial_file() {
 #[test]
 fn simulate_text_lists_the_closest_pairs_of_a_large_swarm() {
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("grid.toml");
-    let path = path.to_str().unwrap();
-    let made = regroup(&["generate", "grid", "--n", "30", "-o", path]);
-    assert!(made.status.success(), "{}", stderr(&made));
+    let path = &generated(dir.path(), "grid.toml", &["grid", "--n", "30"]);
     let json = regroup(&["simulate", path, "--json", "-q"]);
     let json: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
     let mut all: Vec<(f64, u64, u64)> = json["metrics"]["pair_min_distance"]

@@ -5,7 +5,9 @@
 use std::process::Command;
 
 mod common;
-use common::{chromium, refused, regroup, stderr, stdout, write_scenario};
+use common::{
+    GRID_40_TPS_COLLAPSES, chromium, generated, refused, regroup, stderr, stdout, write_scenario,
+};
 
 /// The results.json of the report written to `out`.
 fn results_json(out: &std::path::Path) -> serde_json::Value {
@@ -387,23 +389,7 @@ fn the_default_report_leaves_out_a_planner_that_cannot_plan_and_says_why() {
 #[test]
 fn the_default_report_leaves_out_a_plan_that_is_not_valid() {
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("grid.toml");
-    let path = path.to_str().unwrap();
-    let made = regroup(&[
-        "generate",
-        "grid",
-        "--n",
-        "40",
-        "--spacing",
-        "3",
-        "--fail-fraction",
-        "0.3",
-        "--seed",
-        "1",
-        "-o",
-        path,
-    ]);
-    assert!(made.status.success(), "{}", stderr(&made));
+    let path = &generated(dir.path(), "grid.toml", &GRID_40_TPS_COLLAPSES);
     let tps = regroup(&["plan", path, "--planner", "tps"]);
     assert_eq!(tps.status.code(), Some(3), "{}", stderr(&tps));
     assert!(

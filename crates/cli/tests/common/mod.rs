@@ -37,6 +37,31 @@ pub fn regroup(args: &[&str]) -> Output {
         .expect("the regroup binary runs")
 }
 
+/// A fill-first grid of 40 slots, 12 failed, on which tps's plan sends two drones to one slot
+/// (the known collapse of the paper's method): `generate`'s arguments.
+pub const GRID_40_TPS_COLLAPSES: [&str; 9] = [
+    "grid",
+    "--n",
+    "40",
+    "--spacing",
+    "3",
+    "--fail-fraction",
+    "0.3",
+    "--seed",
+    "1",
+];
+
+/// `regroup generate ARGS -o DIR/NAME` (asserted to succeed): the file's path, as a string.
+pub fn generated(dir: &std::path::Path, name: &str, args: &[&str]) -> String {
+    let path = dir.join(name).to_str().expect("a UTF-8 path").to_owned();
+    let mut all = vec!["generate"];
+    all.extend_from_slice(args);
+    all.extend(["-o", path.as_str()]);
+    let made = regroup(&all);
+    assert!(made.status.success(), "{}", stderr(&made));
+    path
+}
+
 /// What a run printed on stdout.
 pub fn stdout(output: &Output) -> String {
     String::from_utf8_lossy(&output.stdout).into_owned()
