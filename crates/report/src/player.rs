@@ -50,6 +50,10 @@ pub struct FlightFrames {
     pub drones: Vec<(usize, Vec<Point>)>,
     /// When the plan changed after failures during the flight, s.
     pub replans: Vec<f64>,
+    /// The frame rate these frames were kept for ([`FlightFrames::of_trace_at`]), Hz; `None`
+    /// when every sample is held. [`player_html`] refuses another rate (it would play between
+    /// samples that are not there).
+    pub kept_for_hz: Option<f64>,
 }
 
 impl FlightFrames {
@@ -63,6 +67,7 @@ impl FlightFrames {
                 .map(|d| (d.drone, d.position.clone()))
                 .collect(),
             replans: replans(trace),
+            kept_for_hz: None,
         }
     }
 
@@ -154,6 +159,8 @@ fn kept_frames(times: &[f64], drones: &[(usize, &[Point])], frame_rate_hz: f64) 
             })
             .collect(),
         replans: Vec::new(),
+        kept_for_hz: (frame_rate_hz.is_finite() && (1.0..=100.0).contains(&frame_rate_hz))
+            .then_some(frame_rate_hz),
     }
 }
 
@@ -265,6 +272,15 @@ pub fn player_html(
     if !(options.frame_rate_hz.is_finite() && (1.0..=100.0).contains(&options.frame_rate_hz)) {
         return Err(PlayerError::Invalid(format!(
             "the frame rate must be 1 to 100 frames per second, not {}",
+            options.frame_rate_hz
+        )));
+    }
+    #[allow(clippy::float_cmp)] // the rate asked for is the very number the frames were kept at
+    if let Some(kept) = flight.kept_for_hz
+        && kept != options.frame_rate_hz
+    {
+        return Err(PlayerError::Invalid(format!(
+            "the flight's frames were kept for a {kept} Hz player, not {} Hz",
             options.frame_rate_hz
         )));
     }
@@ -511,6 +527,15 @@ mod tests {
             kept.times.len()
         );
         assert!(4 * kept.times.len() < whole.times.len());
+        // Frames kept for 10 Hz cannot make a page at another rate.
+        let at_five = PlayerOptions {
+            frame_rate_hz: 5.0,
+            ..PlayerOptions::default()
+        };
+        assert!(matches!(
+            player_html(&scenario, &kept, &at_five),
+            Err(PlayerError::Invalid(_))
+        ));
         // Irregular samples, a drone lost in flight, and frame rates that fall between samples.
         let times: Vec<f64> = (0..400)
             .map(|k| f64::from(k) * 0.013 + 0.004 * f64::from(k % 3))
@@ -524,6 +549,7 @@ mod tests {
             ],
             times,
             replans: vec![1.78],
+            kept_for_hz: None,
         };
         for rate in [1.0, 3.3, 7.0, 10.0, 25.0, 100.0] {
             let options = PlayerOptions {
@@ -554,6 +580,7 @@ mod tests {
                 (1, (0..=12).map(|_| Point::new(0.0, 5.0, 10.0)).collect()),
             ],
             replans: vec![1.2],
+            kept_for_hz: None,
         };
         let scenario = regroup_core::load("paper-s1-c1").unwrap();
         let page = player_html(&scenario, &flight, &PlayerOptions::default()).unwrap();

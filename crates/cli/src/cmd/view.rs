@@ -349,5 +349,6 @@ fn read_trace(path: &Path, scenario: &regroup_core::Scenario) -> anyhow::Result<
             .filter_map(|(d, p)| p.map(|p| (d, p)))
             .collect(),
         replans,
+        kept_for_hz: None,
     })
 }
