@@ -831,7 +831,7 @@ fn simulate(
         Vec<regroup_plan::Plan>,
         Vec<regroup_core::FailureEvent>,
     );
-    let flown = py.detach(|| -> Result<Flown, regroup_mission::MissionError> {
+    let fly = || -> Result<Flown, regroup_mission::MissionError> {
         let controller = regroup_sim::Controller::design(&params.quad, &params.weights)
             .map_err(regroup_sim::SimError::from)?;
         match given {
@@ -848,7 +848,41 @@ fn simulate(
                 Ok((trace, plans, log.unreached_events))
             }
         }
+    };
+    // The flight runs on another thread, without the interpreter; this one looks at Python's
+    // signals every 50 ms, so that Ctrl-C (KeyboardInterrupt) stops a long flight within half
+    // a second of flight instead of when it ends.
+    let mut interrupt: Option<PyErr> = None;
+    let flown = py.detach(|| {
+        std::thread::scope(|scope| {
+            let (done, finished) = std::sync::mpsc::channel();
+            scope.spawn(move || {
+                // (The receiver outlives the scope's threads: a send cannot fail.)
+                let _ = done.send(fly());
+            });
+            loop {
+                match finished.recv_timeout(std::time::Duration::from_millis(50)) {
+                    Ok(flown) => break Some(flown),
+                    // The flight's thread panicked (the scope re-raises it).
+                    Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break None,
+                    Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+                }
+                if interrupt.is_none()
+                    && let Err(e) = Python::attach(|py| py.check_signals())
+                {
+                    interrupt = Some(e);
+                    regroup_sim::request_stop(true);
+                }
+            }
+        })
     });
+    if interrupt.is_some() {
+        regroup_sim::request_stop(false);
+    }
+    if let Some(e) = interrupt {
+        return Err(e);
+    }
+    let flown = flown.ok_or_else(|| value_error("the flight's thread stopped without a result"))?;
     let (trace, plans, unreached) = flown.map_err(mission_error)?;
     let required = inner.min_separation();
     let collision = regroup_metrics::min_separation(&regroup_metrics::pair_min_distances_within(

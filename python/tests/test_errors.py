@@ -292,3 +292,23 @@ def test_a_collision_and_a_failure_that_did_not_happen_are_said():
         warnings.simplefilter("error")
         clear = regroup.simulate(scenario())
     assert clear.collision is None and clear.unreached_events == []
+
+
+def test_ctrl_c_stops_a_long_flight_and_the_next_one_flies():
+    # 1,800 drones at 0.05 m/s peak: some 1,000 s of flight, most of a minute to simulate;
+    # Ctrl-C (SIGINT) half a second in raises KeyboardInterrupt within seconds (the flight looks
+    # every half second of flight), and a flight after it is not stopped.
+    import os
+    import signal
+    import threading
+    import time
+    big = regroup.generate("grid", 2000, spacing=4.0, fail_fraction=0.1)
+    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
+    started = time.monotonic()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        regroup.simulate(big, reference="synchronized", max_speed=0.05, time_limit=3000.0,
+                         warn=False)
+    assert time.monotonic() - started < 5.0
+    timer.join()
+    assert regroup.simulate(scenario()).settled

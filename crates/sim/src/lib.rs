@@ -39,6 +39,6 @@ pub use control::Controller;
 pub use params::{LqrWeights, QuadParams};
 pub use reference::{ReferenceKind, Timing};
 pub use swarm::{
-    DroneSnapshot, Flight, FlightStatus, SimError, SimParams, simulate, simulate_with,
+    DroneSnapshot, Flight, FlightStatus, SimError, SimParams, request_stop, simulate, simulate_with,
 };
 pub use trace::{DroneTrace, Leg, Phase, Trace};

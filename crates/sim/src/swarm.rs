@@ -85,10 +85,24 @@ impl Default for SimParams {
     }
 }
 
+/// Set by [`request_stop`]: every flight in progress stops at its next chunk.
+static STOP_REQUESTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Asks every flight in progress in this process to stop at its next chunk (half a second of
+/// flight): it returns [`SimError::Interrupted`]; `false` withdraws the
+/// request (flights started after it fly). For interactive front ends, whose user pressed
+/// Ctrl-C while the flight runs without the interpreter (Python's `simulate`).
+pub fn request_stop(stop: bool) {
+    STOP_REQUESTED.store(stop, std::sync::atomic::Ordering::Relaxed);
+}
+
 /// Why a simulation could not run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum SimError {
+    /// Stopped on request ([`request_stop`]) before it ended.
+    #[error("the flight was stopped before it ended (interrupted)")]
+    Interrupted,
     /// A parameter is out of range.
     #[error("{parameter}: {reason}")]
     InvalidParameter {
@@ -446,6 +460,10 @@ impl Flight {
         let phase = self.phase();
         let (timing, phase_start) = (phase.timing, phase.start_s);
         while self.done < until && self.settle_time.is_none() {
+            if STOP_REQUESTED.load(std::sync::atomic::Ordering::Relaxed) {
+                self.over = true;
+                return Err(SimError::Interrupted);
+            }
             let chunk = Chunk {
                 first_sample: self.done,
                 samples: self.chunk_samples.min(until - self.done),
