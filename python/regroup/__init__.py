@@ -278,6 +278,9 @@ class Flight:
     positions = property(lambda self: self._inner.positions,
                          doc="Positions, metres, (T, n, 3); a drone that failed during the "
                              "flight keeps its last position (see samples_flown).")
+    velocities = property(lambda self: self._inner.velocities,
+                          doc="Velocities, m/s, world frame, (T, n, 3); a drone that failed "
+                              "during the flight keeps its last velocity.")
     samples_flown = property(lambda self: self._inner.samples_flown,
                              doc="Samples each drone flew (T unless it failed in flight).")
     settled = property(lambda self: self._inner.settled,
@@ -293,11 +296,12 @@ class Flight:
                                     "left): [(time_s, [drones])], 0-based.")
 
     def to_pandas(self):
-        """The trace in long format: one row per sample and drone (time_s, drone, x, y, z).
-        Needs pandas."""
+        """The trace in long format: one row per sample and drone flown (time_s, drone, x, y, z
+        in m, vx, vy, vz in m/s), as the CLI's ``--trace`` CSV without its slot and power
+        columns. Needs pandas."""
         import pandas as pd
 
-        positions = self.positions
+        positions, velocities = self.positions, self.velocities
         t, n, _ = positions.shape
         flown = self.samples_flown
         keep = (np.arange(t)[:, None] < flown[None, :]).ravel()
@@ -307,6 +311,9 @@ class Flight:
             "x": positions[:, :, 0].ravel(),
             "y": positions[:, :, 1].ravel(),
             "z": positions[:, :, 2].ravel(),
+            "vx": velocities[:, :, 0].ravel(),
+            "vy": velocities[:, :, 1].ravel(),
+            "vz": velocities[:, :, 2].ravel(),
         })
         return frame[keep].reset_index(drop=True)
 

@@ -37,6 +37,7 @@ class _Flight:
     times: FloatArray  # (T,)
     drones: IndexArray
     positions: FloatArray  # (T, n, 3)
+    velocities: FloatArray  # (T, n, 3)
     samples_flown: IndexArray
     settled: bool
     phases: int

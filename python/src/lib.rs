@@ -688,6 +688,30 @@ fn linear_sum_assignment<'py>(
     ))
 }
 
+impl PyFlight {
+    /// A (T, n, 3) array of one vector per sample and drone (`samples` of each drone's trace,
+    /// and what it is before the first), each drone's last after it left.
+    fn per_sample<'py>(
+        &self,
+        py: Python<'py>,
+        samples: impl Fn(&regroup_sim::DroneTrace) -> (&Vec<regroup_core::Point>, regroup_core::Point),
+    ) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        let t = self.trace.times.len();
+        let n = self.trace.drones.len();
+        let mut flat = vec![0.0; t * n * 3];
+        for (j, d) in self.trace.drones.iter().enumerate() {
+            let (values, before) = samples(d);
+            for k in 0..t {
+                let p = values.get(k).or(values.last()).copied().unwrap_or(before);
+                let at = (k * n + j) * 3;
+                flat[at..at + 3].copy_from_slice(&[p.x, p.y, p.z]);
+            }
+        }
+        let array = numpy::ndarray::Array3::from_shape_vec((t, n, 3), flat).map_err(value_error)?;
+        Ok(array.into_pyarray(py))
+    }
+}
+
 /// A flight: the trace and its metrics.
 #[pyclass(name = "_Flight", module = "regroup._regroup", frozen)]
 pub struct PyFlight {
@@ -715,26 +739,16 @@ impl PyFlight {
         indices(py, self.trace.drones.iter().map(|d| d.drone))
     }
     /// Positions, (T, n, 3), metres; a drone that failed during the flight keeps its last
-    /// position (NaN after it left would break sums) — see `left_at`.
+    /// position (NaN after it left would break sums) — see `samples_flown`.
     #[getter]
     fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f64>>> {
-        let t = self.trace.times.len();
-        let n = self.trace.drones.len();
-        let mut flat = vec![0.0; t * n * 3];
-        for (j, d) in self.trace.drones.iter().enumerate() {
-            for k in 0..t {
-                let p = d
-                    .position
-                    .get(k)
-                    .or(d.position.last())
-                    .copied()
-                    .unwrap_or(d.start);
-                let at = (k * n + j) * 3;
-                flat[at..at + 3].copy_from_slice(&[p.x, p.y, p.z]);
-            }
-        }
-        let array = numpy::ndarray::Array3::from_shape_vec((t, n, 3), flat).map_err(value_error)?;
-        Ok(array.into_pyarray(py))
+        self.per_sample(py, |d| (&d.position, d.start))
+    }
+    /// Velocities, (T, n, 3), m/s, world frame; a drone that failed during the flight keeps its
+    /// last velocity, as `positions` its last position.
+    #[getter]
+    fn velocities<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        self.per_sample(py, |d| (&d.velocity, regroup_core::Point::zeros()))
     }
     /// For each drone of `drones`, the number of samples it flew (T unless it failed).
     #[getter]

@@ -237,7 +237,7 @@ def test_to_pandas_matches_cli_trace(cli, tmp_path, name, planner):
     trace = pd.read_csv(csv)
     f = regroup.simulate(regroup.Scenario.builtin(name), planner=planner)
     frame = f.to_pandas()
-    assert list(frame.columns) == ["time_s", "drone", "x", "y", "z"]
+    assert list(frame.columns) == ["time_s", "drone", "x", "y", "z", "vx", "vy", "vz"]
     assert len(frame) == len(f.times) * len(f.drones) == len(trace)
     assert frame["drone"].dtype == np.int64
     key = ["time_s", "drone"]
@@ -245,11 +245,13 @@ def test_to_pandas_matches_cli_trace(cli, tmp_path, name, planner):
     theirs = trace.assign(drone=trace["drone"] - 1).rename(columns={"t": "time_s"})
     theirs = theirs.sort_values(key).reset_index(drop=True)
     np.testing.assert_array_equal(ours["drone"], theirs["drone"])
-    for column in ("time_s", "x", "y", "z"):
+    for column in ("time_s", "x", "y", "z", "vx", "vy", "vz"):
         np.testing.assert_allclose(ours[column], theirs[column], rtol=1e-12, atol=1e-12)
     # long format of positions
     np.testing.assert_array_equal(frame[["x", "y", "z"]].to_numpy(),
                                   f.positions.reshape(-1, 3))
+    np.testing.assert_array_equal(frame[["vx", "vy", "vz"]].to_numpy(),
+                                  f.velocities.reshape(-1, 3))
 
 
 def test_simulate_sample_rate():

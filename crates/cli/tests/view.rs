@@ -213,6 +213,27 @@ fn view_refuses_bad_input_with_its_name() {
         );
     }
     assert!(!page.exists() && !report.exists());
+    // With --safe at a speed the flight margin was not measured at, both say so, as simulate.
+    for command in [
+        vec!["view", path, "-o", page.to_str().unwrap()],
+        vec![
+            "report",
+            path,
+            "--planners",
+            "capt",
+            "--out",
+            report.to_str().unwrap(),
+        ],
+    ] {
+        let mut args = command.clone();
+        args.extend(["--safe", "--max-speed", "2"]);
+        let run = regroup(&args);
+        assert!(
+            stderr(&run).contains("at --max-speed 2 it is not validated"),
+            "{}",
+            stderr(&run)
+        );
+    }
     refused(
         &[
             "view",

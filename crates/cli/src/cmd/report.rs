@@ -63,6 +63,9 @@ pub struct Args {
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let scenario = regroup_core::load(&args.scenario)?;
     let reference = Reference::chosen(args.reference, args.safe)?.with_speed(args.max_speed)?;
+    if args.safe {
+        super::plan::warn_if_margin_unmeasured(args.max_speed.unwrap_or(1.0));
+    }
     // Why the default comparison leaves min-energy out, if it does (then said like any planner
     // that could not plan: on stderr and in the report).
     let mut energy_left_out = None;

@@ -129,6 +129,9 @@ fn fly(
     let planner = choose(&args.planner)?;
     let reference =
         Reference::chosen(args.reference, args.planner.safe)?.with_speed(args.max_speed)?;
+    if args.planner.safe {
+        super::plan::warn_if_margin_unmeasured(args.max_speed.unwrap_or(1.0));
+    }
     // The page keeps `--frame-rate` frames per second, so the flight need record no more
     // samples than about that (a 10,000-drone flight at 100 Hz would hold gigabytes): a whole
     // number of RK4 steps per sample, the rate just above `--frame-rate`.
