@@ -211,46 +211,38 @@ fn report_safe_repairs_each_plan_flies_the_stages_and_says_which_or_refuses() {
     assert!(!step.exists());
 
     // Slots 1.04 m apart at r_d = 0.5 m: no repair can be certified, the report still shows the
-    // plan flown, marked refused, and exits 3.
+    // plan flown, marked refused, and exits 3; the same with a failure during the flight (the
+    // supervisor finds no certified plan either, and the planner's own plans are flown).
     let tight = "[formation]\nslots = [[0, 0], [1.04, 0], [2.08, 0], [1.04, 1.04]]\n\
         [failure]\nfailed = [1]\n[safety]\ndrone_radius = 0.5\n";
-    let (dir, path) = write_scenario("tight.toml", tight);
-    let out = dir.path().join("report");
-    let run = regroup(&[
-        "report",
-        path.to_str().unwrap(),
-        "--planners",
-        "capt",
-        "--safe",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(run.status.code(), Some(3), "{}", stderr(&run));
-    let results = results_json(&out);
-    let repair = results["methods"][0]["repair"].as_str().unwrap();
-    assert!(repair.starts_with("refused: no certified plan"), "{repair}");
-
-    // The same with a failure during the flight: the supervisor finds no certified plan either;
-    // the report is still written, the planner's own plans flown and marked refused, exit 3.
-    let (_event_dir, with_event) = write_scenario(
-        "tight-event.toml",
-        &format!("{tight}[[failure.events]]\ntime = 1.0\ndrones = [4]\n"),
-    );
-    let out = dir.path().join("report-event");
-    let run = regroup(&[
-        "report",
-        with_event.to_str().unwrap(),
-        "--planners",
-        "capt",
-        "--safe",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(run.status.code(), Some(3), "{}", stderr(&run));
-    let results = results_json(&out);
-    let repair = results["methods"][0]["repair"].as_str().unwrap();
-    assert!(repair.starts_with("refused: no certified plan"), "{repair}");
-    assert!(!results["methods"][0]["certified"].as_bool().unwrap());
+    let with_event = format!("{tight}[[failure.events]]\ntime = 1.0\ndrones = [4]\n");
+    for (name, text) in [
+        ("tight.toml", tight),
+        ("tight-event.toml", with_event.as_str()),
+    ] {
+        let (dir, path) = write_scenario(name, text);
+        let out = dir.path().join("report");
+        let run = regroup(&[
+            "report",
+            path.to_str().unwrap(),
+            "--planners",
+            "capt",
+            "--safe",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(run.status.code(), Some(3), "{name}: {}", stderr(&run));
+        let results = results_json(&out);
+        let repair = results["methods"][0]["repair"].as_str().unwrap();
+        assert!(
+            repair.starts_with("refused: no certified plan"),
+            "{name}: {repair}"
+        );
+        assert!(
+            !results["methods"][0]["certified"].as_bool().unwrap(),
+            "{name}"
+        );
+    }
 }
 
 /// Under `--reference synchronized` the report's min-energy plans for the reference it is
