@@ -166,21 +166,31 @@ fn check_plan_fits(scenario: &Scenario, plan: &Plan) -> Result<(), MissionError>
     // formation moved or scaled, the drones elsewhere) would fly this one's legs while its
     // distances and certificate describe the other's.
     let far = |a: Point, b: Point| (a - b).norm() > PLAN_FIT_TOLERANCE_M * (1.0 + a.norm());
-    if let Some(m) = plan.moves.iter().find(|m| {
-        far(m.from, scenario.positions()[m.drone])
-            || far(m.to, scenario.formation().slots()[m.slot])
-    }) {
-        let (plan_at, here) = if far(m.from, scenario.positions()[m.drone]) {
-            ("drone", (m.from, scenario.positions()[m.drone]))
+    let misplaced = plan.moves.iter().find_map(|m| {
+        let (drone, slot) = (
+            scenario.positions()[m.drone],
+            scenario.formation().slots()[m.slot],
+        );
+        if far(m.from, drone) {
+            Some(("drone", m.drone, m.from, drone))
+        } else if far(m.to, slot) {
+            Some(("slot", m.slot, m.to, slot))
         } else {
-            ("slot", (m.to, scenario.formation().slots()[m.slot]))
-        };
-        let number = if plan_at == "drone" { m.drone } else { m.slot } + 1;
+            None
+        }
+    });
+    if let Some((what, index, planned, here)) = misplaced {
         return Err(MissionError::PlanForAnotherScenario {
             scenario: scenario.name().to_owned(),
             reason: format!(
-                "it has {plan_at} {number} at ({}, {}, {}), and the scenario at ({}, {}, {})",
-                here.0.x, here.0.y, here.0.z, here.1.x, here.1.y, here.1.z
+                "it has {what} {} at ({}, {}, {}), and the scenario at ({}, {}, {})",
+                index + 1,
+                planned.x,
+                planned.y,
+                planned.z,
+                here.x,
+                here.y,
+                here.z
             ),
         });
     }
