@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import json
 import os
-from typing import Any, Iterable, Optional, Sequence, Tuple
+from typing import Any, Iterable, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -268,10 +268,27 @@ class Flight:
 
     def __init__(self, inner):
         self._inner = inner
-        self.metrics: dict = json.loads(inner.metrics_json())
+        self._metrics: Optional[dict] = None
+
+    @property
+    def metrics(self) -> dict:
         """The paper's metrics, with ``regroup simulate --json``'s keys: min_separation (D_C,
         m), min_separation_pair (1-based), distance_flown, distance_planned (D_T), max_distance,
-        kinetic_energy (KE, J), energy (E, J), settled, settle_time_s."""
+        kinetic_energy (KE, J), energy (E, J; can be below 0 for descents: the rotors draw less
+        than hover power), settled, settle_time_s, pair_min_distance."""
+        if self._metrics is None:
+            self._metrics = json.loads(self._inner.metrics_json())
+        return self._metrics
+
+    @property
+    def plans(self) -> List["Plan"]:
+        """The plans flown, in order: the first, then one per replan after failures during the
+        flight (``scenario.events``); ``plan_times`` says when each was made."""
+        return [Plan(p) for p in self._inner.plans()]
+
+    plan_times = property(lambda self: self._inner.plan_times,
+                          doc="When each plan of ``plans`` was made, seconds since the flight "
+                              "began (0 for the first), (len(plans),).")
 
     times = property(lambda self: self._inner.times, doc="Sample times, seconds, (T,).")
     drones = property(lambda self: self._inner.drones, doc="The drones that flew, 0-based.")

@@ -717,7 +717,10 @@ impl PyFlight {
 pub struct PyFlight {
     trace: regroup_sim::Trace,
     metrics_json: String,
-    plans: Vec<regroup_plan::Plan>,
+    /// The plans flown: the first, then one per replan after failures during the flight.
+    plans: Vec<FlownPlan>,
+    /// The scenario's name (for the plans' JSON).
+    scenario: String,
     /// The closest pair if it came within 2 r_d (0-based drones, distance m, time s), looked
     /// for among every pair whatever `pairs_within` listed (as the CLI's exit code 3).
     collision: Option<(usize, usize, f64, f64)>,
@@ -779,6 +782,34 @@ impl PyFlight {
     fn phases(&self) -> usize {
         self.plans.len()
     }
+    /// The plans flown, in order: the first (at t = 0), then one per replan.
+    fn plans(&self) -> Vec<PyPlan> {
+        self.plans
+            .iter()
+            .map(|flown| PyPlan {
+                inner: flown.plan.clone(),
+                scenario: self.scenario.clone(),
+                seconds: flown.planning_time_s,
+                repair: flown.repair.clone(),
+            })
+            .collect()
+    }
+    /// When each plan of `plans()` was made, s since the flight began (0 for the first).
+    #[getter]
+    fn plan_times<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.plans.iter().map(|p| p.time_s).collect())
+    }
+}
+
+/// One plan of a flight, with when and how it was made.
+struct FlownPlan {
+    plan: regroup_plan::Plan,
+    /// When, s since the flight began.
+    time_s: f64,
+    /// With `safe`: what was changed to get a certified plan.
+    repair: Option<String>,
+    /// Wall-clock time of planning (and making safe), s.
+    planning_time_s: f64,
 }
 
 /// Flies `scenario` (its plan from `planner`, or `plan` if given) through the nonlinear model.
@@ -839,26 +870,41 @@ fn simulate(
     let choice = planner_choice(planner, None, None, None)?;
     let fill = fill_policy(fill)?;
     let inner = &scenario.inner;
-    let given = plan.map(|p| p.inner.clone());
+    let given = plan.map(|p| (p.inner.clone(), p.repair.clone(), p.seconds));
     type Flown = (
         regroup_sim::Trace,
-        Vec<regroup_plan::Plan>,
+        Vec<FlownPlan>,
         Vec<regroup_core::FailureEvent>,
     );
     let fly = || -> Result<Flown, regroup_mission::MissionError> {
         let controller = regroup_sim::Controller::design(&params.quad, &params.weights)
             .map_err(regroup_sim::SimError::from)?;
         match given {
-            Some(plan) => {
+            Some((plan, repair, seconds)) => {
                 let trace = regroup_mission::simulate_with(inner, &plan, &params, &controller)?;
-                Ok((trace, vec![plan], Vec::new()))
+                let flown = FlownPlan {
+                    plan,
+                    time_s: 0.0,
+                    repair,
+                    planning_time_s: seconds,
+                };
+                Ok((trace, vec![flown], Vec::new()))
             }
             None => {
                 let supervisor = supervisor(choice, fill, safe, reference);
                 let mut world = regroup_mission::SimWorld::new(inner, &params, &controller);
                 let log = supervisor.run(inner, &mut world)?;
                 let trace = world.finish()?;
-                let plans = log.decisions.into_iter().map(|d| d.plan).collect();
+                let plans = log
+                    .decisions
+                    .into_iter()
+                    .map(|d| FlownPlan {
+                        plan: d.plan,
+                        time_s: d.time_s,
+                        repair: d.repair,
+                        planning_time_s: d.planning_time_s,
+                    })
+                    .collect();
                 Ok((trace, plans, log.unreached_events))
             }
         }
@@ -908,7 +954,7 @@ fn simulate(
         .into_iter()
         .map(|e| (e.time_s, e.drones))
         .collect();
-    let refs: Vec<&regroup_plan::Plan> = plans.iter().collect();
+    let refs: Vec<&regroup_plan::Plan> = plans.iter().map(|p| &p.plan).collect();
     // As the CLI: every pair's D_C, or above 200 survivors those that came within 10 m.
     let pairs_within = pairs_within.or_else(|| (inner.survivor_count() > 200).then_some(10.0));
     let metrics = regroup_metrics::evaluate_phases(&refs, &trace, pairs_within);
@@ -918,6 +964,7 @@ fn simulate(
         metrics_json,
         trace,
         plans,
+        scenario: inner.name().to_owned(),
         collision,
         unreached,
     })

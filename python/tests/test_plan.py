@@ -274,6 +274,14 @@ def test_simulate_with_events_matches_cli(cli, tmp_path):
     for key in f.metrics:
         assert f.metrics[key] == expected["metrics"][key], key
     assert len(f.metrics["distance_planned_by_phase"]) == 2  # replanned once
+    # the plans flown, with the CLI's first assignment and its replan (drones 1-based there)
+    assert len(f.plans) == len(f.plan_times) == 2
+    cli_plans = [expected["assignment"]] + [r["assignment"] for r in expected["replans"]]
+    for p, assignment in zip(f.plans, cli_plans):
+        pairs = sorted(zip((p.drones + 1).tolist(), (p.slots + 1).tolist()))
+        assert pairs == sorted((t["drone"], t["slot"]) for t in assignment)
+    assert f.plan_times.tolist() == [0.0, expected["replans"][0]["time_s"]]
+    assert 2 not in f.plans[1].drones.tolist()  # drone 2 (0-based) failed at 2 s
     flown = dict(zip(f.drones.tolist(), f.samples_flown.tolist()))
     assert flown[2] < len(f.times) and all(v == len(f.times) for d, v in flown.items() if d != 2)
     frame = f.to_pandas()
