@@ -186,6 +186,20 @@ impl BlockRun {
     ) {
         self.settled_in_chunk.clear();
         self.diverged = None;
+        // Room for the chunk's samples at once: pushed one by one, each drone's five vectors
+        // grew by reallocation every few samples, and with every block doing so on both
+        // threads the allocator's lock took a tenth of the flight (`perf record` of the
+        // throughput benchmark: malloc, realloc and free 9 %, waiting on their lock 5 %).
+        let rotors = params.record_rotors;
+        for trace in &mut self.traces {
+            trace.position.reserve(chunk.samples);
+            trace.velocity.reserve(chunk.samples);
+            trace.energy.reserve(chunk.samples);
+            if rotors {
+                trace.thrusts.reserve(chunk.samples);
+                trace.power.reserve(chunk.samples);
+            }
+        }
         for k in 0..chunk.samples {
             let first_step = (chunk.first_sample + k) * chunk.steps_per_sample;
             self.block
