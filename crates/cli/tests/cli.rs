@@ -717,7 +717,8 @@ fn bench_marks_a_plan_that_is_not_valid() {
     let tps_line = table.lines().find(|l| l.contains(" tps ")).unwrap();
     assert!(tps_line.contains(" NO "), "{table}");
 
-    // min-energy refuses a formation out of the plane beyond 40,000 pairs: named.
+    // min-energy refuses a formation out of the plane beyond 40,000 distinct moves (a sphere's
+    // pairs are nearly all moves of their own): named.
     let cube = dir.path().join("cube.toml");
     let cube = cube.to_str().unwrap();
     let made = regroup(&[

@@ -19,12 +19,12 @@
 //! Out of the horizontal plane there is no table: under the step reference long steep climbs
 //! saturate the rotors and E jumps with the elevation (no grid interpolates it), and under the
 //! synchronized reference slow descents have E below 0, which the table's ln E cannot hold
-//! (docs/ENERGY.md, "Not yet"). There every pair's move is flown with the model instead (up to
-//! [`MAX_FLOWN_PAIRS`] pairs; each distinct move once) and the assignment solved on those E:
+//! (docs/ENERGY.md, "Not yet"). There every pair's move is flown with the model instead (each
+//! distinct move once, up to [`MAX_FLOWN_MOVES`] of them) and the assignment solved on those E:
 //! exact for the flown E, with no interpolation error at all.
 //!
 //! What it does not do yet: the sparse solver (the size is that of the dense solver), and
-//! formations out of the plane beyond [`MAX_FLOWN_PAIRS`] or under the synchronized reference
+//! formations out of the plane beyond [`MAX_FLOWN_MOVES`] or under the synchronized reference
 //! (there a slow move's E is mostly what the settling tolerance leaves: docs/ENERGY.md). A
 //! replan in mid-flight out of the plane flies every pair again (each of its moves from hover:
 //! least E only approximately, as with the table).
@@ -255,7 +255,8 @@ fn dense_solve(
 }
 
 /// Whether min-energy can plan `problem`: at most [`MAX_ROWS`] survivors, and survivors and
-/// slots in one horizontal plane or at most [`MAX_FLOWN_PAIRS`] pairs; the error says why not.
+/// slots in one horizontal plane or at most [`MAX_FLOWN_MOVES`] distinct moves (and
+/// [`MAX_FLOWN_PAIRS`] pairs); the error says why not.
 fn check(problem: &Problem<'_>) -> Result<(), PlanError> {
     let finite = |p: &regroup_core::Point| p.iter().all(|v| v.is_finite());
     if !(problem.starts.iter().all(finite) && problem.targets.iter().all(finite)) {
@@ -265,20 +266,29 @@ fn check(problem: &Problem<'_>) -> Result<(), PlanError> {
         });
     }
     let pairs = problem.rows().saturating_mul(problem.columns());
-    if !is_planar(problem) && pairs > MAX_FLOWN_PAIRS {
-        return Err(PlanError::InvalidParameter {
+    if !is_planar(problem) {
+        let why = |limit: String| PlanError::InvalidParameter {
             parameter: "min-energy",
             reason: format!(
                 "the survivors and slots span {:.3} m in height, and out of one horizontal \
-                 plane min-energy flies every pair's move with the model (no energy table \
-                 holds climbs: docs/ENERGY.md, \"Not yet\", says why), up to \
-                 {MAX_FLOWN_PAIRS} pairs; here {} survivors x {} slots = {pairs}: use capt, \
-                 min-total or min-max",
+                 plane min-energy flies every distinct move (a survivor to a slot, equal to the \
+                 micrometre) with the model (no energy table holds climbs: docs/ENERGY.md, \
+                 \"Not yet\", says why), up to {MAX_FLOWN_MOVES} moves among at most \
+                 {MAX_FLOWN_PAIRS} pairs; here {} survivors x {} slots = {pairs} pairs{limit}: \
+                 use capt, min-total or min-max",
                 height_span(problem),
                 problem.rows(),
                 problem.columns()
             ),
-        });
+        };
+        if pairs > MAX_FLOWN_PAIRS {
+            return Err(why(String::new()));
+        }
+        if distinct_moves(problem, MAX_FLOWN_MOVES).is_none() {
+            return Err(why(format!(
+                " with more than {MAX_FLOWN_MOVES} distinct moves"
+            )));
+        }
     }
     if problem.rows() > MAX_ROWS {
         return Err(PlanError::InvalidParameter {
@@ -320,10 +330,48 @@ pub fn flies_every_pair(scenario: &regroup_core::Scenario, fill: crate::FillPoli
     !is_planar(&Problem::new(scenario, fill))
 }
 
+/// How many distinct moves min-energy would fly to plan `scenario` with `fill` out of the
+/// horizontal plane (each about 1 ms on 2 cores), or `None` when it uses the table or would
+/// refuse (more than [`MAX_FLOWN_MOVES`], or [`MAX_FLOWN_PAIRS`] pairs): for callers that say
+/// how long it takes.
+pub fn moves_to_fly(scenario: &regroup_core::Scenario, fill: crate::FillPolicy) -> Option<usize> {
+    let problem = Problem::new(scenario, fill);
+    if is_planar(&problem) || problem.rows().saturating_mul(problem.columns()) > MAX_FLOWN_PAIRS {
+        return None;
+    }
+    distinct_moves(&problem, MAX_FLOWN_MOVES)
+}
+
+/// Up to this many distinct moves (survivor to slot, equal to the micrometre) min-energy plans
+/// formations out of the horizontal plane, by flying each with the model (the module's docs):
+/// about 1 ms a move on 2 cores (BENCHMARKS.md), so some 40 s. On a lattice most pairs share
+/// their move (a 10 x 10 x 10 lattice has at most 19^3 = 6,859 for its 810,000 pairs); on an
+/// irregular formation nearly every pair has its own.
+pub const MAX_FLOWN_MOVES: usize = 40_000;
+
 /// Up to this many pairs (survivors x slots) min-energy plans formations out of the horizontal
-/// plane, by flying every pair's move (the module's docs); BENCHMARKS.md has the time a move
-/// takes.
-pub const MAX_FLOWN_PAIRS: usize = 40_000;
+/// plane: each pair's move is looked up (4 bytes a pair, 100 MB here) and the dense solver
+/// reads them.
+pub const MAX_FLOWN_PAIRS: usize = 25_000_000;
+
+/// A move rounded to the micrometre: moves with the same key are flown once.
+fn move_key(d: &regroup_core::Point) -> [i64; 3] {
+    [d.x, d.y, d.z].map(|v| (v * 1e6).round() as i64)
+}
+
+/// How many distinct moves ([`move_key`]) the pairs of `problem` have, or `None` past `limit`
+/// (counting stops there).
+fn distinct_moves(problem: &Problem<'_>, limit: usize) -> Option<usize> {
+    let mut seen = std::collections::HashSet::new();
+    for s in &problem.starts {
+        for t in &problem.targets {
+            if seen.insert(move_key(&(t - s))) && seen.len() > limit {
+                return None;
+            }
+        }
+    }
+    Some(seen.len())
+}
 
 /// min-energy out of the horizontal plane: no table, every pair's move within `within` m flown
 /// with the model ([`regroup_sim::energy::fly_displacements`]; over `duration` under the
@@ -339,17 +387,17 @@ fn solve_flown(
     duration: Option<f64>,
 ) -> Result<Solution, PlanError> {
     let (rows, columns) = (problem.rows(), problem.columns());
-    let key = |d: &regroup_core::Point| [d.x, d.y, d.z].map(|v| (v * 1e6).round() as i64);
     let mut index = std::collections::HashMap::new();
     let mut moves: Vec<regroup_core::Point> = Vec::new();
-    let mut move_of = vec![usize::MAX; rows * columns];
+    // (`check` bounds the moves by `MAX_FLOWN_MOVES`, far below u32::MAX.)
+    let mut move_of = vec![u32::MAX; rows * columns];
     for r in 0..rows {
         for c in 0..columns {
             let d = problem.targets[c] - problem.starts[r];
             if d.norm() <= within {
-                move_of[r * columns + c] = *index.entry(key(&d)).or_insert_with(|| {
+                move_of[r * columns + c] = *index.entry(move_key(&d)).or_insert_with(|| {
                     moves.push(d);
-                    moves.len() - 1
+                    (moves.len() - 1) as u32
                 });
             }
         }
@@ -375,8 +423,8 @@ fn solve_flown(
         });
     }
     let cost = |r: usize, c: usize| match move_of[r * columns + c] {
-        usize::MAX => f64::INFINITY,
-        k => flown[k],
+        u32::MAX => f64::INFINITY,
+        k => flown[k as usize],
     };
     let column_of = crate::lsap::solve(rows, columns, cost)
         .map_err(|_| PlanError::Infeasible {
@@ -398,7 +446,7 @@ fn solve_flown(
 }
 
 /// Whether min-energy can plan `scenario` under `fill` (at most [`MAX_ROWS`] survivors; a
-/// formation in one horizontal plane, or at most [`MAX_FLOWN_PAIRS`] pairs out of it): for
+/// formation in one horizontal plane, or at most [`MAX_FLOWN_MOVES`] distinct moves out of it): for
 /// callers choosing planners to compare.
 pub fn can_plan(scenario: &regroup_core::Scenario, fill: crate::FillPolicy) -> bool {
     why_not(scenario, fill).is_none()
@@ -813,24 +861,27 @@ mod tests {
         }
     }
 
-    /// Out of the plane beyond [`MAX_FLOWN_PAIRS`] pairs min-energy says why it does not plan.
+    /// Out of the plane beyond [`MAX_FLOWN_MOVES`] distinct moves min-energy says why it does
+    /// not plan: an irregular formation of 201 slots, each of its 40,200 pairs a move of its own.
     #[test]
     fn large_formations_out_of_one_plane_are_refused_with_a_reason() {
         let slots = 201;
+        // More than 1.5 m apart in the plane, at heights 10 to 13 m.
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        let points = apart(&mut rng, slots, 60.0, 0.0);
         let spec = ScenarioSpec::from_slots(
-            (0..slots)
-                .map(|k| {
-                    vec![
-                        3.0 * (k % 15) as f64,
-                        3.0 * (k / 15) as f64,
-                        10.0 + (k % 2) as f64,
-                    ]
-                })
+            points
+                .iter()
+                .enumerate()
+                .map(|(k, p)| vec![p[0], p[1], 10.0 + (k % 4) as f64])
                 .collect(),
             vec![1],
             None,
         );
         let scenario = Scenario::from_spec(spec, "test", "3d").unwrap();
+        let problem = Problem::new(&scenario, FillPolicy::Best);
+        assert!(!is_planar(&problem));
+        assert_eq!(distinct_moves(&problem, MAX_FLOWN_MOVES), None);
         let err = PlannerKind::MinEnergy
             .with_defaults()
             .plan(&scenario, FillPolicy::Best)
@@ -838,8 +889,68 @@ mod tests {
         assert!(err.is_input_error());
         let message = err.to_string();
         assert!(
-            message.contains("horizontal") && message.contains("40000"),
+            message.contains("horizontal") && message.contains("more than 40000 distinct moves"),
             "{message}"
         );
+    }
+
+    /// A lattice out of the plane with more pairs than distinct moves is planned (two layers of
+    /// 15 x 12, 3 m apart, 2 m between the layers; 36 failed: 324 x 324 = 104,976 pairs, at most
+    /// 29 x 23 x 3 = 2,001 moves): each distinct move flown once, the plan's E is the sum of its
+    /// moves' E each flown on its own here, and no other planner's plan has less.
+    #[test]
+    fn a_lattice_out_of_the_plane_flies_each_distinct_move_once() {
+        let slots: Vec<Vec<f64>> = (0..360)
+            .map(|k| {
+                let layer = k / 180;
+                let (x, y) = ((k % 180) % 15, (k % 180) / 15);
+                vec![3.0 * x as f64, 3.0 * y as f64, 10.0 + 2.0 * layer as f64]
+            })
+            .collect();
+        let failed: Vec<i64> = (1..=36).map(|k| k * 10).collect();
+        let spec = ScenarioSpec::from_slots(slots, failed, None);
+        let scenario = Scenario::from_spec(spec, "test", "layers").unwrap();
+        let problem = Problem::new(&scenario, FillPolicy::First);
+        let pairs = problem.rows() * problem.columns();
+        assert!(pairs > 100_000, "{pairs}");
+        let moves = distinct_moves(&problem, MAX_FLOWN_MOVES).expect("few moves");
+        assert!(moves <= 29 * 23 * 3, "{moves}");
+        let plan = PlannerKind::MinEnergy
+            .with_defaults()
+            .plan(&scenario, FillPolicy::First)
+            .unwrap();
+        let Diagnostics::Energy(d) = &plan.diagnostics else {
+            panic!("no energy diagnostics")
+        };
+        assert_eq!(d.flown_moves, Some(moves));
+        let sim = SimParams::default();
+        let energy_of = |p: &crate::Plan| -> f64 {
+            let legs: Vec<regroup_core::Point> = p.moves.iter().map(|m| m.to - m.from).collect();
+            regroup_sim::energy::fly_displacements(&sim, &legs, None)
+                .unwrap()
+                .iter()
+                .sum()
+        };
+        let own = energy_of(&plan);
+        assert!(
+            (own - d.planned_energy_j).abs() <= 1e-9 * own,
+            "{own} J flown move by move, {} J planned",
+            d.planned_energy_j
+        );
+        for other in [
+            PlannerKind::Capt,
+            PlannerKind::MinTotal,
+            PlannerKind::MinMax,
+        ] {
+            let theirs = other
+                .with_defaults()
+                .plan(&scenario, FillPolicy::First)
+                .unwrap();
+            assert!(
+                own <= energy_of(&theirs) * (1.0 + 1e-12),
+                "{other}: {} J against min-energy's {own} J",
+                energy_of(&theirs)
+            );
+        }
     }
 }

@@ -393,22 +393,18 @@ pub fn note_if_slow(
             }
         );
     }
-    // The slots the plan chooses among, and only when min-energy will plan them (past
-    // `MAX_FLOWN_PAIRS` it refuses at once, and says why).
-    let slots = match fill {
-        regroup_plan::FillPolicy::First => scenario.slots_to_fill(),
-        regroup_plan::FillPolicy::Best => scenario.formation().slots().len(),
-    };
+    // Only when min-energy will plan them (past `MAX_FLOWN_MOVES` it refuses at once, and
+    // says why).
     if kind == PlannerKind::MinEnergy
-        && survivors * slots > 5_000
         && regroup_plan::min_energy::can_plan(scenario, fill)
-        && regroup_plan::min_energy::flies_every_pair(scenario, fill)
+        && let Some(moves) = regroup_plan::min_energy::moves_to_fly(scenario, fill)
+        && moves > 5_000
     {
         crate::note!(
-            "regroup: note: out of one horizontal plane min-energy flies every pair's move with \
-             the model, here up to {survivors} x {slots} (moves equal to the micrometre once): \
-             about 1 ms a move on 2 cores, so up to {:.0} s",
-            (survivors * slots) as f64 * 1e-3
+            "regroup: note: out of one horizontal plane min-energy flies every distinct move \
+             (survivor to slot) with the model, here {moves}: about 1 ms a move on 2 cores, so \
+             up to {:.0} s",
+            moves as f64 * 1e-3
         );
     }
     if kind == PlannerKind::MinEnergy
