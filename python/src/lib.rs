@@ -407,11 +407,11 @@ fn plan(
     let fill = fill_policy(fill)?;
     let supervisor = supervisor(choice, fill, safe, reference_of(reference, max_speed)?);
     let inner = &scenario.inner;
-    let (planned, seconds) = py.detach(|| {
+    let (planned, seconds) = interruptible(py, || {
         let started = Instant::now();
         let planned = supervisor.plan(inner);
         (planned, started.elapsed().as_secs_f64())
-    });
+    })?;
     let (plan, repair) =
         planned.map_err(|e| mission_error(regroup_mission::MissionError::Plan(e)))?;
     Ok(PyPlan {
@@ -454,16 +454,17 @@ fn place(
         high: scale_high,
     };
     let inner = &scenario.inner;
-    let placed = py
-        .detach(|| regroup_plan::placement::place(inner, kind, fill, placement, scales))
-        .map_err(|e| {
-            // The library names the CLI's flags; Python's are the keyword arguments.
-            value_error(
-                e.to_string()
-                    .replacen("--scale-range", "scale_range", 1)
-                    .replacen("--placement", "placement", 1),
-            )
-        })?;
+    let placed = interruptible(py, || {
+        regroup_plan::placement::place(inner, kind, fill, placement, scales)
+    })?
+    .map_err(|e| {
+        // The library names the CLI's flags; Python's are the keyword arguments.
+        value_error(
+            e.to_string()
+                .replacen("--scale-range", "scale_range", 1)
+                .replacen("--placement", "placement", 1),
+        )
+    })?;
     let json = serde_json::to_string(&regroup_plan::json::PlacementJson::of(&placed))
         .map_err(value_error)?;
     Ok((
@@ -909,40 +910,7 @@ fn simulate(
             }
         }
     };
-    // The flight runs on another thread, without the interpreter; this one looks at Python's
-    // signals every 50 ms, so that Ctrl-C (KeyboardInterrupt) stops a long flight within half
-    // a second of flight instead of when it ends.
-    let mut interrupt: Option<PyErr> = None;
-    let flown = py.detach(|| {
-        std::thread::scope(|scope| {
-            let (done, finished) = std::sync::mpsc::channel();
-            scope.spawn(move || {
-                // (The receiver outlives the scope's threads: a send cannot fail.)
-                let _ = done.send(fly());
-            });
-            loop {
-                match finished.recv_timeout(std::time::Duration::from_millis(50)) {
-                    Ok(flown) => break Some(flown),
-                    // The flight's thread panicked (the scope re-raises it).
-                    Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break None,
-                    Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
-                }
-                if interrupt.is_none()
-                    && let Err(e) = Python::attach(|py| py.check_signals())
-                {
-                    interrupt = Some(e);
-                    regroup_sim::request_stop(true);
-                }
-            }
-        })
-    });
-    if interrupt.is_some() {
-        regroup_sim::request_stop(false);
-    }
-    if let Some(e) = interrupt {
-        return Err(e);
-    }
-    let flown = flown.ok_or_else(|| value_error("the flight's thread stopped without a result"))?;
+    let flown = interruptible(py, fly)?;
     let (trace, plans, unreached) = flown.map_err(mission_error)?;
     let required = inner.min_separation();
     let collision = regroup_metrics::min_separation(&regroup_metrics::pair_min_distances_within(
@@ -968,6 +936,45 @@ fn simulate(
         collision,
         unreached,
     })
+}
+
+/// Runs `work` on another thread, without the interpreter, while this one looks at Python's
+/// signals every 50 ms: on one (Ctrl-C: KeyboardInterrupt) it asks the simulator's flights and
+/// the planners' long searches to stop (`regroup_sim::request_stop`, `regroup_plan::
+/// request_stop`: within half a second of flight, or 4,096 nodes of doa's and toa's search),
+/// waits for `work` to return, withdraws the request and raises the signal's exception.
+fn interruptible<T: Send>(py: Python<'_>, work: impl FnOnce() -> T + Send) -> PyResult<T> {
+    let mut interrupt: Option<PyErr> = None;
+    let done = py.detach(|| {
+        std::thread::scope(|scope| {
+            let (done, finished) = std::sync::mpsc::channel();
+            scope.spawn(move || {
+                // (The receiver outlives the scope's threads: a send cannot fail.)
+                let _ = done.send(work());
+            });
+            loop {
+                match finished.recv_timeout(std::time::Duration::from_millis(50)) {
+                    Ok(result) => break Some(result),
+                    // The work's thread panicked (the scope re-raises it).
+                    Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break None,
+                    Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+                }
+                if interrupt.is_none()
+                    && let Err(e) = Python::attach(|py| py.check_signals())
+                {
+                    interrupt = Some(e);
+                    regroup_sim::request_stop(true);
+                    regroup_plan::request_stop(true);
+                }
+            }
+        })
+    });
+    if let Some(e) = interrupt {
+        regroup_sim::request_stop(false);
+        regroup_plan::request_stop(false);
+        return Err(e);
+    }
+    done.ok_or_else(|| value_error("the work's thread stopped without a result"))
 }
 
 /// The native module.

@@ -312,3 +312,22 @@ def test_ctrl_c_stops_a_long_flight_and_the_next_one_flies():
     assert time.monotonic() - started < 5.0
     timer.join()
     assert regroup.simulate(scenario()).settled
+
+
+def test_ctrl_c_stops_a_long_search_and_the_next_plan_plans():
+    # doa on 180 survivors with a budget of 10^8 nodes: about 90 s before it gives up (10^7 took
+    # 8.9 s in `regroup plan`); Ctrl-C half a second in raises KeyboardInterrupt within seconds
+    # (the search looks every 4,096 nodes), and a plan after it is not stopped.
+    import os
+    import signal
+    import threading
+    import time
+    grid = regroup.generate("grid", 200, spacing=4.0, fail_fraction=0.1)
+    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
+    started = time.monotonic()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        regroup.plan(grid, planner="doa", budget=10**8)
+    assert time.monotonic() - started < 5.0
+    timer.join()
+    assert regroup.plan(scenario(), planner="doa").valid

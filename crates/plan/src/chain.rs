@@ -29,6 +29,9 @@ use crate::error::PlanError;
 use crate::plan::Solution;
 use crate::problem::{FillPolicy, Problem};
 
+/// How many explored nodes the search goes between looks at [`crate::request_stop`].
+const STOP_CHECK: u64 = 4_096;
+
 /// Costs closer than this (metres) are ties, so that sums that differ only by rounding go to the
 /// tie-breaks the paper specifies.
 const TIE_TOLERANCE: f64 = 1e-9;
@@ -248,6 +251,11 @@ impl Planner for ChainSearch {
             };
 
             explored += 1;
+            if explored.is_multiple_of(STOP_CHECK) && crate::stop_requested() {
+                return Err(PlanError::Interrupted {
+                    planner: self.name(),
+                });
+            }
             if explored > self.budget {
                 return Err(PlanError::SearchBudgetExceeded {
                     planner: self.name(),

@@ -59,6 +59,12 @@ pub enum PlanError {
         /// Why neither it nor the fallback passed.
         reason: String,
     },
+    /// Stopped on request ([`crate::request_stop`]) before it finished.
+    #[error("the {planner} planner was stopped before it finished (interrupted)")]
+    Interrupted {
+        /// The planner's name.
+        planner: &'static str,
+    },
     /// The numerics failed (for TPS: a singular system that the fallbacks did not rescue).
     #[error("the {planner} planner failed numerically: {reason}")]
     Numerical {

@@ -68,6 +68,22 @@ pub use safe::{RepairKind, SafePlan, make_safe};
 pub use stages::{Lift, StageLeg, Staging, StagingKind};
 pub use tps::Tps;
 
+static STOP_REQUESTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Asks every long search in progress in this process to stop soon (the paper's chain searches
+/// every 4,096 nodes, TPS at each temperature): it returns [`PlanError::Interrupted`]; `false`
+/// withdraws the request. For interactive front ends whose user pressed Ctrl-C while a plan
+/// runs without the interpreter (Python's `plan`). The exact planners take seconds and are not
+/// stopped; min-energy's flights stop on `regroup_sim::request_stop`.
+pub fn request_stop(stop: bool) {
+    STOP_REQUESTED.store(stop, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// Whether [`request_stop`] asked the searches to stop.
+pub(crate) fn stop_requested() -> bool {
+    STOP_REQUESTED.load(std::sync::atomic::Ordering::Relaxed)
+}
+
 /// A way of assigning survivors to slots.
 ///
 /// Implementors write [`Planner::solve`]; the shared [`Planner::plan`] does the rest, so every

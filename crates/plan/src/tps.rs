@@ -415,6 +415,9 @@ impl Planner for Tps {
         // As cMIX.m: the alternations at each temperature, then the temperature falls, until it
         // is below the final one.
         loop {
+            if crate::stop_requested() {
+                return Err(PlanError::Interrupted { planner: "tps" });
+            }
             for _ in 0..self.inner_iterations.max(1) {
                 warped = alternate(&warped, t)?;
             }
