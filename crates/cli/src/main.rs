@@ -30,7 +30,8 @@ Exit codes:
   0  success
   2  bad input: an unreadable or invalid scenario, bad arguments, an unwritable output path
   3  ran, but the result is invalid or unsafe: an invalid plan, a collision in flight, no plan
-     within the search budget, no certified plan under --safe (the result, if any, is printed)
+     within the search budget, no certified plan under --safe (the result, if any, is
+     printed), every vehicle of a live run failed
   1  internal error
 Results go to stdout, messages to stderr; --quiet hides progress bars and notes.
 

@@ -66,6 +66,11 @@ fn a_replan_only_a_staged_repair_makes_safe_is_flown_stage_by_stage() {
     run_case("staged");
 }
 
+#[test]
+fn no_plan_flies_near_a_failed_vehicle_that_may_still_be_in_the_air() {
+    run_case("lost");
+}
+
 const THREE: &str = "[formation]\nslots = [[0, 0], [4, 0], [8, 0]]\n";
 
 #[test]

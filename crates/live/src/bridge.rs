@@ -43,6 +43,22 @@ pub struct LiveParams {
     pub dry_run: bool,
     /// A vehicle has arrived when it is this close to its slot, m. Default 0.3.
     pub arrival_tolerance_m: f64,
+    /// What becomes of vehicles that are no longer commanded. Default
+    /// [`LostVehicles::Obstacles`].
+    pub lost_vehicles: LostVehicles,
+}
+
+/// What the bridge assumes of a vehicle it no longer commands (declared failed, or failed in
+/// the scenario) once it has heard its position.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LostVehicles {
+    /// It may still be in the air where it last reported: no plan passes within 2 r_d and
+    /// the flight margin of that position, and the swarm holds where it is instead.
+    #[default]
+    Obstacles,
+    /// It has left the sky (landed, or fallen clear): plans ignore it (the paper's
+    /// assumption, and the simulator's).
+    Gone,
 }
 
 impl LiveParams {
@@ -56,6 +72,7 @@ impl LiveParams {
             wait_s: 30.0,
             dry_run: false,
             arrival_tolerance_m: 0.3,
+            lost_vehicles: LostVehicles::Obstacles,
         }
     }
 
@@ -461,8 +478,17 @@ impl LiveWorld {
         self.traffic
     }
 
-    /// Writes the last log line (`end`, with the traffic counts) for `reason`.
+    /// How many vehicles the detector has declared failed so far.
+    pub fn failures_detected(&self) -> usize {
+        self.fleet.vehicles().iter().filter(|v| v.declared).count()
+    }
+
+    /// Writes the last log line (`end`, with the traffic counts) for `reason`. A run that ends
+    /// while the vehicles move (Ctrl-C, `--duration`, an error) first sends one last round of
+    /// setpoints holding each where it last reported, at rest: its last setpoint would carry
+    /// the reference's velocity, and the vehicle fly on past it.
     pub fn finish(&mut self, reason: &str) -> Result<(), LiveError> {
+        self.hold_if_moving()?;
         let t = self.now();
         let fields = self.traffic_fields();
         self.log.write(
@@ -477,6 +503,48 @@ impl LiveWorld {
 
     fn now(&self) -> f64 {
         self.started.elapsed().as_secs_f64()
+    }
+
+    /// If a plan's profile is still running: every commanded vehicle told to stay where it
+    /// last reported, at rest (one round of setpoints), and a `hold` line in the log.
+    fn hold_if_moving(&mut self) -> Result<(), LiveError> {
+        let now = self.now();
+        let Some(command) = &self.command else {
+            return Ok(());
+        };
+        if now - command.start_s >= command.timing.duration {
+            // Holding, or the profile has ended: the last setpoint is at rest already.
+            return Ok(());
+        }
+        let vehicles = self.fleet.vehicles();
+        let legs: Vec<Leg> = command
+            .legs
+            .iter()
+            .filter_map(|l| {
+                let (p, _) = vehicles.get(l.drone)?.state?;
+                Some(Leg {
+                    drone: l.drone,
+                    slot: l.slot,
+                    from: p,
+                    to: p,
+                })
+            })
+            .collect();
+        self.command = Some(Command {
+            legs,
+            timing: Timing::new(regroup_sim::ReferenceKind::Step, 0.0),
+            start_s: now,
+            awaiting_arrival: false,
+        });
+        self.send_setpoints(now)?;
+        self.log.write(
+            now,
+            "hold",
+            &[(
+                "reason",
+                json!("the run ended while the vehicles moved: each told to stay where it is"),
+            )],
+        )
     }
 
     fn missing_in_words(&self, missing: &[usize]) -> String {
@@ -626,6 +694,23 @@ impl LiveWorld {
                     "t {t:.2} s: the rival claim on drone {} has ended; commanding it again",
                     drone + 1
                 ),
+                FleetNote::HeardWhileLost {
+                    drone,
+                    why,
+                    position: p,
+                } => format!(
+                    "t {t:.2} s: WARNING: drone {} (system id {}), {why}, reports a position \
+                     ({:.2}, {:.2}, {:.2}) m: it may be in the air and is not commanded; {}",
+                    drone + 1,
+                    self.system_ids[*drone],
+                    p.x,
+                    p.y,
+                    p.z,
+                    match self.params.lost_vehicles {
+                        LostVehicles::Obstacles => "plans keep clear of where it last reported",
+                        LostVehicles::Gone => "with --lost-vehicles gone plans do not avoid it",
+                    }
+                ),
             });
             match note {
                 FleetNote::Seen { drone, endpoint } => self.log.write(
@@ -657,6 +742,26 @@ impl LiveWorld {
                     self.log
                         .write(t, "id_conflict_resolved", &[("drone", json!(drone + 1))])?
                 }
+                FleetNote::HeardWhileLost {
+                    drone,
+                    why,
+                    position,
+                } => self.log.write(
+                    t,
+                    "lost_vehicle_heard",
+                    &[
+                        ("drone", json!(drone + 1)),
+                        ("why", json!(why)),
+                        (
+                            "position",
+                            json!([position.x, position.y, position.z].map(round_us)),
+                        ),
+                        (
+                            "avoided",
+                            json!(self.params.lost_vehicles == LostVehicles::Obstacles),
+                        ),
+                    ],
+                )?,
             }
         }
         Ok(())
@@ -853,6 +958,29 @@ impl World for LiveWorld {
                     position,
                     velocity,
                 })
+            })
+            .collect()
+    }
+
+    fn lost(&self) -> Vec<(DroneSnapshot, &'static str)> {
+        if self.params.lost_vehicles == LostVehicles::Gone {
+            return Vec::new();
+        }
+        self.fleet
+            .vehicles()
+            .iter()
+            .enumerate()
+            .filter_map(|(drone, v)| {
+                let why = v.lost_because()?;
+                let (position, velocity) = v.state?;
+                Some((
+                    DroneSnapshot {
+                        drone,
+                        position,
+                        velocity,
+                    },
+                    why,
+                ))
             })
             .collect()
     }

@@ -14,9 +14,11 @@
 //!   heartbeat timeout. The claim is resolved when the rival has been silent that long; the
 //!   first address keeps the id (if it is the first address that falls silent, the vehicle is
 //!   declared failed as any silent vehicle is, and the rival never inherits it).
-//! - A flying vehicle has failed when its heartbeat has been missing for longer than the
-//!   timeout, when its heartbeat's status is CRITICAL, EMERGENCY or FLIGHT_TERMINATION, or when
-//!   it has sent no (finite) position for longer than the timeout.
+//! - A flying vehicle has failed when nothing of it (heartbeat or position) has been heard for
+//!   longer than the timeout (its link is lost), when its heartbeat's status is CRITICAL,
+//!   EMERGENCY or FLIGHT_TERMINATION, or when it has sent no (finite) position for longer than
+//!   the timeout. A lost heartbeat alone is not a failure while its positions keep coming:
+//!   at the usual 1 Hz one lost heartbeat leaves a 2 s gap.
 
 use std::net::SocketAddr;
 
@@ -56,6 +58,22 @@ pub struct Vehicle {
     pub status_failed: bool,
     /// A rival address claiming its system id, and when it was last heard, s.
     pub rival: Option<(Endpoint, f64)>,
+    /// Whether it has reported a position since it stopped being commanded (declared failed,
+    /// or failed in the scenario): noted once.
+    pub heard_while_lost: bool,
+}
+
+impl Vehicle {
+    /// Why it is not commanded, if it is not: `declared failed` or `failed in the scenario`.
+    pub fn lost_because(&self) -> Option<&'static str> {
+        if self.declared {
+            Some("declared failed")
+        } else if !self.flying {
+            Some("failed in the scenario")
+        } else {
+            None
+        }
+    }
 }
 
 /// Something the log should say about the fleet.
@@ -81,6 +99,16 @@ pub enum FleetNote {
     IdConflictResolved {
         /// The drone.
         drone: usize,
+    },
+    /// A vehicle that is not commanded (declared failed, or failed in the scenario) reports a
+    /// position: it is in the air, or was when it sent it.
+    HeardWhileLost {
+        /// The drone.
+        drone: usize,
+        /// Why it is not commanded.
+        why: &'static str,
+        /// The position it reported.
+        position: Point,
     },
 }
 
@@ -127,6 +155,7 @@ impl Fleet {
                 state: None,
                 status_failed: false,
                 rival: None,
+                heard_while_lost: false,
             })
             .collect();
         Fleet {
@@ -188,6 +217,15 @@ impl Fleet {
             Report::Position { position, velocity } => {
                 vehicle.last_position_s = Some(t_s);
                 vehicle.state = Some((position, velocity));
+                if let Some(why) = vehicle.lost_because()
+                    && !std::mem::replace(&mut vehicle.heard_while_lost, true)
+                {
+                    notes.push(FleetNote::HeardWhileLost {
+                        drone,
+                        why,
+                        position,
+                    });
+                }
             }
             Report::NotFinite => self.ignored.not_finite_positions += 1,
             Report::Other => {}
@@ -220,9 +258,14 @@ impl Fleet {
             if !v.flying || v.declared {
                 continue;
             }
+            // Anything of it heard: its heartbeat or its position (both from the autopilot).
+            let heard = match (v.last_heartbeat_s, v.last_position_s) {
+                (Some(a), Some(b)) => Some(a.max(b)),
+                (a, b) => a.or(b),
+            };
             let cause = if v.status_failed {
                 FailureCause::Status
-            } else if stale(v.last_heartbeat_s) {
+            } else if stale(heard) {
                 FailureCause::HeartbeatTimeout
             } else if stale(v.last_position_s) {
                 FailureCause::PositionTimeout
@@ -329,6 +372,30 @@ mod tests {
             "each reported once"
         );
         assert_eq!(fleet.command_endpoint(1), None);
+    }
+
+    /// Heartbeats lost while positions keep coming are not a failure (1 Hz heartbeats with one
+    /// lost leave a 2 s gap: with a 1.5 s timeout every lost packet failed a vehicle).
+    #[test]
+    fn lost_heartbeats_are_no_failure_while_positions_come() {
+        let mut fleet = three();
+        let mut notes = Vec::new();
+        // Drone 2: positions at 10 Hz, no heartbeat after t = 0; drones 1 and 3: nothing.
+        for k in 1..=40 {
+            fleet.observe(f64::from(k) * 0.1, at(9002), 2, position(), &mut notes);
+        }
+        let detected = fleet.detect(4.0, &mut notes);
+        assert_eq!(
+            detected.iter().map(|d| d.drone).collect::<Vec<_>>(),
+            vec![0, 2],
+            "the silent ones only"
+        );
+        assert!(
+            detected
+                .iter()
+                .all(|d| d.cause == FailureCause::HeartbeatTimeout)
+        );
+        assert!(fleet.command_endpoint(1).is_some());
     }
 
     #[test]

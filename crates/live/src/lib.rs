@@ -20,5 +20,6 @@ pub mod frame;
 pub mod messages;
 
 pub use bridge::{
-    LiveError, LiveParams, LiveWorld, Status, Traffic, observed_positions, parse_connect,
+    LiveError, LiveParams, LiveWorld, LostVehicles, Status, Traffic, observed_positions,
+    parse_connect,
 };

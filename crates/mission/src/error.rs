@@ -76,6 +76,29 @@ pub enum MissionError {
         /// The scenario's name.
         scenario: String,
     },
+    /// The plan flies a drone too near a vehicle that is no longer commanded (declared failed,
+    /// or failed in the scenario) but may still be in the air ([`crate::World::lost`]).
+    #[error(
+        "the {planner} plan flies drone {drone} within {distance:.3} m of drone {lost}'s last \
+         reported position {position}, where that vehicle (not commanded: {why}) may still be \
+         in the air; plans keep more than {clearance:.3} m from it (2 r_d + the flight margin)"
+    )]
+    NearLostVehicle {
+        /// The planner.
+        planner: &'static str,
+        /// The drone flown near it, 1-based.
+        drone: usize,
+        /// The lost vehicle's drone, 1-based.
+        lost: usize,
+        /// Its last reported position, in words (m).
+        position: String,
+        /// Why it is not commanded.
+        why: &'static str,
+        /// The closest the move comes to it, m.
+        distance: f64,
+        /// The clearance plans keep, m.
+        clearance: f64,
+    },
     /// A staged plan (`--safe`'s delays or layers) flown with the step reference: its stages
     /// are certified for synchronized straight moves only.
     #[error(
@@ -100,6 +123,7 @@ impl MissionError {
             | MissionError::StagedNeedsSynchronized { .. } => true,
             MissionError::Sim(e) => e.is_input_error(),
             MissionError::InvalidPlan { .. }
+            | MissionError::NearLostVehicle { .. }
             | MissionError::UnknownDrone { .. }
             | MissionError::NotCommanded
             | MissionError::Protocol(_)
@@ -116,7 +140,7 @@ impl MissionError {
             MissionError::Plan(e) | MissionError::Replan { source: e, .. } => {
                 e.is_no_acceptable_result()
             }
-            MissionError::InvalidPlan { .. } => true,
+            MissionError::InvalidPlan { .. } | MissionError::NearLostVehicle { .. } => true,
             _ => false,
         }
     }

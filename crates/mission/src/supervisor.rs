@@ -4,7 +4,7 @@ use std::time::Instant;
 
 use regroup_core::{FailureEvent, Point, Scenario};
 use regroup_plan::{FillPolicy, Plan, PlanError, Planner, PlannerChoice};
-use regroup_sim::{Leg, ReferenceKind, Timing};
+use regroup_sim::{DroneSnapshot, Leg, ReferenceKind, Timing};
 
 use std::collections::VecDeque;
 
@@ -195,7 +195,7 @@ impl Supervisor {
         if self.hold_at_start && scenario.failed().is_empty() {
             self.hold(world, &slots, "start", &mut log)?;
         } else {
-            match self.decide(scenario, 0.0, Vec::new()) {
+            match self.decide(scenario, 0.0, Vec::new(), &world.lost()) {
                 Ok(first) => {
                     // The world hears of the decision before it acts on it (a log in order).
                     world.decided(&first);
@@ -317,7 +317,7 @@ impl Supervisor {
             *p = d.position;
         }
         let now = scenario.mid_flight(failed_so_far, positions);
-        let decision = match self.decide(&now, time_s, detected) {
+        let decision = match self.decide(&now, time_s, detected, &world.lost()) {
             Ok(decision) => decision,
             Err(error) if self.holds_on(&error) => return Ok(Replanned::Hold(with_causes(&error))),
             Err(error) => return Err(error),
@@ -394,6 +394,7 @@ impl Supervisor {
         scenario: &Scenario,
         time_s: f64,
         failed: Vec<Detection>,
+        lost: &[(DroneSnapshot, &'static str)],
     ) -> Result<Decision, MissionError> {
         let started = Instant::now();
         let first = failed.is_empty() && time_s <= 0.0;
@@ -405,6 +406,7 @@ impl Supervisor {
             }
         })?;
         check_valid(&plan, (!first).then_some(time_s))?;
+        check_clear_of_lost(&plan, scenario, lost)?;
         if let Some(staging) = &plan.staging
             && self.reference == ReferenceKind::Step
         {
@@ -425,6 +427,51 @@ impl Supervisor {
     fn timing(&self, plan: &Plan) -> Timing {
         Timing::new(self.reference, plan.max_distance)
     }
+}
+
+/// An error unless every move of `plan` (each stage's, for a staged plan) keeps more than
+/// 2 r_d plus the flight margin's cap from each vehicle of `lost` (no longer commanded, but
+/// perhaps still in the air at its last reported position). Drones that do not move are not
+/// looked at: the plan does not bring them nearer.
+pub(crate) fn check_clear_of_lost(
+    plan: &Plan,
+    scenario: &Scenario,
+    lost: &[(DroneSnapshot, &'static str)],
+) -> Result<(), MissionError> {
+    if lost.is_empty() {
+        return Ok(());
+    }
+    let clearance = scenario.min_separation() + regroup_plan::FLIGHT_MARGIN.cap;
+    let segments: Vec<(usize, Point, Point)> = match stage_legs(plan) {
+        Some(stages) => stages
+            .into_iter()
+            .flatten()
+            .map(|l| (l.drone, l.from, l.to))
+            .collect(),
+        None => plan.moves.iter().map(|m| (m.drone, m.from, m.to)).collect(),
+    };
+    for (drone, from, to) in segments {
+        if (to - from).norm() == 0.0 {
+            continue;
+        }
+        for (vehicle, why) in lost {
+            let distance =
+                regroup_core::geometry::point_segment_distance(&vehicle.position, &from, &to);
+            if distance <= clearance {
+                let p = vehicle.position;
+                return Err(MissionError::NearLostVehicle {
+                    planner: plan.planner.name(),
+                    drone: drone + 1,
+                    lost: vehicle.drone + 1,
+                    position: format!("({:.2}, {:.2}, {:.2}) m", p.x, p.y, p.z),
+                    why,
+                    distance,
+                    clearance,
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 /// An error unless `plan` passed the shared validity check (`time_s`: when a replan was made).

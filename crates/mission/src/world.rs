@@ -70,6 +70,16 @@ pub trait World {
     /// world's end, or a failure it detects.
     fn advance(&mut self, until: Until) -> Result<Advance, Self::Error>;
 
+    /// Vehicles that are no longer commanded (declared failed, or failed in the scenario) but
+    /// may still be in the air, each with its last reported position (`velocity` as reported,
+    /// or 0) and why it is not commanded: the supervisor flies no plan that passes within
+    /// 2 r_d and the flight margin of one, and holds instead. Default: none (a simulated drone
+    /// that fails leaves the sky, the paper's assumption). A live bridge reports the vehicles
+    /// it has heard from.
+    fn lost(&self) -> Vec<(DroneSnapshot, &'static str)> {
+        Vec::new()
+    }
+
     /// The supervisor has just commanded `decision`'s plan (for a world that records as it
     /// goes, such as a live bridge's log). Default: nothing.
     fn decided(&mut self, _decision: &Decision) {}

@@ -5,7 +5,7 @@ use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use regroup_live::{LiveParams, LiveWorld, observed_positions, parse_connect};
+use regroup_live::{LiveParams, LiveWorld, LostVehicles, observed_positions, parse_connect};
 use regroup_mission::{MissionEnd, Supervisor};
 use regroup_plan::PlannerKind;
 use regroup_sim::ReferenceKind;
@@ -84,6 +84,20 @@ pub struct Args {
         allow_hyphen_values = true
     )]
     arrival_tolerance: f64,
+    /// Vehicles no longer commanded (declared failed, or failed in the scenario) whose position
+    /// the bridge has heard: `obstacles` (they may still be in the air where they last
+    /// reported: no plan passes within 2 r_d and the flight margin of it, the swarm holds
+    /// instead) or `gone` (they have left the sky: the paper's assumption; only when you know
+    /// they have landed or fallen clear).
+    #[arg(long, value_enum, default_value = "obstacles")]
+    lost_vehicles: LostVehiclesArg,
+}
+
+/// `--lost-vehicles`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum LostVehiclesArg {
+    Obstacles,
+    Gone,
 }
 
 /// Runs `regroup live`.
@@ -119,6 +133,10 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         wait_s: args.wait,
         dry_run: args.dry_run,
         arrival_tolerance_m: args.arrival_tolerance,
+        lost_vehicles: match args.lost_vehicles {
+            LostVehiclesArg::Obstacles => LostVehicles::Obstacles,
+            LostVehiclesArg::Gone => LostVehicles::Gone,
+        },
         ..LiveParams::new(listen)
     };
     params.validate()?;
@@ -130,7 +148,12 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     {
         let stop = stop.clone();
         // Ctrl-C stops commanding: each vehicle keeps its last setpoint, which is a hold.
-        ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))?;
+        let on_interrupt = stop.clone();
+        ctrlc::set_handler(move || on_interrupt.store(true, Ordering::Relaxed))?;
+        // SIGTERM (a service manager, `kill`) likewise; SIGHUP is left alone, so that a run
+        // under `nohup` outlives its terminal.
+        #[cfg(unix)]
+        signal_hook::flag::register(signal_hook::consts::SIGTERM, stop)?;
     }
     if !scenario.events().is_empty() {
         return Err(UsageError(format!(
@@ -214,13 +237,16 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let log = outcome?;
     finished?;
     let traffic = world.traffic();
-    let failed: usize = log.decisions.iter().map(|d| d.failed.len()).sum();
+    // Every failure detected, whether a plan or a hold followed it.
+    let failed = world.failures_detected();
     eprintln!(
-        "regroup live: {} after {:.1} s: {failed} failure{} handled, {} plan{}, {} hold{}; {} \
+        "regroup live: {} after {:.1} s: {failed} failure{} detected, {} plan{}, {} hold{}; {} \
          setpoint rounds ({} late){}, {} datagrams ({} bad bytes, {} bad checksums)",
         match reason {
             "none_left" => "every vehicle has failed; stopped",
-            "interrupted" => "stopped (Ctrl-C; each vehicle keeps its last setpoint)",
+            "interrupted" => {
+                "stopped (Ctrl-C or SIGTERM; each vehicle keeps its last setpoint, at rest)"
+            }
             _ => "done",
         },
         regroup_mission::World::now_s(&world),
@@ -240,5 +266,10 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         traffic.damage.stray_bytes,
         traffic.damage.crc_errors
     );
-    Ok(ExitCode::SUCCESS)
+    Ok(if reason == "none_left" {
+        // No swarm is left to fly: not a result to use.
+        ExitCode::from(crate::EXIT_UNACCEPTABLE)
+    } else {
+        ExitCode::SUCCESS
+    })
 }

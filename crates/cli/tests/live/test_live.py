@@ -32,6 +32,10 @@ Cases:
   rival   3 vehicles; a second socket claims system id 2 for 2 s: the log must say so, drone 2
           must get no setpoints during the claim and get them again after it, and the rival
           nothing.
+  staged  a replan only a staged repair makes safe is flown stage by stage.
+  lost    4 vehicles in a line; drone 2 falls silent but stays where it is: no plan may fly
+          near it (the swarm holds, saying why), and when it is heard again the log warns once.
+  (flight, modes, global and staged fly --lost-vehicles gone: their silenced vehicles fall.)
 Exit 0 when every check passes; the failed checks are printed otherwise.
 """
 import argparse
@@ -160,7 +164,10 @@ def case_flight(regroup, tmp):
     scenario = os.path.join(tmp, "flight.toml")
     write_scenario(scenario, slots)
     port, log_path = free_port(), os.path.join(tmp, "flight.jsonl")
-    bridge = start_bridge(regroup, scenario, port, log_path, 22, ["--max-speed", "2"])
+    # The silenced vehicles fall out of the sky here (the paper's assumption): --lost-vehicles
+    # gone; the case `lost` flies the default, a silenced vehicle that may still be there.
+    bridge = start_bridge(regroup, scenario, port, log_path, 22,
+                          ["--max-speed", "2", "--lost-vehicles", "gone"])
     swarm = Swarm([ned(s) for s in slots], f"127.0.0.1:{port}")
     log = Log(log_path)
     rogue = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -334,7 +341,8 @@ def case_flood(regroup, tmp):
 
 def case_modes(regroup, tmp):
     slots = grid(4, 1, 4.0)
-    bridge, swarm, log, port = begin(regroup, tmp, "modes", slots, 8, ["--dry-run"])
+    bridge, swarm, log, port = begin(regroup, tmp, "modes", slots, 8,
+                                     ["--dry-run", "--lost-vehicles", "gone"])
     swarm.run_for(0.5)
     swarm.vehicles[0].silence(time.monotonic())
     finish(bridge, swarm, log.poll)
@@ -366,7 +374,8 @@ def case_global(regroup, tmp):
     slots = grid(3, 2, 4.0)
     origin = (47.397742, 8.545594, 488.0)
     bridge, swarm, log, port = begin(
-        regroup, tmp, "global", slots, 16, ["--max-speed", "2"], geodetic=origin,
+        regroup, tmp, "global", slots, 16, ["--max-speed", "2", "--lost-vehicles", "gone"],
+        geodetic=origin,
         scenario_extra=f"[vehicles]\norigin = [{origin[0]}, {origin[1]}, {origin[2]}]\n")
     check(bool(log.of("hold")), "the bridge heard every vehicle and held them")
     swarm.run_for(1.0)
@@ -451,7 +460,8 @@ def case_staged(regroup, tmp):
     # within 0.92 m, so --safe (always on live) flies them in waves or through a layer.
     r = 0.92
     slots = [[r, 0.0, 10.0], [0.0, r, 10.0], [-r, 0.0, 10.0], [0.0, -r, 10.0]]
-    bridge, swarm, log, port = begin(regroup, tmp, "staged", slots, 30, ["--max-speed", "1"])
+    bridge, swarm, log, port = begin(regroup, tmp, "staged", slots, 30,
+                                     ["--max-speed", "1", "--lost-vehicles", "gone"])
     check(bool(log.of("hold")), "the bridge heard the four vehicles and held them")
     swarm.run_for(1.0, log.poll)
     victims = [2, 3]
@@ -486,15 +496,54 @@ def case_staged(regroup, tmp):
     check(taken == [0, 1], f"the survivors hover on slots 1 and 2 ({taken})")
 
 
+def case_lost(regroup, tmp):
+    """A vehicle declared failed may still be in the air: by default no plan flies within 2 r_d
+    + the flight margin (1.25 m) of where it last reported; the swarm holds instead, and a
+    failed vehicle heard again is warned of."""
+    # A line of four, 3 m apart: when drone 2 falls silent, filling slots 1..3 needs drone 3 (or
+    # 4) to fly into slot 2, where drone 2 still hovers.
+    slots = grid(4, 1, 3.0)
+    bridge, swarm, log, port = begin(regroup, tmp, "lost", slots, 12)
+    swarm.run_for(1.0, log.poll)
+    ghost = swarm.vehicles[1]
+    ghost.silence(time.monotonic())
+    nearest = [math.inf]
+
+    def tick(now):
+        log.poll(now)
+        for v in swarm.vehicles:
+            if v is not ghost:
+                nearest[0] = min(nearest[0], _dist(v.p, ghost.p))
+
+    swarm.run_for(5.0, tick)
+    # Heard again (its radio back, say): it is still not commanded, and the bridge says so.
+    ghost.silenced = False
+    finish(bridge, swarm, tick)
+    log.poll(time.monotonic())
+    check([e["drone"] for e in log.of("failure_detected")] == [2], "drone 2 detected")
+    check(not log.of("plan"), f"no plan flown ({len(log.of('plan'))})")
+    holds = log.of("hold")
+    check(len(holds) == 2 and "drone 2's last reported position" in holds[-1]["reason"],
+          "the swarm holds after the failure, saying why: "
+          f"{holds[-1]['reason'] if holds else 'no hold'}")
+    check(nearest[0] > 2.5, f"no vehicle came near drone 2 ({nearest[0]:.3f} m)")
+    heard = log.of("lost_vehicle_heard")
+    check(len(heard) == 1 and heard[0]["drone"] == 2 and heard[0]["avoided"],
+          f"drone 2 heard again after its failure: warned of once ({len(heard)})")
+    check(all(t <= ghost.silenced_at + TIMEOUT + 0.5 for t in ghost.setpoints),
+          "drone 2 got no setpoint after it was declared failed")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--regroup", required=True)
     parser.add_argument("case", choices=["flight", "rate", "flood", "modes", "global", "rival",
-                                         "staged"])
+                                         "staged", "lost"])
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         {"flight": case_flight, "rate": case_rate, "flood": case_flood, "modes": case_modes,
-         "global": case_global, "rival": case_rival, "staged": case_staged}[args.case](
+         "global": case_global, "rival": case_rival, "staged": case_staged,
+         "lost": case_lost}[args.case](
             os.path.abspath(args.regroup), tmp)
     if failures:
         print(f"{len(failures)} check(s) failed", flush=True)
