@@ -7,9 +7,10 @@
 //! - Drone k (0-based) is the vehicle with system id `system_ids[k]` (k + 1 unless the
 //!   scenario's `[vehicles]` table says otherwise). Frames from other system ids are counted
 //!   and ignored, and their senders get nothing.
-//! - A vehicle's address is the first address a good frame of its system id came from; every
-//!   message to it goes there.
-//! - A second address sending frames of a known system id is a rival claim: its frames are
+//! - A vehicle's address is the first address its autopilot's heartbeat or position came from;
+//!   every message to it goes there. Other frames of its system id (a companion computer's or a
+//!   camera's heartbeat, which say `MAV_AUTOPILOT_INVALID`, other messages) are not looked at.
+//! - A second address sending its autopilot's frames of a known system id is a rival claim: its frames are
 //!   ignored, and the vehicle is not commanded while the rival has been heard within the
 //!   heartbeat timeout. The claim is resolved when the rival has been silent that long; the
 //!   first address keeps the id (if it is the first address that falls silent, the vehicle is
@@ -189,6 +190,12 @@ impl Fleet {
             self.ignored.other_system_ids += 1;
             return;
         };
+        if report == Report::Other {
+            // Not the autopilot's heartbeat or position: a companion computer or camera of the
+            // same system (on a socket of its own, often), or a message the bridge does not
+            // read. It neither claims the vehicle's address nor rivals it.
+            return;
+        }
         let vehicle = &mut self.vehicles[drone];
         match vehicle.endpoint {
             None => {
@@ -396,6 +403,28 @@ mod tests {
                 .all(|d| d.cause == FailureCause::HeartbeatTimeout)
         );
         assert!(fleet.command_endpoint(1).is_some());
+    }
+
+    /// A companion computer of drone 2 on its own address (its heartbeat says
+    /// `MAV_AUTOPILOT_INVALID`, read as `Other`) is no rival: drone 2 stays commanded.
+    #[test]
+    fn a_companion_computer_on_its_own_address_is_no_rival() {
+        let mut fleet = three();
+        let mut notes = Vec::new();
+        for k in 1..=10 {
+            let t = f64::from(k) * 0.1;
+            fleet.observe(t, at(9100), 2, Report::Other, &mut notes);
+            fleet.observe(t, at(9002), 2, HB, &mut notes);
+        }
+        assert!(notes.is_empty(), "{notes:?}");
+        assert_eq!(fleet.command_endpoint(1), Some(at(9002)));
+        assert_eq!(fleet.ignored.rival_frames, 0);
+        // Its autopilot's frames from that address would be a claim.
+        fleet.observe(1.1, at(9100), 2, HB, &mut notes);
+        assert!(matches!(
+            notes[..],
+            [FleetNote::IdConflict { drone: 1, .. }]
+        ));
     }
 
     #[test]
