@@ -573,6 +573,16 @@ impl LiveWorld {
                 no_position.join(", ")
             ));
         }
+        let others = self.fleet.other_system_ids();
+        if !others.is_empty() {
+            let shown: Vec<String> = others.iter().take(20).map(|id| id.to_string()).collect();
+            parts.push(format!(
+                "heard system id{} {}{} instead, which no drone of the scenario has",
+                if others.len() == 1 { "" } else { "s" },
+                shown.join(", "),
+                if others.len() > 20 { ", ..." } else { "" }
+            ));
+        }
         parts.join("; ")
     }
 

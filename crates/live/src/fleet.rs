@@ -133,6 +133,9 @@ pub struct Fleet {
     drone_of: [Option<usize>; 256],
     /// What was ignored.
     pub ignored: Ignored,
+    /// The system ids heard that are no scenario vehicle's (for the error when vehicles are
+    /// missing: often the scenario's ids are not the fleet's).
+    other_ids: [bool; 256],
 }
 
 impl Fleet {
@@ -164,12 +167,20 @@ impl Fleet {
             vehicles,
             drone_of,
             ignored: Ignored::default(),
+            other_ids: [false; 256],
         }
     }
 
     /// The vehicles, by drone.
     pub fn vehicles(&self) -> &[Vehicle] {
         &self.vehicles
+    }
+
+    /// The system ids heard that are no scenario vehicle's, ascending.
+    pub fn other_system_ids(&self) -> Vec<u8> {
+        (0..=255u8)
+            .filter(|&id| self.other_ids[usize::from(id)])
+            .collect()
     }
 
     /// The drone with `system_id`, if any.
@@ -188,6 +199,7 @@ impl Fleet {
     ) {
         let Some(drone) = self.drone_of(system_id) else {
             self.ignored.other_system_ids += 1;
+            self.other_ids[usize::from(system_id)] = true;
             return;
         };
         if report == Report::Other {
@@ -472,6 +484,10 @@ mod tests {
         assert_eq!(fleet.ignored.other_system_ids, 1);
         assert!(!fleet.known_endpoints().contains(&at(7000)));
         assert_eq!(fleet.known_endpoints().len(), 3);
+        // Named for the error when vehicles are missing, each once, ascending.
+        fleet.observe(0.2, at(7001), 12, HB, &mut notes);
+        fleet.observe(0.3, at(7000), 200, position(), &mut notes);
+        assert_eq!(fleet.other_system_ids(), vec![12, 200]);
     }
 
     #[test]
