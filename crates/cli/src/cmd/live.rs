@@ -211,7 +211,9 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                 event_bar.suspend(|| eprintln!("regroup live: {line}"));
             }
         });
-    let start = scenario.mid_flight(scenario.failed(), observed_positions(&scenario, &world));
+    let observed = observed_positions(&scenario, &world);
+    warn_if_far_from_the_scenario(&scenario, &observed);
+    let start = scenario.mid_flight(scenario.failed(), observed);
     let supervisor = Supervisor {
         fill: args.fill.into(),
         safe: true,
@@ -272,4 +274,44 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::SUCCESS
     })
+}
+
+/// Vehicles further than this from where the scenario puts them are warned of at the start, m.
+const FAR_FROM_THE_SCENARIO_M: f64 = 25.0;
+
+/// Warns of vehicles that report positions far from the scenario's (a frame or origin
+/// mistake: every later move would start there) or below the origin (NED's z is minus the
+/// height: a sign error puts a vehicle underground).
+fn warn_if_far_from_the_scenario(
+    scenario: &regroup_core::Scenario,
+    observed: &[regroup_core::Point],
+) {
+    for (k, (seen, expected)) in observed.iter().zip(scenario.positions()).enumerate() {
+        if scenario.failed().contains(&k) {
+            continue;
+        }
+        let off = (seen - expected).norm();
+        if off > FAR_FROM_THE_SCENARIO_M {
+            eprintln!(
+                "regroup live: WARNING: drone {} reports ({:.2}, {:.2}, {:.2}) m, {off:.1} m from \
+                 where the scenario puts it ({:.2}, {:.2}, {:.2}): check the vehicles' frame and \
+                 origin (docs/LIVE.md); the first plan's moves start where they report",
+                k + 1,
+                seen.x,
+                seen.y,
+                seen.z,
+                expected.x,
+                expected.y,
+                expected.z
+            );
+        }
+        if seen.z < 0.0 {
+            eprintln!(
+                "regroup live: WARNING: drone {} reports a height of {:.2} m, below the origin: \
+                 LOCAL_POSITION_NED's z is minus the height",
+                k + 1,
+                seen.z
+            );
+        }
+    }
 }
