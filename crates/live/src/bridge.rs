@@ -1123,10 +1123,12 @@ impl World for LiveWorld {
             } else {
                 "NOT certified"
             },
+            // The repair says why the planner's own plan was not certified and what replaced
+            // it ("certified (the capt plan is not certified: ...)" read as a contradiction).
             decision
                 .repair
                 .as_deref()
-                .map(|r| format!(" ({r})"))
+                .map(|r| format!(" after a repair: {r}"))
                 .unwrap_or_default(),
             decision.plan.max_distance
         ));
