@@ -362,6 +362,18 @@ impl LiveWorld {
         log: Option<&Path>,
         stop: Arc<AtomicBool>,
     ) -> Result<LiveWorld, LiveError> {
+        Self::connect_reporting(scenario, params, log, stop, &mut |_| {})
+    }
+
+    /// [`LiveWorld::connect`], calling `waiting` with the drones not yet heard from (with both
+    /// a heartbeat and a position) at each turn of the wait: for a progress line.
+    pub fn connect_reporting(
+        scenario: &Scenario,
+        params: &LiveParams,
+        log: Option<&Path>,
+        stop: Arc<AtomicBool>,
+        waiting: &mut dyn FnMut(&[usize]),
+    ) -> Result<LiveWorld, LiveError> {
         params.validate()?;
         let system_ids = system_ids_of(scenario)?;
         if !scenario.events().is_empty() {
@@ -437,6 +449,7 @@ impl LiveWorld {
             if missing.is_empty() {
                 return Ok(world);
             }
+            waiting(&missing);
             if world.stop.load(Ordering::Relaxed) {
                 break LiveError::Stopped;
             }

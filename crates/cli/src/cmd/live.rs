@@ -176,7 +176,31 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         }
     );
     let spinner = crate::progress::spinner(format!("waiting for {expected} vehicles"));
-    let world = LiveWorld::connect(&scenario, &params, args.log.as_deref(), stop.clone());
+    let mut last_missing = usize::MAX;
+    let world = LiveWorld::connect_reporting(
+        &scenario,
+        &params,
+        args.log.as_deref(),
+        stop.clone(),
+        &mut |missing| {
+            // Who is still missing, as it changes (the first ten named).
+            if missing.len() != last_missing {
+                last_missing = missing.len();
+                let named: Vec<String> = missing
+                    .iter()
+                    .take(10)
+                    .map(|d| (d + 1).to_string())
+                    .collect();
+                spinner.set_message(format!(
+                    "waiting for {expected} vehicles: {} heard; missing drone{} {}{}",
+                    expected - missing.len(),
+                    if missing.len() == 1 { "" } else { "s" },
+                    named.join(", "),
+                    if missing.len() > 10 { ", ..." } else { "" }
+                ));
+            }
+        },
+    );
     let world = match world {
         Ok(world) => world,
         Err(regroup_live::LiveError::Stopped) => {
