@@ -259,6 +259,40 @@ impl EventLog {
     }
 }
 
+/// The run's flight record (`regroup live --trace FILE.csv`): every vehicle whose position is
+/// known, [`RECORD_HZ`] times a second, as it last reported it, one CSV row per vehicle and
+/// sample, written and flushed as it goes (as the log).
+struct FlightRecord {
+    out: Option<(PathBuf, io::BufWriter<std::fs::File>)>,
+    next_s: f64,
+}
+
+/// Samples per second of the flight record.
+pub const RECORD_HZ: f64 = 10.0;
+
+/// The flight record's header: time since the bridge started (s), the drone (1-based), its
+/// last reported position and velocity in the scenario's frame (m, m/s; z up), how old that
+/// report is (s), and whether the bridge commands it.
+const RECORD_HEADER: &str = "time_s,drone,x,y,z,vx,vy,vz,report_age_s,status\n";
+
+impl FlightRecord {
+    fn create(path: &Path) -> Result<FlightRecord, LiveError> {
+        let error = |source| LiveError::Log {
+            path: path.to_owned(),
+            source,
+        };
+        let file = std::fs::File::create(path).map_err(error)?;
+        let mut out = io::BufWriter::new(file);
+        out.write_all(RECORD_HEADER.as_bytes())
+            .and_then(|()| out.flush())
+            .map_err(error)?;
+        Ok(FlightRecord {
+            out: Some((path.to_owned(), out)),
+            next_s: 0.0,
+        })
+    }
+}
+
 /// Seconds to the microsecond (the log's resolution).
 fn round_us(t_s: f64) -> f64 {
     (t_s * 1e6).round() / 1e6
@@ -331,6 +365,7 @@ pub struct LiveWorld {
     geodetic: Option<messages::Geodetic>,
     started: Instant,
     log: EventLog,
+    record: FlightRecord,
     stop: Arc<AtomicBool>,
     command: Option<Command>,
     next_heartbeat_s: f64,
@@ -401,6 +436,10 @@ impl LiveWorld {
             geodetic: scenario.geodetic_origin().map(messages::Geodetic::at),
             started: Instant::now(),
             log: EventLog::create(log)?,
+            record: FlightRecord {
+                out: None,
+                next_s: 0.0,
+            },
             stop,
             command: None,
             next_heartbeat_s: 0.0,
@@ -471,6 +510,13 @@ impl LiveWorld {
         };
         let _ = world.finish(reason);
         Err(failed)
+    }
+
+    /// Records every vehicle's reported position and velocity to `path` (CSV, [`RECORD_HZ`]
+    /// samples a second from now on; `regroup live --trace`).
+    pub fn record_to(&mut self, path: &Path) -> Result<(), LiveError> {
+        self.record = FlightRecord::create(path)?;
+        Ok(())
     }
 
     /// Calls `status` with the bridge's state about four times a second (a live status line).
@@ -652,6 +698,9 @@ impl LiveWorld {
             self.send_setpoints(now)?;
             self.next_setpoint_s += period;
         }
+        if now >= self.record.next_s {
+            self.record_sample(now)?;
+        }
         if now >= self.next_traffic_log_s {
             self.next_traffic_log_s += TRAFFIC_LOG_S;
             if self.traffic_problems() != self.logged_problems {
@@ -662,6 +711,45 @@ impl LiveWorld {
             }
         }
         Ok(())
+    }
+
+    /// One sample of the flight record: a row per vehicle whose position is known.
+    fn record_sample(&mut self, now: f64) -> Result<(), LiveError> {
+        let Some((path, out)) = &mut self.record.out else {
+            return Ok(());
+        };
+        self.record.next_s = (self.record.next_s + 1.0 / RECORD_HZ).max(now);
+        let mut rows = String::new();
+        for (drone, v) in self.fleet.vehicles().iter().enumerate() {
+            let (Some((p, u)), Some(reported)) = (v.state, v.last_position_s) else {
+                continue;
+            };
+            let status = match v.lost_because() {
+                Some("declared failed") => "declared_failed",
+                Some(_) => "failed_in_scenario",
+                None if self.fleet.command_endpoint(drone).is_some() => "commanded",
+                None => "not_commanded",
+            };
+            rows.push_str(&format!(
+                "{},{},{},{},{},{},{},{},{},{status}\n",
+                round_us(now),
+                drone + 1,
+                // (+ 0.0: no "-0" in the file.)
+                p.x + 0.0,
+                p.y + 0.0,
+                p.z + 0.0,
+                u.x + 0.0,
+                u.y + 0.0,
+                u.z + 0.0,
+                round_us(now - reported)
+            ));
+        }
+        out.write_all(rows.as_bytes())
+            .and_then(|()| out.flush())
+            .map_err(|source| LiveError::Log {
+                path: path.clone(),
+                source,
+            })
     }
 
     /// The counts of bad traffic (a `traffic` line is written when they change).

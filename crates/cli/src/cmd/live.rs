@@ -56,6 +56,11 @@ pub struct Args {
     /// Write every event as a JSON line to this file (written as it happens).
     #[arg(long, value_name = "FILE.jsonl")]
     log: Option<PathBuf>,
+    /// Record every vehicle's reported position and velocity to this CSV file, 10 times a
+    /// second from when every vehicle is heard (time_s, drone, x, y, z, vx, vy, vz,
+    /// report_age_s, status; scenario frame, z up; written as it happens: docs/LIVE.md).
+    #[arg(long, value_name = "FILE.csv")]
+    trace: Option<PathBuf>,
     /// Plan and log, but send no setpoints (the bridge's own heartbeat is still sent).
     #[arg(long)]
     dry_run: bool,
@@ -140,8 +145,8 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         ..LiveParams::new(listen)
     };
     params.validate()?;
-    if let Some(log) = &args.log {
-        check_output_path(log)?;
+    for path in [&args.log, &args.trace].into_iter().flatten() {
+        check_output_path(path)?;
     }
 
     let stop = Arc::new(AtomicBool::new(false));
@@ -217,6 +222,14 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     };
     let status_bar = spinner.clone();
     let event_bar = spinner.clone();
+    let mut world = world;
+    if let Some(path) = &args.trace
+        && let Err(e) = world.record_to(path)
+    {
+        spinner.finish_and_clear();
+        let _ = world.finish("error");
+        return Err(e.into());
+    }
     let mut world = world
         .with_status(move |s| {
             status_bar.set_message(format!(

@@ -503,7 +503,8 @@ def case_lost(regroup, tmp):
     # A line of four, 3 m apart: when drone 2 falls silent, filling slots 1..3 needs drone 3 (or
     # 4) to fly into slot 2, where drone 2 still hovers.
     slots = grid(4, 1, 3.0)
-    bridge, swarm, log, port = begin(regroup, tmp, "lost", slots, 12)
+    record = os.path.join(tmp, "lost.csv")
+    bridge, swarm, log, port = begin(regroup, tmp, "lost", slots, 12, ["--trace", record])
     swarm.run_for(1.0, log.poll)
     ghost = swarm.vehicles[1]
     ghost.silence(time.monotonic())
@@ -532,6 +533,27 @@ def case_lost(regroup, tmp):
           f"drone 2 heard again after its failure: warned of once ({len(heard)})")
     check(all(t <= ghost.silenced_at + TIMEOUT + 0.5 for t in ghost.setpoints),
           "drone 2 got no setpoint after it was declared failed")
+    # The flight record (--trace): every vehicle 10 times a second, as the vehicles themselves
+    # say they ended (ned(): the scenario's x, y, z up as north, east, down), drone 2 marked.
+    import csv
+    with open(record) as f:
+        rows = list(csv.DictReader(f))
+    last = {}
+    for row in rows:
+        last[int(row["drone"])] = row
+    check(sorted(last) == [1, 2, 3, 4], f"the record has drones {sorted(last)}")
+    for v in swarm.vehicles:
+        row = last.get(v.system_id)
+        if row:
+            here = (float(row["x"]), float(row["y"]), -float(row["z"]))
+            check(_dist(here, v.p) < 0.3, f"drone {v.system_id}'s last record is where it is "
+                  f"({here} against {v.p})")
+    check(last.get(2, {}).get("status") == "declared_failed"
+          and all(last[d]["status"] == "commanded" for d in (1, 3, 4) if d in last),
+          "drone 2 recorded as declared_failed, the others commanded")
+    times = sorted({float(r["time_s"]) for r in rows})
+    check(len(times) > 80 and max(b - a for a, b in zip(times, times[1:])) < 0.25,
+          f"{len(times)} samples, about 10 a second")
 
 
 def main():
