@@ -71,6 +71,11 @@ fn no_plan_flies_near_a_failed_vehicle_that_may_still_be_in_the_air() {
     run_case("lost");
 }
 
+#[test]
+fn sigterm_mid_move_ends_the_run_with_every_vehicle_held_at_rest() {
+    run_case("stop");
+}
+
 const THREE: &str = "[formation]\nslots = [[0, 0], [4, 0], [8, 0]]\n";
 
 #[test]

@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use regroup_core::{Point, Scenario};
-use regroup_mission::{Advance, Decision, Detection, MissionError, Until, World};
+use regroup_mission::{Advance, Decision, Detection, LostVehicle, MissionError, Until, World};
 use regroup_sim::{DroneSnapshot, Leg, Timing};
 use serde_json::{Value, json};
 
@@ -267,6 +267,9 @@ struct FlightRecord {
     next_s: f64,
 }
 
+/// Rounds of setpoints in the hold sent when a run ends mid-move.
+const FINAL_HOLD_ROUNDS: usize = 3;
+
 /// Samples per second of the flight record.
 pub const RECORD_HZ: f64 = 10.0;
 
@@ -366,6 +369,9 @@ pub struct LiveWorld {
     started: Instant,
     log: EventLog,
     record: FlightRecord,
+    /// The end of the leg each drone was last sent (where a vehicle whose reports stopped may
+    /// have flown on to).
+    last_leg_end: Vec<Option<Point>>,
     stop: Arc<AtomicBool>,
     command: Option<Command>,
     next_heartbeat_s: f64,
@@ -436,6 +442,7 @@ impl LiveWorld {
             geodetic: scenario.geodetic_origin().map(messages::Geodetic::at),
             started: Instant::now(),
             log: EventLog::create(log)?,
+            last_leg_end: vec![None; scenario.drone_count()],
             record: FlightRecord {
                 out: None,
                 next_s: 0.0,
@@ -547,7 +554,8 @@ impl LiveWorld {
     /// setpoints holding each where it last reported, at rest: its last setpoint would carry
     /// the reference's velocity, and the vehicle fly on past it.
     pub fn finish(&mut self, reason: &str) -> Result<(), LiveError> {
-        self.hold_if_moving()?;
+        // The `end` line is written even if the hold could not be sent.
+        let held = self.hold_if_moving();
         let t = self.now();
         let fields = self.traffic_fields();
         self.log.write(
@@ -557,7 +565,8 @@ impl LiveWorld {
                 ("reason", json!(reason)),
                 ("traffic", Value::Object(fields)),
             ],
-        )
+        )?;
+        held
     }
 
     fn now(&self) -> f64 {
@@ -589,20 +598,36 @@ impl LiveWorld {
                 })
             })
             .collect();
+        if legs.is_empty() {
+            return Ok(());
+        }
         self.command = Some(Command {
             legs,
             timing: Timing::new(regroup_sim::ReferenceKind::Step, 0.0),
             start_s: now,
             awaiting_arrival: false,
         });
-        self.send_setpoints(now)?;
+        // A few rounds, 50 ms apart: UDP may lose one.
+        for round in 0..FINAL_HOLD_ROUNDS {
+            if round > 0 {
+                std::thread::sleep(Duration::from_millis(50));
+            }
+            let t = self.now();
+            self.send_setpoints(t)?;
+        }
         self.log.write(
             now,
             "hold",
-            &[(
-                "reason",
-                json!("the run ended while the vehicles moved: each told to stay where it is"),
-            )],
+            &[
+                (
+                    "reason",
+                    json!(
+                        "the run ended while the vehicles moved: each told to stay where it \
+                         last reported, at rest"
+                    ),
+                ),
+                ("sent", json!(!self.params.dry_run)),
+            ],
         )
     }
 
@@ -673,13 +698,16 @@ impl LiveWorld {
                 let endpoint = Endpoint { link, address };
                 for frame in &self.frames {
                     self.traffic.frames += 1;
-                    self.fleet.observe(
-                        t,
-                        endpoint,
-                        frame.system_id,
-                        messages::report_of(&frame.message, self.geodetic.as_ref()),
-                        &mut self.notes,
-                    );
+                    // Only the autopilot's own frames (component 1, where setpoints go) say
+                    // how the vehicle is: a companion computer's or camera's position or
+                    // heartbeat neither keeps it alive nor claims or rivals its address.
+                    let report = if frame.component_id == messages::AUTOPILOT_COMPONENT_ID {
+                        messages::report_of(&frame.message, self.geodetic.as_ref())
+                    } else {
+                        messages::Report::Other
+                    };
+                    self.fleet
+                        .observe(t, endpoint, frame.system_id, report, &mut self.notes);
                 }
             }
         }
@@ -818,7 +846,10 @@ impl LiveWorld {
                     p.y,
                     p.z,
                     match self.params.lost_vehicles {
-                        LostVehicles::Obstacles => "plans keep clear of where it last reported",
+                        LostVehicles::Obstacles => {
+                            "every later plan keeps clear of it (a plan being flown was checked \
+                             against what was known when it was made)"
+                        }
                         LostVehicles::Gone => "with --lost-vehicles gone plans do not avoid it",
                     }
                 ),
@@ -1073,7 +1104,7 @@ impl World for LiveWorld {
             .collect()
     }
 
-    fn lost(&self) -> Vec<(DroneSnapshot, &'static str)> {
+    fn lost(&self) -> Vec<LostVehicle> {
         if self.params.lost_vehicles == LostVehicles::Gone {
             return Vec::new();
         }
@@ -1083,15 +1114,13 @@ impl World for LiveWorld {
             .enumerate()
             .filter_map(|(drone, v)| {
                 let why = v.lost_because()?;
-                let (position, velocity) = v.state?;
-                Some((
-                    DroneSnapshot {
-                        drone,
-                        position,
-                        velocity,
-                    },
+                let (position, _) = v.state?;
+                Some(LostVehicle {
+                    drone,
+                    from: position,
+                    to: self.last_leg_end[drone].unwrap_or(position),
                     why,
-                ))
+                })
             })
             .collect()
     }
@@ -1106,6 +1135,9 @@ impl World for LiveWorld {
 
     fn command(&mut self, legs: Vec<Leg>, timing: Timing) -> Result<(), LiveError> {
         let now = self.now();
+        for leg in &legs {
+            self.last_leg_end[leg.drone] = Some(leg.to);
+        }
         self.command = Some(Command {
             legs,
             timing,

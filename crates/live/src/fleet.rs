@@ -18,8 +18,10 @@
 //! - A flying vehicle has failed when nothing of it (heartbeat or position) has been heard for
 //!   longer than the timeout (its link is lost), when its heartbeat's status is CRITICAL,
 //!   EMERGENCY or FLIGHT_TERMINATION, or when it has sent no (finite) position for longer than
-//!   the timeout. A lost heartbeat alone is not a failure while its positions keep coming:
-//!   at the usual 1 Hz one lost heartbeat leaves a 2 s gap.
+//!   the timeout. A lost heartbeat alone is not a failure while its positions keep coming
+//!   (at the usual 1 Hz one lost heartbeat leaves a 2 s gap), up to [`HEARTBEAT_LIMIT_FACTOR`]
+//!   times the timeout (and at least [`HEARTBEAT_LIMIT_MIN_S`]): past that its status, which
+//!   only the heartbeat carries, is no longer known, and it has failed.
 
 use std::net::SocketAddr;
 
@@ -27,6 +29,13 @@ use regroup_core::Point;
 use regroup_mission::{Detection, FailureCause};
 
 use crate::messages::Report;
+
+/// Without a heartbeat for this many times the timeout a vehicle has failed, whatever its
+/// positions say (see the module's rules).
+pub const HEARTBEAT_LIMIT_FACTOR: f64 = 3.0;
+
+/// ... and for at least this long, s.
+pub const HEARTBEAT_LIMIT_MIN_S: f64 = 5.0;
 
 /// Where a vehicle's frames come from: which of the bridge's sockets, and the sender's address.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -282,9 +291,13 @@ impl Fleet {
                 (Some(a), Some(b)) => Some(a.max(b)),
                 (a, b) => a.or(b),
             };
+            let heartbeat_limit = (HEARTBEAT_LIMIT_FACTOR * timeout).max(HEARTBEAT_LIMIT_MIN_S);
             let cause = if v.status_failed {
                 FailureCause::Status
-            } else if stale(heard) {
+            } else if stale(heard)
+                || v.last_heartbeat_s
+                    .is_some_and(|s| t_s - s > heartbeat_limit)
+            {
                 FailureCause::HeartbeatTimeout
             } else if stale(v.last_position_s) {
                 FailureCause::PositionTimeout
@@ -415,6 +428,18 @@ mod tests {
                 .all(|d| d.cause == FailureCause::HeartbeatTimeout)
         );
         assert!(fleet.command_endpoint(1).is_some());
+        // But not for ever: 5 s without a heartbeat (3 x 1.5 s, at least 5 s) is a failure.
+        for k in 41..=51 {
+            fleet.observe(f64::from(k) * 0.1, at(9002), 2, position(), &mut notes);
+        }
+        assert!(fleet.detect(5.0, &mut notes).is_empty());
+        assert_eq!(
+            fleet.detect(5.1, &mut notes),
+            vec![Detection {
+                drone: 1,
+                cause: FailureCause::HeartbeatTimeout
+            }]
+        );
     }
 
     /// A companion computer of drone 2 on its own address (its heartbeat says

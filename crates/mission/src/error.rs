@@ -79,9 +79,10 @@ pub enum MissionError {
     /// The plan flies a drone too near a vehicle that is no longer commanded (declared failed,
     /// or failed in the scenario) but may still be in the air ([`crate::World::lost`]).
     #[error(
-        "the {planner} plan flies drone {drone} within {distance:.3} m of drone {lost}'s last \
-         reported position {position}, where that vehicle (not commanded: {why}) may still be \
-         in the air; plans keep more than {clearance:.3} m from it (2 r_d + the flight margin)"
+        "the {planner} plan flies drone {drone} within {distance:.3} m of where drone {lost} \
+         may still be in the air (not commanded: {why}; last reported at {position}, or on along \
+         the leg it was last sent); plans keep more than {clearance:.3} m from it (2 r_d + the \
+         flight margin), or do not come nearer than they start"
     )]
     NearLostVehicle {
         /// The planner.

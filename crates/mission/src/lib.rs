@@ -37,7 +37,7 @@ pub mod world;
 
 pub use error::MissionError;
 pub use supervisor::{Decision, Detection, FailureCause, Hold, MissionEnd, MissionLog, Supervisor};
-pub use world::{Advance, SimWorld, Until, World};
+pub use world::{Advance, LostVehicle, SimWorld, Until, World};
 
 use regroup_core::{Point, Scenario};
 use regroup_plan::Plan;

@@ -2,14 +2,15 @@
 
 use std::time::Instant;
 
+use regroup_core::geometry::{point_segment_distance, segment_segment_distance};
 use regroup_core::{FailureEvent, Point, Scenario};
 use regroup_plan::{FillPolicy, Plan, PlanError, Planner, PlannerChoice};
-use regroup_sim::{DroneSnapshot, Leg, ReferenceKind, Timing};
+use regroup_sim::{Leg, ReferenceKind, Timing};
 
 use std::collections::VecDeque;
 
 use crate::error::MissionError;
-use crate::world::{Advance, Until, World};
+use crate::world::{Advance, LostVehicle, Until, World};
 use crate::{legs_of, stage_legs};
 
 /// Why a drone was declared failed.
@@ -394,7 +395,7 @@ impl Supervisor {
         scenario: &Scenario,
         time_s: f64,
         failed: Vec<Detection>,
-        lost: &[(DroneSnapshot, &'static str)],
+        lost: &[LostVehicle],
     ) -> Result<Decision, MissionError> {
         let started = Instant::now();
         let first = failed.is_empty() && time_s <= 0.0;
@@ -431,12 +432,14 @@ impl Supervisor {
 
 /// An error unless every move of `plan` (each stage's, for a staged plan) keeps more than
 /// 2 r_d plus the flight margin's cap from each vehicle of `lost` (no longer commanded, but
-/// perhaps still in the air at its last reported position). Drones that do not move are not
-/// looked at: the plan does not bring them nearer.
+/// perhaps still in the air anywhere along its segment: from its last report to the end of the
+/// leg it was last sent). A move that starts nearer than that must not come nearer than it
+/// starts (it may move away); drones that do not move are not looked at: the plan does not
+/// bring them nearer.
 pub(crate) fn check_clear_of_lost(
     plan: &Plan,
     scenario: &Scenario,
-    lost: &[(DroneSnapshot, &'static str)],
+    lost: &[LostVehicle],
 ) -> Result<(), MissionError> {
     if lost.is_empty() {
         return Ok(());
@@ -454,17 +457,24 @@ pub(crate) fn check_clear_of_lost(
         if (to - from).norm() == 0.0 {
             continue;
         }
-        for (vehicle, why) in lost {
-            let distance =
-                regroup_core::geometry::point_segment_distance(&vehicle.position, &from, &to);
-            if distance <= clearance {
-                let p = vehicle.position;
+        for vehicle in lost {
+            let distance = segment_segment_distance(&from, &to, &vehicle.from, &vehicle.to);
+            let at_start = point_segment_distance(&from, &vehicle.from, &vehicle.to);
+            // A move that starts clear must stay clear; one that starts nearer must not come
+            // nearer (moving away, it keeps its start's distance at its first instant).
+            let too_near = if at_start > clearance {
+                distance <= clearance
+            } else {
+                distance < at_start
+            };
+            if too_near {
+                let p = vehicle.from;
                 return Err(MissionError::NearLostVehicle {
                     planner: plan.planner.name(),
                     drone: drone + 1,
                     lost: vehicle.drone + 1,
                     position: format!("({:.2}, {:.2}, {:.2}) m", p.x, p.y, p.z),
-                    why,
+                    why: vehicle.why,
                     distance,
                     clearance,
                 });
@@ -512,6 +522,69 @@ fn with_causes(error: &MissionError) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A line of four slots 3 m apart at 10 m, drone 2 failed:
+    /// capt sends drone 3 from (6, 0) to slot 2 at (3, 0) and drone 4 from (9, 0) to (6, 0).
+    fn line_plan() -> (Scenario, Plan) {
+        let slots = (0..4).map(|k| vec![3.0 * k as f64, 0.0, 10.0]).collect();
+        let spec = regroup_core::ScenarioSpec::from_slots(slots, vec![2], None);
+        let scenario = Scenario::from_spec(spec, "test", "line").unwrap();
+        let plan = regroup_plan::PlannerKind::Capt
+            .with_defaults()
+            .plan(&scenario, FillPolicy::First)
+            .unwrap();
+        let moved: Vec<(usize, f64)> = plan.moves.iter().map(|m| (m.drone, m.to.x)).collect();
+        assert_eq!(
+            moved,
+            vec![(2, 3.0), (3, 6.0)],
+            "the plan the cases below assume"
+        );
+        (scenario, plan)
+    }
+
+    fn at(x: f64, y: f64) -> LostVehicle {
+        LostVehicle {
+            drone: 1,
+            from: Point::new(x, y, 10.0),
+            to: Point::new(x, y, 10.0),
+            why: "declared failed",
+        }
+    }
+
+    /// The clearance is 2 r_d + 0.25 m = 1.25 m (r_d 0.5 m); each case's distance by hand.
+    #[test]
+    fn plans_keep_clear_of_lost_vehicles_and_may_move_away_from_them() {
+        let (scenario, plan) = line_plan();
+        let check = |lost: &[LostVehicle]| check_clear_of_lost(&plan, &scenario, lost);
+        assert!(check(&[]).is_ok());
+        // Hovering on slot 2, where drone 3 goes: 0 m.
+        let Err(MissionError::NearLostVehicle {
+            drone,
+            lost,
+            distance,
+            ..
+        }) = check(&[at(3.0, 0.0)])
+        else {
+            panic!("not refused")
+        };
+        assert_eq!((drone, lost), (3, 2));
+        assert!(distance.abs() < 1e-12);
+        // 1.3 m beside drone 4's path (x from 9 to 6 at y = 0): clear; 1.2 m: not.
+        assert!(check(&[at(7.5, 1.3)]).is_ok());
+        assert!(check(&[at(7.5, 1.2)]).is_err());
+        // Nearer than 1.25 m at drone 4's start (1.0 m behind it at x = 10), moving away: allowed;
+        // 1.03 m from its start at (8.5, 0.9) but 0.9 m from its path: refused.
+        assert!(check(&[at(10.0, 0.0)]).is_ok());
+        assert!(check(&[at(8.5, 0.9)]).is_err());
+        // A vehicle whose reports stopped far away, but sent along a leg that ends 1 m beside
+        // drone 3's path (x from 6 to 3): the segment counts, not only its last report.
+        let flown_on = LostVehicle {
+            to: Point::new(4.5, 1.0, 10.0),
+            ..at(4.5, 40.0)
+        };
+        assert!(check(&[at(4.5, 40.0)]).is_ok());
+        assert!(check(&[flown_on]).is_err());
+    }
 
     /// A min-energy planner built for the step plans for the supervisor's reference: under the
     /// synchronized one its plan says the duration it was made for (the least longest move's,

@@ -1,6 +1,6 @@
 //! What a mission needs from the world it flies in, and the simulated world.
 
-use regroup_core::Scenario;
+use regroup_core::{Point, Scenario};
 use regroup_sim::{Controller, DroneSnapshot, Flight, FlightStatus, Leg, SimParams, Timing, Trace};
 
 use crate::error::MissionError;
@@ -71,12 +71,11 @@ pub trait World {
     fn advance(&mut self, until: Until) -> Result<Advance, Self::Error>;
 
     /// Vehicles that are no longer commanded (declared failed, or failed in the scenario) but
-    /// may still be in the air, each with its last reported position (`velocity` as reported,
-    /// or 0) and why it is not commanded: the supervisor flies no plan that passes within
-    /// 2 r_d and the flight margin of one, and holds instead. Default: none (a simulated drone
-    /// that fails leaves the sky, the paper's assumption). A live bridge reports the vehicles
-    /// it has heard from.
-    fn lost(&self) -> Vec<(DroneSnapshot, &'static str)> {
+    /// may still be in the air, each with where it may be: the supervisor flies no plan that
+    /// passes within 2 r_d and the flight margin of one, and holds instead. Default: none (a
+    /// simulated drone that fails leaves the sky, the paper's assumption). A live bridge
+    /// reports the vehicles it has heard from.
+    fn lost(&self) -> Vec<LostVehicle> {
         Vec::new()
     }
 
@@ -87,6 +86,20 @@ pub trait World {
     /// The supervisor has just commanded every flying drone to hold where it is, for `reason`
     /// (a live mission's start, or no certified plan). Default: nothing.
     fn held(&mut self, _reason: &str) {}
+}
+
+/// A vehicle no longer commanded that may still be in the air ([`World::lost`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LostVehicle {
+    /// The drone (0-based).
+    pub drone: usize,
+    /// Where it may be: anywhere on the segment from its last reported position to `to`.
+    pub from: Point,
+    /// The end of the leg it was last sent (a vehicle whose reports stopped may have flown
+    /// on along it, its last setpoint carrying the reference's velocity), or `from`.
+    pub to: Point,
+    /// Why it is not commanded, in words (`declared failed`, `failed in the scenario`).
+    pub why: &'static str,
 }
 
 /// The simulated world: the scenario's survivors in `regroup-sim`'s nonlinear model, each

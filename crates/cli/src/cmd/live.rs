@@ -249,7 +249,20 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             }
         });
     let observed = observed_positions(&scenario, &world);
-    warn_if_far_from_the_scenario(&scenario, &observed);
+    warn_if_far_from_the_scenario(&scenario, &observed, scenario.geodetic_origin().is_some());
+    for &k in scenario.failed() {
+        if regroup_mission::World::lost(&world)
+            .iter()
+            .all(|l| l.drone != k)
+            && args.lost_vehicles == LostVehiclesArg::Obstacles
+        {
+            eprintln!(
+                "regroup live: note: drone {} is failed in the scenario and has not been heard: if \
+                 it is in the air, plans cannot keep clear of it",
+                k + 1
+            );
+        }
+    }
     let start = scenario.mid_flight(scenario.failed(), observed);
     let supervisor = Supervisor {
         fill: args.fill.into(),
@@ -305,6 +318,17 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         traffic.damage.stray_bytes,
         traffic.damage.crc_errors
     );
+    // A swarm still holding for want of a plan it may fly (a lost vehicle in the way, no
+    // certified plan): said again at the end, as it is what the run came to.
+    if let Some(last) = log.holds.last()
+        && last.reason != "start"
+        && log.decisions.last().is_none_or(|d| d.time_s < last.time_s)
+    {
+        eprintln!(
+            "regroup live: the swarm ended holding since t {:.2} s: {}",
+            last.time_s, last.reason
+        );
+    }
     Ok(if reason == "none_left" {
         // No swarm is left to fly: not a result to use.
         ExitCode::from(crate::EXIT_UNACCEPTABLE)
@@ -322,6 +346,7 @@ const FAR_FROM_THE_SCENARIO_M: f64 = 25.0;
 fn warn_if_far_from_the_scenario(
     scenario: &regroup_core::Scenario,
     observed: &[regroup_core::Point],
+    geodetic: bool,
 ) {
     for (k, (seen, expected)) in observed.iter().zip(scenario.positions()).enumerate() {
         if scenario.failed().contains(&k) {
@@ -342,12 +367,17 @@ fn warn_if_far_from_the_scenario(
                 expected.z
             );
         }
-        if seen.z < 0.0 {
+        // (A metre of tolerance: a vehicle on the ground at the origin reads a little below.)
+        if seen.z < -1.0 {
             eprintln!(
-                "regroup live: WARNING: drone {} reports a height of {:.2} m, below the origin: \
-                 LOCAL_POSITION_NED's z is minus the height",
+                "regroup live: WARNING: drone {} reports a height of {:.2} m, below the origin{}",
                 k + 1,
-                seen.z
+                seen.z,
+                if geodetic {
+                    " (the scenario's origin altitude): check its altitude reference (MSL)"
+                } else {
+                    ": LOCAL_POSITION_NED's z is minus the height"
+                }
             );
         }
     }

@@ -35,7 +35,10 @@ Cases:
   staged  a replan only a staged repair makes safe is flown stage by stage.
   lost    4 vehicles in a line; drone 2 falls silent but stays where it is: no plan may fly
           near it (the swarm holds, saying why), and when it is heard again the log warns once.
-  (flight, modes, global and staged fly --lost-vehicles gone: their silenced vehicles fall.)
+  stop    SIGTERM mid-move: exit 0, the log's end says interrupted, and each vehicle's last
+          setpoint holds it where it is, at rest.
+  (flight, modes, global, staged and stop fly --lost-vehicles gone: their silenced vehicles
+  fall.)
 Exit 0 when every check passes; the failed checks are printed otherwise.
 """
 import argparse
@@ -524,7 +527,7 @@ def case_lost(regroup, tmp):
     check([e["drone"] for e in log.of("failure_detected")] == [2], "drone 2 detected")
     check(not log.of("plan"), f"no plan flown ({len(log.of('plan'))})")
     holds = log.of("hold")
-    check(len(holds) == 2 and "drone 2's last reported position" in holds[-1]["reason"],
+    check(len(holds) == 2 and "where drone 2 may still be" in holds[-1]["reason"],
           "the swarm holds after the failure, saying why: "
           f"{holds[-1]['reason'] if holds else 'no hold'}")
     check(nearest[0] > 2.5, f"no vehicle came near drone 2 ({nearest[0]:.3f} m)")
@@ -556,16 +559,45 @@ def case_lost(regroup, tmp):
           f"{len(times)} samples, about 10 a second")
 
 
+def case_stop(regroup, tmp):
+    """SIGTERM mid-move ends the run as Ctrl-C does, and the last setpoints hold each vehicle
+    where it is, at rest (a setpoint mid-move carries the reference's velocity)."""
+    slots = grid(4, 1, 4.0)
+    bridge, swarm, log, port = begin(regroup, tmp, "stop", slots, 60,
+                                     ["--lost-vehicles", "gone", "--max-speed", "1"])
+    swarm.vehicles[0].silence(time.monotonic())
+    deadline = time.monotonic() + 10
+    while not log.of("plan") and time.monotonic() < deadline:
+        swarm.run_for(0.1, log.poll)
+    check(bool(log.of("plan")), "a plan after the failure")
+    swarm.run_for(2.0, log.poll)  # the 4 m moves take 7.5 s at 1 m/s
+    moving = [v for v in swarm.vehicles[1:] if math.sqrt(sum(x * x for x in v.target_v)) > 0.1]
+    check(len(moving) == 3, f"the three survivors are moving ({len(moving)})")
+    bridge.send_signal(signal.SIGTERM)
+    finish(bridge, swarm, log.poll)
+    log.poll(time.monotonic())
+    end = log.of("end")
+    check(len(end) == 1 and end[0]["reason"] == "interrupted",
+          f"SIGTERM: the log's end says interrupted ({end[0]['reason'] if end else 'no end'})")
+    holds = log.of("hold")
+    check(bool(holds) and "ended while the vehicles moved" in holds[-1]["reason"],
+          "a last hold at the end")
+    for v in swarm.vehicles[1:]:
+        check(v.target_v == [0.0, 0.0, 0.0] and _dist(v.target_p, v.p) < 0.5,
+              f"drone {v.system_id}'s last setpoint is at rest, near where it is "
+              f"(velocity {v.target_v}, {_dist(v.target_p, v.p):.2f} m away)")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--regroup", required=True)
     parser.add_argument("case", choices=["flight", "rate", "flood", "modes", "global", "rival",
-                                         "staged", "lost"])
+                                         "staged", "lost", "stop"])
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         {"flight": case_flight, "rate": case_rate, "flood": case_flood, "modes": case_modes,
          "global": case_global, "rival": case_rival, "staged": case_staged,
-         "lost": case_lost}[args.case](
+         "lost": case_lost, "stop": case_stop}[args.case](
             os.path.abspath(args.regroup), tmp)
     if failures:
         print(f"{len(failures)} check(s) failed", flush=True)
