@@ -86,6 +86,19 @@ fn only_udpin_is_accepted_and_the_error_says_how_to_write_it() {
         &["live", path, "--connect", "tcp:127.0.0.1:5760"],
         &["only udpin:HOST:PORT"],
     );
+    refused(
+        &["live", path, "--connect", "udpin:14606"],
+        &["give the host and the port", "udpin:0.0.0.0:14606"],
+    );
+    refused(
+        &[
+            "live",
+            path,
+            "--connect",
+            "udpin:127.0.0.1:14550,udpin:127.0.0.1:14551",
+        ],
+        &["one address per --connect"],
+    );
 }
 
 #[test]

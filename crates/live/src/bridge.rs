@@ -142,6 +142,18 @@ pub fn parse_connect(text: &str) -> Result<SocketAddr, String> {
         ));
     };
     use std::net::ToSocketAddrs;
+    if rest.contains(',') {
+        return Err(format!(
+            "`{text}`: one address per --connect (repeat the flag for several), e.g. \
+             --connect udpin:0.0.0.0:14550 --connect udpin:0.0.0.0:14551"
+        ));
+    }
+    if !rest.contains(':') {
+        return Err(format!(
+            "`{text}`: give the host and the port, udpin:HOST:PORT, e.g. udpin:0.0.0.0:{rest} \
+             (every interface) or udpin:127.0.0.1:{rest}"
+        ));
+    }
     rest.to_socket_addrs()
         .map_err(|e| format!("`{text}`: {e}"))?
         .next()
