@@ -250,17 +250,26 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         });
     let observed = observed_positions(&scenario, &world);
     warn_if_far_from_the_scenario(&scenario, &observed, scenario.geodetic_origin().is_some());
+    // (What the fleet noticed during the wait went to the log only.)
+    let lost = regroup_mission::World::lost(&world);
     for &k in scenario.failed() {
-        if regroup_mission::World::lost(&world)
-            .iter()
-            .all(|l| l.drone != k)
-            && args.lost_vehicles == LostVehiclesArg::Obstacles
-        {
-            eprintln!(
+        if args.lost_vehicles == LostVehiclesArg::Gone {
+            break;
+        }
+        match lost.iter().find(|l| l.drone == k) {
+            Some(l) => eprintln!(
+                "regroup live: WARNING: drone {} is failed in the scenario but reports a \
+                 position ({:.2}, {:.2}, {:.2}) m: it is not commanded, and plans keep clear of it",
+                k + 1,
+                l.from.x,
+                l.from.y,
+                l.from.z
+            ),
+            None => eprintln!(
                 "regroup live: note: drone {} is failed in the scenario and has not been heard: if \
                  it is in the air, plans cannot keep clear of it",
                 k + 1
-            );
+            ),
         }
     }
     let start = scenario.mid_flight(scenario.failed(), observed);
