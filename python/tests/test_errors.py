@@ -294,40 +294,36 @@ def test_a_collision_and_a_failure_that_did_not_happen_are_said():
     assert clear.collision is None and clear.unreached_events == []
 
 
-def test_ctrl_c_stops_a_long_flight_and_the_next_one_flies():
-    # 1,800 drones at 0.05 m/s peak: some 1,000 s of flight, most of a minute to simulate;
-    # Ctrl-C (SIGINT) half a second in raises KeyboardInterrupt within seconds (the flight looks
-    # every half second of flight), and a flight after it is not stopped.
+def interrupted_within(seconds, long_call):
+    """Sends this process Ctrl-C (SIGINT) half a second into `long_call` and checks that it
+    raises KeyboardInterrupt within `seconds`."""
     import os
     import signal
     import threading
     import time
-    big = regroup.generate("grid", 2000, spacing=4.0, fail_fraction=0.1)
     timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
     started = time.monotonic()
     timer.start()
     with pytest.raises(KeyboardInterrupt):
-        regroup.simulate(big, reference="synchronized", max_speed=0.05, time_limit=3000.0,
-                         warn=False)
-    assert time.monotonic() - started < 5.0
+        long_call()
+    assert time.monotonic() - started < seconds
     timer.join()
+
+
+def test_ctrl_c_stops_a_long_flight_and_the_next_one_flies():
+    # 1,800 drones at 0.05 m/s peak: some 1,000 s of flight, most of a minute to simulate;
+    # Ctrl-C half a second in raises KeyboardInterrupt within seconds (the flight looks every
+    # half second of flight), and a flight after it is not stopped.
+    big = regroup.generate("grid", 2000, spacing=4.0, fail_fraction=0.1)
+    interrupted_within(5.0, lambda: regroup.simulate(
+        big, reference="synchronized", max_speed=0.05, time_limit=3000.0, warn=False))
     assert regroup.simulate(scenario()).settled
 
 
 def test_ctrl_c_stops_a_long_search_and_the_next_plan_plans():
-    # doa on 180 survivors with a budget of 10^8 nodes: about 90 s before it gives up (10^7 took
-    # 8.9 s in `regroup plan`); Ctrl-C half a second in raises KeyboardInterrupt within seconds
-    # (the search looks every 4,096 nodes), and a plan after it is not stopped.
-    import os
-    import signal
-    import threading
-    import time
+    # doa on 180 survivors with a budget of 10^8 nodes: about 75 s before it gives up (10^6
+    # took 0.75 s); Ctrl-C half a second in raises KeyboardInterrupt within seconds (the search
+    # looks every 4,096 nodes), and a plan after it is not stopped.
     grid = regroup.generate("grid", 200, spacing=4.0, fail_fraction=0.1)
-    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
-    started = time.monotonic()
-    timer.start()
-    with pytest.raises(KeyboardInterrupt):
-        regroup.plan(grid, planner="doa", budget=10**8)
-    assert time.monotonic() - started < 5.0
-    timer.join()
+    interrupted_within(5.0, lambda: regroup.plan(grid, planner="doa", budget=10**8))
     assert regroup.plan(scenario(), planner="doa").valid
