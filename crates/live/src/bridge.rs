@@ -556,6 +556,17 @@ impl LiveWorld {
         self.traffic
     }
 
+    /// The flying vehicles (drones, 0-based) whose last heartbeat says they are not armed.
+    pub fn unarmed(&self) -> Vec<usize> {
+        self.fleet
+            .vehicles()
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| v.flying && !v.declared && v.armed == Some(false))
+            .map(|(drone, _)| drone)
+            .collect()
+    }
+
     /// How many vehicles the detector has declared failed so far.
     pub fn failures_detected(&self) -> usize {
         self.fleet.vehicles().iter().filter(|v| v.declared).count()

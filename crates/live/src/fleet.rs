@@ -71,6 +71,8 @@ pub struct Vehicle {
     /// Whether it has reported a position since it stopped being commanded (declared failed,
     /// or failed in the scenario): noted once.
     pub heard_while_lost: bool,
+    /// Whether its last heartbeat said it is armed.
+    pub armed: Option<bool>,
 }
 
 impl Vehicle {
@@ -169,6 +171,7 @@ impl Fleet {
                 status_failed: false,
                 rival: None,
                 heard_while_lost: false,
+                armed: None,
             })
             .collect();
         Fleet {
@@ -238,9 +241,10 @@ impl Fleet {
             Some(_) => {}
         }
         match report {
-            Report::Heartbeat { failed } => {
+            Report::Heartbeat { failed, armed } => {
                 vehicle.last_heartbeat_s = Some(t_s);
                 vehicle.status_failed |= failed;
+                vehicle.armed = Some(armed);
             }
             Report::Position { position, velocity } => {
                 vehicle.last_position_s = Some(t_s);
@@ -350,7 +354,10 @@ mod tests {
         }
     }
 
-    const HB: Report = Report::Heartbeat { failed: false };
+    const HB: Report = Report::Heartbeat {
+        failed: false,
+        armed: true,
+    };
 
     fn position() -> Report {
         Report::Position {
@@ -472,7 +479,10 @@ mod tests {
             0.5,
             at(9001),
             1,
-            Report::Heartbeat { failed: true },
+            Report::Heartbeat {
+                failed: true,
+                armed: true,
+            },
             &mut notes,
         );
         // Drone 3 keeps its heartbeat but sends only NaN positions.

@@ -107,6 +107,8 @@ pub enum Report {
     Heartbeat {
         /// Whether the status declares the vehicle failed.
         failed: bool,
+        /// Whether its base mode says it is armed (`MAV_MODE_FLAG_SAFETY_ARMED`).
+        armed: bool,
     },
     /// Where the vehicle is, scenario coordinates, m and m/s.
     Position {
@@ -147,6 +149,9 @@ pub fn report_of(message: &MavMessage, geodetic: Option<&Geodetic>) -> Report {
                         | MavState::MAV_STATE_EMERGENCY
                         | MavState::MAV_STATE_FLIGHT_TERMINATION
                 ),
+                armed: h
+                    .base_mode
+                    .contains(mavlink::dialects::common::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED),
             }
         }
         MavMessage::LOCAL_POSITION_NED(p) => {
@@ -300,7 +305,27 @@ mod tests {
         let px4 = MavAutopilot::MAV_AUTOPILOT_PX4;
         assert_eq!(
             report_of(&hb(px4, MavState::MAV_STATE_ACTIVE), None),
-            Report::Heartbeat { failed: false }
+            Report::Heartbeat {
+                failed: false,
+                armed: false
+            }
+        );
+        // Armed: the base mode's safety-armed bit, whatever else it says.
+        let armed = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+            custom_mode: 6 << 16,
+            mavtype: MavType::MAV_TYPE_QUADROTOR,
+            autopilot: px4,
+            base_mode: MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED
+                | MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+            system_status: MavState::MAV_STATE_ACTIVE,
+            mavlink_version: 3,
+        });
+        assert_eq!(
+            report_of(&armed, None),
+            Report::Heartbeat {
+                failed: false,
+                armed: true
+            }
         );
         for status in [
             MavState::MAV_STATE_CRITICAL,
@@ -309,7 +334,10 @@ mod tests {
         ] {
             assert_eq!(
                 report_of(&hb(px4, status), None),
-                Report::Heartbeat { failed: true }
+                Report::Heartbeat {
+                    failed: true,
+                    armed: false
+                }
             );
         }
         assert_eq!(

@@ -250,6 +250,23 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         });
     let observed = observed_positions(&scenario, &world);
     warn_if_far_from_the_scenario(&scenario, &observed, scenario.geodetic_origin().is_some());
+    let unarmed = world.unarmed();
+    if !unarmed.is_empty() && !args.dry_run {
+        let named: Vec<String> = unarmed
+            .iter()
+            .take(20)
+            .map(|d| (d + 1).to_string())
+            .collect();
+        eprintln!(
+            "regroup live: WARNING: drone{} {}{} report{} not being armed (HEARTBEAT base_mode): \
+             setpoints move a vehicle only once it is armed and in an offboard (PX4) or guided \
+             (ArduPilot) mode, which regroup never sets",
+            if unarmed.len() == 1 { "" } else { "s" },
+            named.join(", "),
+            if unarmed.len() > 20 { ", ..." } else { "" },
+            if unarmed.len() == 1 { "s" } else { "" }
+        );
+    }
     // (What the fleet noticed during the wait went to the log only.)
     let lost = regroup_mission::World::lost(&world);
     for &k in scenario.failed() {
