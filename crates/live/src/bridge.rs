@@ -664,7 +664,12 @@ impl LiveWorld {
                 .collect::<Vec<_>>()
         };
         let silent = list(&|d| v[d].last_heartbeat_s.is_none());
-        let no_position = list(&|d| v[d].last_heartbeat_s.is_some() && v[d].state.is_none());
+        let no_position = list(&|d| {
+            v[d].last_heartbeat_s.is_some()
+                && v[d].state.is_none()
+                && v[d].not_finite_positions == 0
+        });
+        let only_nan = list(&|d| v[d].state.is_none() && v[d].not_finite_positions > 0);
         let mut parts = Vec::new();
         if !silent.is_empty() {
             parts.push(format!("no heartbeat from {}", silent.join(", ")));
@@ -678,6 +683,13 @@ impl LiveWorld {
                     "LOCAL_POSITION_NED"
                 },
                 no_position.join(", ")
+            ));
+        }
+        if !only_nan.is_empty() {
+            parts.push(format!(
+                "only positions that are not finite numbers (NaN: no position estimate yet?) from \
+                 {}",
+                only_nan.join(", ")
             ));
         }
         let others = self.fleet.other_system_ids();

@@ -73,6 +73,8 @@ pub struct Vehicle {
     pub heard_while_lost: bool,
     /// Whether its last heartbeat said it is armed.
     pub armed: Option<bool>,
+    /// How many of its positions were not finite (NaN or infinite: ignored).
+    pub not_finite_positions: u64,
 }
 
 impl Vehicle {
@@ -172,6 +174,7 @@ impl Fleet {
                 rival: None,
                 heard_while_lost: false,
                 armed: None,
+                not_finite_positions: 0,
             })
             .collect();
         Fleet {
@@ -259,7 +262,10 @@ impl Fleet {
                     });
                 }
             }
-            Report::NotFinite => self.ignored.not_finite_positions += 1,
+            Report::NotFinite => {
+                self.ignored.not_finite_positions += 1;
+                vehicle.not_finite_positions += 1;
+            }
             Report::Other => {}
         }
     }

@@ -45,7 +45,8 @@ pub struct Args {
     /// End the run after this many seconds, with exit code 0 [default: run until Ctrl-C].
     #[arg(long, value_name = "SECONDS", allow_hyphen_values = true)]
     duration: Option<f64>,
-    /// At the start, wait at most this long for a heartbeat and a position from every vehicle, s.
+    /// At the start, wait at most this long for a heartbeat and a position from every vehicle, s
+    /// (and no longer than --duration).
     #[arg(
         long,
         value_name = "SECONDS",
