@@ -415,16 +415,18 @@ impl LiveWorld {
         log: Option<&Path>,
         stop: Arc<AtomicBool>,
     ) -> Result<LiveWorld, LiveError> {
-        Self::connect_reporting(scenario, params, log, stop, &mut |_| {})
+        Self::connect_reporting(scenario, params, log, stop, &mut |_| {}, &mut |_| {})
     }
 
-    /// [`LiveWorld::connect`], calling `waiting` with the drones not yet heard from (with both
-    /// a heartbeat and a position) at each turn of the wait: for a progress line.
+    /// [`LiveWorld::connect`], calling `listening` once with the addresses its sockets are bound
+    /// to (a port 0 is the port the system chose), and `waiting` with the drones not yet heard
+    /// from (with both a heartbeat and a position) at each turn of the wait: for a progress line.
     pub fn connect_reporting(
         scenario: &Scenario,
         params: &LiveParams,
         log: Option<&Path>,
         stop: Arc<AtomicBool>,
+        listening: &mut dyn FnMut(&[SocketAddr]),
         waiting: &mut dyn FnMut(&[usize]),
     ) -> Result<LiveWorld, LiveError> {
         params.validate()?;
@@ -443,6 +445,12 @@ impl LiveWorld {
             socket.set_nonblocking(true)?;
             sockets.push(socket);
         }
+        let bound: Vec<SocketAddr> = sockets
+            .iter()
+            .zip(&params.listen)
+            .map(|(s, &asked)| s.local_addr().unwrap_or(asked))
+            .collect();
+        listening(&bound);
         let flying: Vec<bool> = (0..scenario.drone_count())
             .map(|d| !scenario.is_failed(d))
             .collect();

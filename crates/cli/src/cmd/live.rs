@@ -171,16 +171,6 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     }
     let expected = scenario.survivor_count();
     let wait = args.duration.map_or(args.wait, |d| d.min(args.wait));
-    crate::note!(
-        "regroup live: listening on {}; waiting up to {} s for {expected} vehicles{}",
-        args.connect.join(", "),
-        wait,
-        if args.dry_run {
-            " (dry run: no setpoints will be sent)"
-        } else {
-            ""
-        }
-    );
     let spinner = crate::progress::spinner(format!("waiting for {expected} vehicles"));
     let mut last_missing = usize::MAX;
     let world = LiveWorld::connect_reporting(
@@ -188,6 +178,22 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         &params,
         args.log.as_deref(),
         stop.clone(),
+        // Said once the sockets are bound (a port 0 is then the port chosen).
+        &mut |bound| {
+            let addresses: Vec<String> = bound.iter().map(|a| format!("udpin:{a}")).collect();
+            spinner.suspend(|| {
+                crate::note!(
+                    "regroup live: listening on {}; waiting up to {} s for {expected} vehicles{}",
+                    addresses.join(", "),
+                    wait,
+                    if args.dry_run {
+                        " (dry run: no setpoints will be sent)"
+                    } else {
+                        ""
+                    }
+                )
+            });
+        },
         &mut |missing| {
             // Who is still missing, as it changes (the first ten named).
             if missing.len() != last_missing {
