@@ -82,7 +82,8 @@ pub enum MissionError {
         "the {planner} plan flies drone {drone} within {distance:.3} m of where drone {lost} \
          may still be in the air (not commanded: {why}; last reported at {position}, or on along \
          the leg it was last sent); plans keep more than {clearance:.3} m from it (2 r_d + the \
-         flight margin), or do not come nearer than they start"
+         flight margin), or do not come nearer than they start (if it has landed or fallen \
+         clear, `regroup live --lost-vehicles gone` plans without it)"
     )]
     NearLostVehicle {
         /// The planner.
