@@ -332,11 +332,15 @@ pub fn flies_every_pair(scenario: &regroup_core::Scenario, fill: crate::FillPoli
 
 /// How many distinct moves min-energy would fly to plan `scenario` with `fill` out of the
 /// horizontal plane (each about 1 ms on 2 cores), or `None` when it uses the table or would
-/// refuse (more than [`MAX_FLOWN_MOVES`], or [`MAX_FLOWN_PAIRS`] pairs): for callers that say
-/// how long it takes.
+/// refuse (more than [`MAX_FLOWN_MOVES`], [`MAX_FLOWN_PAIRS`] pairs or [`MAX_ROWS`]
+/// survivors): for callers that say how long it takes. (The moves are counted once here, where
+/// `can_plan` and this would count them twice.)
 pub fn moves_to_fly(scenario: &regroup_core::Scenario, fill: crate::FillPolicy) -> Option<usize> {
     let problem = Problem::new(scenario, fill);
-    if is_planar(&problem) || problem.rows().saturating_mul(problem.columns()) > MAX_FLOWN_PAIRS {
+    if is_planar(&problem)
+        || problem.rows() > MAX_ROWS
+        || problem.rows().saturating_mul(problem.columns()) > MAX_FLOWN_PAIRS
+    {
         return None;
     }
     distinct_moves(&problem, MAX_FLOWN_MOVES)

@@ -396,7 +396,6 @@ pub fn note_if_slow(
     // Only when min-energy will plan them (past `MAX_FLOWN_MOVES` it refuses at once, and
     // says why).
     if kind == PlannerKind::MinEnergy
-        && regroup_plan::min_energy::can_plan(scenario, fill)
         && let Some(moves) = regroup_plan::min_energy::moves_to_fly(scenario, fill)
         && moves > 5_000
     {
